@@ -1,0 +1,12 @@
+//! One module per subcommand: its arguments (`clap` derive) and its `run` function.
+
+pub mod bench;
+pub mod encounters;
+pub mod logic;
+pub mod merge;
+pub mod pilot_response;
+pub mod policy;
+pub mod simulate;
+pub mod solve;
+pub mod study;
+pub mod table;

@@ -1,0 +1,2 @@
+//! casx encounters crate.
+#![forbid(unsafe_code)]

@@ -1,0 +1,2 @@
+//! casx logics crate.
+#![forbid(unsafe_code)]

@@ -1,0 +1,4 @@
+//! Rectilinear grids (being built).
+/// Placeholder.
+#[derive(Debug, Clone)]
+pub struct RectilinearGrid;

@@ -1,0 +1,2 @@
+//! casx metrics crate.
+#![forbid(unsafe_code)]

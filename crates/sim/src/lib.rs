@@ -1,0 +1,2 @@
+//! casx sim crate.
+#![forbid(unsafe_code)]
