@@ -4,6 +4,7 @@
 
 mod cmd;
 mod progress;
+mod study;
 
 use clap::{Parser, Subcommand};
 

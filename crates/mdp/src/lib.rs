@@ -1,6 +1,28 @@
 //! casx-mdp: generic finite-horizon MDP machinery (grids, interpolation, solver, Q tables, QMDP).
 //! It knows nothing about aircraft.
+//!
+//! - [`grid`]: rectilinear grids, multilinear interpolation (GridInterpolations.jl semantics).
+//! - [`model`]: the layered-MDP traits a logic implements.
+//! - [`solver`]: backward induction over tau layers into a [`table::QTable`].
+//! - [`table`]: the Q-table file format (memory-mapped), `.npy` export.
+//! - [`policy`]: QMDP over a table, with action masks.
+//! - [`mod@bench`]: the throughput measurements behind `casx bench`.
+//!
+//! `unsafe` is denied crate-wide; the one exception is the memory map in `table::mapped`, which
+//! documents why it is sound.
 #![deny(unsafe_code)]
 
+pub mod bench;
+pub mod error;
 pub mod grid;
 pub mod model;
+pub mod policy;
+
+pub use error::MdpError;
+pub use grid::{Axis, Interpolants, RectilinearGrid};
+pub mod solver;
+pub mod table;
+
+pub use policy::{ActionMask, QmdpPolicy, best_action};
+pub use solver::{Solution, SolveObserver, SolveOptions, estimate_memory, solve};
+pub use table::QTable;

@@ -1,2 +1,43 @@
-//! casx sim crate.
+//! casx-sim: closed-loop Monte Carlo simulation of encounters with collision avoidance logics in
+//! the loop (FORMULATION sections 6, 8, 10 and 11).
+//!
+//! - [`surveillance`] and [`tracker`]: ADS-B-like measurements by NACp and a Kalman tracker per
+//!   axis whose posterior draws are the QMDP belief samples;
+//! - [`relative`]: the relative state the logics see;
+//! - [`logic`]: what the simulator needs from a logic ([`AdvisoryLogic`]), logic sets, and
+//!   coordination masks;
+//! - [`closed_loop`]: one encounter flown with the logics, the pilot model and the nominal
+//!   reference flight; [`separation`]: NMAC and closest approach within each step;
+//!   [`altimetry`]: Laplace altimetry error and the exact P(NMAC);
+//! - [`runner`]: parallel runs over a set, sharding; [`outcome`]: the per-encounter CSV record
+//!   and the summary.
 #![forbid(unsafe_code)]
+
+pub mod altimetry;
+pub mod bench;
+pub mod closed_loop;
+pub mod error;
+pub mod logic;
+pub mod outcome;
+pub mod relative;
+pub mod rng;
+pub mod rule;
+pub mod runner;
+pub mod separation;
+pub mod surveillance;
+pub mod tables;
+pub mod tracker;
+
+pub use closed_loop::{
+    AlertStats, AltimetryMode, EncounterRun, Equipage, SimConfig, simulate_encounter,
+};
+pub use error::SimError;
+pub use logic::{
+    AdvisoryInfo, AdvisoryLogic, Dimension, LogicSelection, LogicSet, Maneuver, Sense,
+};
+pub use outcome::{
+    CSV_HEADER, EncounterRecord, RecordWriter, Summary, SummaryAccumulator, read_records,
+};
+pub use relative::RelativeState;
+pub use runner::{NoObserver, RunObserver, Shard, simulate_batch, simulate_stream};
+pub use tables::{TableLogic, load_tables};

@@ -1,12 +1,75 @@
-//! `casx bench` (being built: see the issue tracker).
+//! `casx bench`: measure interpolation and solver throughput (`casx_mdp::bench`).
 
 use clap::Args;
 
 /// Arguments of `casx bench`.
 #[derive(Debug, Args)]
-pub struct BenchArgs {}
+pub struct BenchArgs {
+    /// Print one JSON object (keys `interp_3d_ns`, `interp_5d_ns`, `interp_6d_ns`,
+    /// `backup_updates_per_s_per_core`, ...) instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// A fast run (a few seconds): fewer lookups and repeats, a smaller backup grid.
+    #[arg(long)]
+    pub quick: bool,
+}
 
 /// Run `casx bench`.
-pub fn run(_args: BenchArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`casx bench` is not available in this build yet")
+pub fn run(args: BenchArgs) -> anyhow::Result<()> {
+    let report = casx_mdp::bench::run(args.quick)?;
+    let clock = if casx_mdp::bench::uses_thread_cpu_time() {
+        "thread_cpu"
+    } else {
+        "wall"
+    };
+    let b = &report.backup;
+    if args.json {
+        let out = serde_json::json!({
+            "interp_3d_ns": report.interp_3d.median_ns,
+            "interp_5d_ns": report.interp_5d.median_ns,
+            "interp_6d_ns": report.interp_6d.median_ns,
+            "interp_6d_batch_ns": report.interp_6d_batch.median_ns,
+            "interp_6d_huge_pages_ns": report.interp_6d_huge_pages.median_ns,
+            "interp_3d_wall_ns": report.interp_3d.median_wall_ns,
+            "interp_5d_wall_ns": report.interp_5d.median_wall_ns,
+            "interp_6d_wall_ns": report.interp_6d.median_wall_ns,
+            "interp_points_per_axis": report.interp_6d.points_per_axis,
+            "interp_lookups": report.interp_6d.lookups,
+            "interp_repeats": report.interp_6d.repeats,
+            "backup_updates_per_s_per_core": b.median_updates_per_s,
+            "backup_ns_per_state": b.median_ns_per_state,
+            "backup_states": b.states,
+            "backup_actions": b.actions,
+            "backup_successors": b.successors,
+            "backup_entries_per_row": b.entries_per_row,
+            "backup_structure_seconds": b.structure_seconds,
+            "clock": clock,
+            "quick": args.quick,
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    println!(
+        "multilinear interpolation, 15 cut points per axis, f32 values, random points, 1 thread"
+    );
+    println!("(median ns per lookup, {clock} clock; wall clock in parentheses)");
+    for f in [&report.interp_3d, &report.interp_5d, &report.interp_6d] {
+        println!(
+            "  {}-D {:>9.1} ns  ({:.1} ns wall)",
+            f.dims, f.median_ns, f.median_wall_ns
+        );
+    }
+    println!(
+        "  6-D batch {:>5.1} ns  ({:.1} ns wall)",
+        report.interp_6d_batch.median_ns, report.interp_6d_batch.median_wall_ns
+    );
+    println!(
+        "backup: 5-D grid of {} states, {} actions, {} successors, {:.1} corners per row after merging",
+        b.states, b.actions, b.successors, b.entries_per_row
+    );
+    println!(
+        "  {:.3e} successor-corner updates per second per core ({:.1} ns per state and layer)",
+        b.median_updates_per_s, b.median_ns_per_state
+    );
+    Ok(())
 }

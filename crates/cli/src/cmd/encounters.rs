@@ -1,15 +1,305 @@
-//! `casx encounters` (being built: see the issue tracker).
+//! `casx encounters`: generate, inspect and export encounter sets.
 
-use clap::Subcommand;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use casx_encounters::{
+    CloseProposal, DaidalusGenerator, EncounterCsvWriter, EncounterGenerator, GenerationObserver,
+    GeometryGenerator, GeometryKind, HoveringGenerator, LlcemGenerator, ModelLocator, ModelSource,
+    SetHeader, SetReader, SetSummary, SetWriter, TrackCsvWriter, generate_range, load_llcem,
+    load_opsuit,
+};
+use clap::{Args, Subcommand};
+
+use crate::progress;
 
 /// Subcommands of `casx encounters`.
 #[derive(Debug, Subcommand)]
 pub enum EncountersCommand {
-    /// Placeholder until the subcommands land.
-    Help,
+    /// Generate an encounter set file (.casxe).
+    Generate(GenerateArgs),
+    /// Count, weight sum and HMD/VMD/relative-heading histograms of a set.
+    Info(InfoArgs),
+    /// Export a set to CSV (one row per encounter) and optionally its 1 Hz tracks.
+    Export(ExportArgs),
+}
+
+/// Arguments of `casx encounters generate`.
+#[derive(Debug, Args)]
+pub struct GenerateArgs {
+    /// The set: llcem, llcem-close, opsuit, hovering, headon, overtake, crossing, or daa:FILE (one
+    /// encounter per traffic aircraft of a DAIDALUS scenario; --n caps the count).
+    #[arg(long)]
+    pub model: String,
+    /// Number of encounters.
+    #[arg(long)]
+    pub n: u64,
+    /// Master seed (encounter i depends only on the seed and i).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Global index of the first encounter (to write one shard of a larger set).
+    #[arg(long, default_value_t = 0)]
+    pub first: u64,
+    /// Output file.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Directory holding the MIT LL model files (else $CASX_MODEL_DIR, ../shared, the user cache,
+    /// then a download).
+    #[arg(long)]
+    pub model_dir: Option<PathBuf>,
+    /// Generator parameter `name=value` (geometry sets; a value may be a range `lo..hi`),
+    /// repeatable.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
+}
+
+/// Arguments of `casx encounters info`.
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// The set file.
+    pub file: PathBuf,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `casx encounters export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// The set file.
+    pub file: PathBuf,
+    /// Per-encounter CSV output (`id,weight,hmd_ft,vmd_ft,rel_heading_deg,tca_s` and the model's
+    /// variables).
+    #[arg(long)]
+    pub csv: PathBuf,
+    /// 1 Hz tracks CSV output.
+    #[arg(long)]
+    pub tracks: Option<PathBuf>,
 }
 
 /// Run `casx encounters`.
-pub fn run(_cmd: EncountersCommand) -> anyhow::Result<()> {
-    anyhow::bail!("`casx encounters` is not available in this build yet")
+pub fn run(cmd: EncountersCommand) -> anyhow::Result<()> {
+    match cmd {
+        EncountersCommand::Generate(args) => generate(args),
+        EncountersCommand::Info(args) => info(args),
+        EncountersCommand::Export(args) => export(args),
+    }
+}
+
+struct BarObserver(indicatif::ProgressBar);
+
+impl GenerationObserver for BarObserver {
+    fn progress(&self, done: u64, _total: u64) {
+        self.0.set_position(done);
+    }
+}
+
+fn report_source(source: &ModelSource) {
+    if let ModelSource::Downloaded { path, url } = source {
+        eprintln!(
+            "downloaded {url}, verified its SHA-256 and stored it at {}",
+            path.display()
+        );
+    }
+}
+
+fn parse_params(params: &[String]) -> anyhow::Result<Vec<(String, String)>> {
+    params
+        .iter()
+        .map(|p| {
+            p.split_once('=')
+                .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
+                .with_context(|| format!("--param `{p}`: expected NAME=VALUE"))
+        })
+        .collect()
+}
+
+fn build_generator(args: &GenerateArgs) -> anyhow::Result<Box<dyn EncounterGenerator>> {
+    let params = parse_params(&args.params)?;
+    let geometry = match args.model.as_str() {
+        "headon" => Some(GeometryKind::HeadOn),
+        "overtake" => Some(GeometryKind::Overtake),
+        "crossing" => Some(GeometryKind::Crossing),
+        _ => None,
+    };
+    if let Some(kind) = geometry {
+        return Ok(Box::new(GeometryGenerator::new(kind, &params)?));
+    }
+    if !params.is_empty() {
+        bail!("--param is only accepted by the geometry sets (headon, overtake, crossing)");
+    }
+    let locator = ModelLocator::standard(args.model_dir.as_deref());
+    match args.model.as_str() {
+        "llcem" | "llcem-close" => {
+            let (model, source) = load_llcem(&locator)?;
+            report_source(&source);
+            if args.model == "llcem" {
+                Ok(Box::new(LlcemGenerator::new(model)))
+            } else {
+                Ok(Box::new(LlcemGenerator::close(
+                    model,
+                    CloseProposal::default(),
+                )?))
+            }
+        }
+        "opsuit" => {
+            let (generator, sources) = load_opsuit(&locator)?;
+            sources.iter().for_each(report_source);
+            Ok(Box::new(generator))
+        }
+        "hovering" => Ok(Box::new(HoveringGenerator::default())),
+        other if other.starts_with("daa:") => Ok(Box::new(DaidalusGenerator::from_file(
+            Path::new(&other[4..]),
+        )?)),
+        other => bail!(
+            "--model `{other}`: expected one of llcem, llcem-close, opsuit, hovering, headon, overtake, crossing, daa:FILE"
+        ),
+    }
+}
+
+fn generate(args: GenerateArgs) -> anyhow::Result<()> {
+    if args.n == 0 {
+        bail!("--n must be at least 1");
+    }
+    let generator = build_generator(&args)?;
+    let count = match generator.fixed_count() {
+        Some(fixed) => args.n.min(fixed.saturating_sub(args.first)),
+        None => args.n,
+    };
+    let header = SetHeader::new(generator.describe(), args.seed, args.first, count);
+    let mut writer = SetWriter::create(&args.out, &header)?;
+    let bar = progress::bar(count, "encounters");
+    let observer = BarObserver(bar.clone());
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(threads) = args.threads {
+        if threads == 0 {
+            bail!("--threads must be at least 1");
+        }
+        pool = pool.num_threads(threads);
+    }
+    let pool = pool.build().context("starting the worker threads")?;
+    let stats = pool.install(|| {
+        generate_range(
+            generator.as_ref(),
+            args.seed,
+            args.first,
+            count,
+            &observer,
+            |e| writer.write(&e),
+        )
+    })?;
+    bar.finish_and_clear();
+    let path = writer.finish()?;
+    eprintln!(
+        "wrote {count} {} encounters to {} (all-zero count columns met: {}, speeds held at the envelope: {})",
+        header.model,
+        path.display(),
+        stats.all_zero_columns,
+        stats.speed_clamps
+    );
+    Ok(())
+}
+
+fn summarize(path: &Path) -> anyhow::Result<(SetHeader, SetSummary)> {
+    let reader = SetReader::open(path)?;
+    let header = reader.header().clone();
+    let mut summary = SetSummary::default();
+    for e in reader {
+        summary.add(&e?);
+    }
+    Ok((header, summary.finish()))
+}
+
+fn info(args: InfoArgs) -> anyhow::Result<()> {
+    let (header, summary) = summarize(&args.file)?;
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    if args.json {
+        let value = serde_json::json!({ "header": header, "summary": summary });
+        serde_json::to_writer_pretty(&mut out, &value)?;
+        writeln!(out)?;
+        return Ok(());
+    }
+    writeln!(out, "file: {}", args.file.display())?;
+    writeln!(
+        out,
+        "model: {}  seed: {}  first index: {}",
+        header.model, header.seed, header.first_index
+    )?;
+    writeln!(out, "encounters: {}", summary.count)?;
+    writeln!(
+        out,
+        "weight sum: {}  (min {}, max {})",
+        summary.weight_sum, summary.weight_min, summary.weight_max
+    )?;
+    writeln!(
+        out,
+        "NMAC at TCA (hmd < 500 ft, vmd < 100 ft): {} encounters, weighted fraction {:.6}",
+        summary.nmac_at_tca, summary.nmac_at_tca_weighted_fraction
+    )?;
+    writeln!(out, "variables: {}", header.variable_names.join(", "))?;
+    for (name, h) in [
+        ("hmd (ft)", &summary.hmd_ft),
+        ("vmd (ft)", &summary.vmd_ft),
+        ("relative heading (deg)", &summary.rel_heading_deg),
+    ] {
+        writeln!(out, "{name}:")?;
+        for (k, (c, w)) in h.counts.iter().zip(&h.weights).enumerate() {
+            writeln!(
+                out,
+                "  [{:>9}, {:>9}): {c:>9}  weight {w:.6}",
+                h.edges[k],
+                h.edges[k + 1]
+            )?;
+        }
+    }
+    Ok(())
+}
+
+fn create_output(path: &Path) -> anyhow::Result<tempfile::NamedTempFile> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    tempfile::NamedTempFile::new_in(&dir)
+        .with_context(|| format!("creating a temporary file in {}", dir.display()))
+}
+
+fn export(args: ExportArgs) -> anyhow::Result<()> {
+    let reader = SetReader::open(&args.file)?;
+    let names = reader.header().variable_names.clone();
+    let csv_temp = create_output(&args.csv)?;
+    let mut csv = EncounterCsvWriter::new(BufWriter::new(csv_temp), &names)?;
+    let mut tracks = match &args.tracks {
+        Some(path) => Some(TrackCsvWriter::new(BufWriter::new(create_output(path)?))?),
+        None => None,
+    };
+    for e in reader {
+        let e = e?;
+        csv.write(&e)?;
+        if let Some(t) = tracks.as_mut() {
+            t.write(&e)?;
+        }
+    }
+    let persist = |buf: BufWriter<tempfile::NamedTempFile>, path: &Path| -> anyhow::Result<()> {
+        let temp = buf.into_inner().map_err(|e| e.into_error())?;
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            temp.as_file()
+                .set_permissions(std::fs::Permissions::from_mode(0o644))?;
+        }
+        temp.persist(path)
+            .with_context(|| format!("writing {}", path.display()))?;
+        Ok(())
+    };
+    persist(csv.finish()?, &args.csv)?;
+    if let (Some(t), Some(path)) = (tracks, &args.tracks) {
+        persist(t.finish()?, path)?;
+    }
+    Ok(())
 }

@@ -1,12 +1,210 @@
-//! `casx policy` (being built: see the issue tracker).
+//! `casx policy`: advisories and Q values of a solved table for many states at once.
+//!
+//! Input columns (any order, extra columns are kept): speed and horizontal tables
+//! `r_ft,theta_rad,psi_rad,v_own_fps,v_int_fps,tau_s,prev_adv`; vertical tables
+//! `h_ft,v_own_fps,v_int_fps,tau_s,prev_adv` (vertical rates). Output: the input rows in order
+//! plus `advisory` and one `q_<ACTION>` column per action. Continuous values, tau included, are
+//! interpolated (clamped at the grid edges; speeds above the grid maximum are scaled into it as
+//! online); a `tau_s` beyond the last layer means no threat: the advisory is COC (the Q columns
+//! are those of the last layer).
 
+use std::io::Write;
+use std::path::PathBuf;
+
+use anyhow::Context;
+use casx_logics::{Dimension, OnlineLogic, RelativeState};
 use clap::Args;
 
 /// Arguments of `casx policy`.
 #[derive(Debug, Args)]
-pub struct PolicyArgs {}
+pub struct PolicyArgs {
+    /// A Q table written by `casx solve`.
+    #[arg(long, value_name = "FILE")]
+    pub table: PathBuf,
+    /// Input CSV of states (see `casx policy --help` for the columns).
+    #[arg(long, value_name = "IN.csv")]
+    pub states: PathBuf,
+    /// Output CSV (written only when every row is valid).
+    #[arg(long, value_name = "OUT.csv")]
+    pub out: PathBuf,
+}
+
+const MAX_REPORTED: usize = 20;
+
+fn columns(dimension: Dimension) -> &'static [&'static str] {
+    match dimension {
+        Dimension::Vertical => &["h_ft", "v_own_fps", "v_int_fps", "tau_s", "prev_adv"],
+        Dimension::Speed | Dimension::Horizontal => &[
+            "r_ft",
+            "theta_rad",
+            "psi_rad",
+            "v_own_fps",
+            "v_int_fps",
+            "tau_s",
+            "prev_adv",
+        ],
+    }
+}
+
+/// Parse one row into (state, tau, prev) or say what is wrong.
+fn parse_row(
+    logic: &OnlineLogic,
+    idx: &[usize],
+    record: &csv::StringRecord,
+) -> Result<(RelativeState, f64, usize), String> {
+    let cols = columns(logic.dimension());
+    let mut numbers = [0.0f64; 6];
+    for (k, (&name, &i)) in cols.iter().zip(idx).enumerate().take(cols.len() - 1) {
+        let text = record.get(i).unwrap_or("").trim();
+        let x: f64 = text
+            .parse()
+            .map_err(|_| format!("column `{name}`: `{text}` is not a number"))?;
+        if !x.is_finite() {
+            return Err(format!("column `{name}`: {x} is not finite"));
+        }
+        numbers[k] = x;
+    }
+    let prev_text = record.get(idx[cols.len() - 1]).unwrap_or("").trim();
+    let prev = logic.advisory_index(prev_text).ok_or_else(|| {
+        let names: Vec<&str> = logic.advisories().iter().map(|a| a.name.as_str()).collect();
+        format!(
+            "column `prev_adv`: `{prev_text}` is not an action of this table ({})",
+            names.join(", ")
+        )
+    })?;
+    let pi = std::f64::consts::PI + 1e-9;
+    let check = |ok: bool, what: &str| if ok { Ok(()) } else { Err(what.to_string()) };
+    match logic.dimension() {
+        Dimension::Vertical => {
+            let [h, v_own, v_int, tau, ..] = numbers;
+            check(tau >= 0.0, "tau_s must be >= 0")?;
+            check(
+                v_own.abs() <= 1000.0 && v_int.abs() <= 1000.0,
+                "vertical rates beyond +-1000 ft/s are not physical",
+            )?;
+            let s = RelativeState {
+                h_ft: h,
+                own_vertical_rate_fps: v_own,
+                int_vertical_rate_fps: v_int,
+                ..Default::default()
+            };
+            Ok((s, tau, prev))
+        }
+        Dimension::Speed | Dimension::Horizontal => {
+            let [r, theta, psi, v_own, v_int, tau] = numbers;
+            check(r >= 0.0, "r_ft must be >= 0")?;
+            check(theta.abs() <= pi, "theta_rad must be within [-pi, pi]")?;
+            check(psi.abs() <= pi, "psi_rad must be within [-pi, pi]")?;
+            check(v_own >= 0.0 && v_int >= 0.0, "speeds must be >= 0")?;
+            check(tau >= 0.0, "tau_s must be >= 0")?;
+            let s = RelativeState {
+                r_ft: r,
+                theta_rad: theta,
+                psi_rad: psi,
+                v_own_fps: v_own,
+                v_int_fps: v_int,
+                ..Default::default()
+            };
+            Ok((s, tau, prev))
+        }
+    }
+}
 
 /// Run `casx policy`.
-pub fn run(_args: PolicyArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`casx policy` is not available in this build yet")
+pub fn run(args: PolicyArgs) -> anyhow::Result<()> {
+    let logic = OnlineLogic::open(&args.table)?;
+    let cols = columns(logic.dimension());
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::Headers)
+        .from_path(&args.states)
+        .with_context(|| format!("reading {}", args.states.display()))?;
+    let headers = reader
+        .headers()
+        .with_context(|| format!("reading the header of {}", args.states.display()))?
+        .clone();
+    let mut idx = Vec::with_capacity(cols.len());
+    for name in cols {
+        let i = headers.iter().position(|h| h == *name).with_context(|| {
+            format!(
+                "{}: missing column `{name}`; a {:?} table needs the columns {}",
+                args.states.display(),
+                logic.dimension(),
+                cols.join(",")
+            )
+        })?;
+        idx.push(i);
+    }
+    let n_actions = logic.n_actions();
+    let mut errors = Vec::new();
+    let mut rows = Vec::new();
+    for result in reader.records() {
+        match result {
+            Ok(record) => {
+                let line = record.position().map_or(0, |p| p.line());
+                match parse_row(&logic, &idx, &record) {
+                    Ok(parsed) => rows.push((record, parsed)),
+                    Err(e) => errors.push(format!("line {line}: {e}")),
+                }
+            }
+            Err(e) => {
+                let line = e.position().map_or(0, |p| p.line());
+                errors.push(format!("line {line}: malformed CSV row: {e}"));
+            }
+        }
+    }
+    if !errors.is_empty() {
+        let shown = errors
+            .iter()
+            .take(MAX_REPORTED)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join("\n  ");
+        let more = errors.len().saturating_sub(MAX_REPORTED);
+        anyhow::bail!(
+            "{}: {} invalid row(s), nothing written:\n  {shown}{}",
+            args.states.display(),
+            errors.len(),
+            if more > 0 {
+                format!("\n  ... and {more} more")
+            } else {
+                String::new()
+            }
+        );
+    }
+    let mut out_header = headers.clone();
+    out_header.push_field("advisory");
+    for a in logic.advisories() {
+        out_header.push_field(&format!("q_{}", a.name));
+    }
+    let mut writer = csv::Writer::from_writer(Vec::new());
+    writer.write_record(&out_header)?;
+    let mut q = vec![0.0; n_actions];
+    let mut coords = [0.0; casx_mdp::model::MAX_AXES];
+    for (record, (state, tau, prev)) in &rows {
+        let n = logic.table_coordinates(state, *prev, *tau, &mut coords);
+        logic.q_at(&coords[..n], &mut q);
+        let advisory = if *tau > logic.tau_max_s() {
+            0
+        } else {
+            casx_logics::online::best_action(&q, None)
+        };
+        let mut out = record.clone();
+        out.push_field(&logic.advisories()[advisory].name);
+        for v in &q {
+            out.push_field(&format!("{v}"));
+        }
+        writer.write_record(&out)?;
+    }
+    let bytes = writer.into_inner().context("finishing the CSV")?;
+    let dir = match args.out.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let mut tmp = tempfile::NamedTempFile::new_in(&dir)
+        .with_context(|| format!("creating a file in {}", dir.display()))?;
+    tmp.write_all(&bytes)?;
+    tmp.persist(&args.out)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    eprintln!("{} rows -> {}", rows.len(), args.out.display());
+    Ok(())
 }

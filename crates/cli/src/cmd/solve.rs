@@ -1,12 +1,152 @@
-//! `casx solve` (being built: see the issue tracker).
+//! `casx solve`: solve a logic's MDP (a built-in preset or a TOML file) into a Q table file.
 
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Context;
+use casx_mdp::solver::{LayerProgress, MemoryEstimate, SolveObserver, StructureInfo};
 use clap::Args;
+use indicatif::ProgressBar;
 
 /// Arguments of `casx solve`.
 #[derive(Debug, Args)]
-pub struct SolveArgs {}
+pub struct SolveArgs {
+    /// A built-in preset (`casx logic list`) or a logic configuration file (`*.toml`).
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    pub logic: String,
+    /// The Q table file to write (written to a temporary name, renamed when complete).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Refuse to solve when the memory estimate exceeds this many GiB (default: the memory
+    /// available on this machine, from /proc/meminfo).
+    #[arg(long, value_name = "GIB")]
+    pub max_memory: Option<f64>,
+}
+
+/// Progress bar over warm-up iterations and layers; a layer message with states per second.
+struct BarObserver {
+    bar: ProgressBar,
+    warm: usize,
+    layers: usize,
+}
+
+impl SolveObserver for BarObserver {
+    fn memory_estimated(&mut self, estimate: &MemoryEstimate) {
+        self.bar
+            .set_message(format!("{:.2} GiB est.", gib(estimate.total_bytes())));
+    }
+    fn structure_built(&mut self, info: &StructureInfo) {
+        self.bar
+            .set_message(format!("structure {:.1}s", info.elapsed.as_secs_f64()));
+    }
+    fn warm_start_done(&mut self, p: &LayerProgress) {
+        self.bar.inc(1);
+        self.bar.set_message(format!(
+            "warm {}/{} {:.2e} st/s",
+            p.index + 1,
+            self.warm,
+            rate(p)
+        ));
+    }
+    fn layer_done(&mut self, p: &LayerProgress) {
+        self.bar.inc(1);
+        self.bar.set_message(format!(
+            "layer {}/{} {:.2e} st/s",
+            p.index + 1,
+            self.layers,
+            rate(p)
+        ));
+    }
+}
+
+fn rate(p: &LayerProgress) -> f64 {
+    p.states as f64 / p.elapsed.as_secs_f64().max(1e-9)
+}
+
+fn gib(bytes: u64) -> f64 {
+    bytes as f64 / (1u64 << 30) as f64
+}
+
+/// A `/proc` field in kB, as bytes.
+fn proc_kb(file: &str, key: &str) -> Option<u64> {
+    let text = std::fs::read_to_string(file).ok()?;
+    let line = text.lines().find(|l| l.starts_with(key))?;
+    let kb: u64 = line[key.len()..]
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()?;
+    Some(kb * 1024)
+}
 
 /// Run `casx solve`.
-pub fn run(_args: SolveArgs) -> anyhow::Result<()> {
-    anyhow::bail!("`casx solve` is not available in this build yet")
+pub fn run(args: SolveArgs) -> anyhow::Result<()> {
+    let config = casx_logics::presets::load(&args.logic)?;
+    let max_memory_bytes = match args.max_memory {
+        Some(g) if g.is_finite() && g > 0.0 => (g * (1u64 << 30) as f64) as u64,
+        Some(g) => anyhow::bail!("--max-memory must be a positive number of GiB, got {g}"),
+        None => proc_kb("/proc/meminfo", "MemAvailable:")
+            .unwrap_or(casx_mdp::solver::SolveOptions::DEFAULT_MAX_MEMORY_BYTES),
+    };
+    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty())
+        && !dir.is_dir()
+    {
+        anyhow::bail!("output directory {} does not exist", dir.display());
+    }
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = args.threads {
+        anyhow::ensure!(n >= 1, "--threads must be at least 1");
+        pool = pool.num_threads(n);
+    }
+    let pool = pool.build().context("building the thread pool")?;
+    let solve = config.solve();
+    let (warm, layers) = (solve.warm_start_iterations, solve.tau_layers);
+    let estimate = pool.install(|| casx_logics::estimate_memory(&config))?;
+    eprintln!(
+        "{}: memory estimate {:.2} GiB ({}); limit {:.2} GiB",
+        config.name(),
+        gib(estimate.total_bytes()),
+        estimate.breakdown(),
+        gib(max_memory_bytes)
+    );
+    let mut observer = BarObserver {
+        bar: crate::progress::bar((warm + layers) as u64, "solving"),
+        warm,
+        layers,
+    };
+    let start = Instant::now();
+    let result = pool.install(|| casx_logics::solve(&config, max_memory_bytes, &mut observer));
+    observer.bar.finish_and_clear();
+    let solution = result.with_context(|| {
+        format!(
+            "logic `{}` needs about {:.2} GiB; run it on a machine with that much memory (or pass --max-memory)",
+            config.name(),
+            gib(estimate.total_bytes())
+        )
+    })?;
+    solution
+        .table
+        .write(&args.out)
+        .with_context(|| format!("writing {}", args.out.display()))?;
+    let wall = start.elapsed().as_secs_f64();
+    let peak = proc_kb("/proc/self/status", "VmHWM:")
+        .map_or("unknown".to_string(), |b| format!("{:.2} GiB", gib(b)));
+    println!(
+        "solved {}: {} states x {} actions x {} layers (+{} warm-up), {:.2} s wall, {:.3e} successor-corner updates/s, {} threads, peak memory {} -> {}",
+        config.name(),
+        solution.table.n_states(),
+        solution.table.n_actions(),
+        layers,
+        warm,
+        wall,
+        solution.stats.updates_per_second,
+        solution.stats.threads,
+        peak,
+        args.out.display()
+    );
+    Ok(())
 }

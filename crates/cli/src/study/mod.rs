@@ -1,0 +1,561 @@
+//! `casx study`: the paper's whole study on built-in defaults.
+//!
+//! The study is a fixed plan of steps, each producing one file in the output directory:
+//!
+//! 1. `tables/<preset>-<hash>.casxq`: the speed, horizontal and vertical tables, solved from the
+//!    built-in presets; the configuration hash in the name (and in the table header) makes a
+//!    second run reuse them.
+//! 2. `sets/<set>.casxe`: the LLCEM (importance-sampled `llcem-close`), OpSuit and Hovering sets.
+//! 3. `runs/<set>-<equipage>-<logics>.csv`: one simulation per (set, equipage, logic set).
+//! 4. `results.csv`, `summary.json`, `alerting_profile.csv`, `heading_histograms.csv`,
+//!    `pilot_response.csv`, `figures/*.svg` and `report.html`.
+//!
+//! Every file is written to a temporary name and renamed when complete, so an interrupted study
+//! leaves only complete files; rerunning it with the same options skips every file that exists.
+//! `study.json` records the options; rerunning with other options in the same directory is refused.
+
+mod profile;
+mod report;
+mod results;
+
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use casx_encounters::{
+    CloseProposal, EncounterGenerator, GenerationObserver, HoveringGenerator, LlcemGenerator,
+    ModelLocator, SetHeader, SetReader, SetWriter, generate_range, load_llcem, load_opsuit,
+};
+use casx_sim::{
+    EncounterRecord, Equipage, LogicSelection, LogicSet, RecordWriter, RunObserver, SimConfig,
+    TableLogic, read_records, simulate_stream,
+};
+use serde::{Deserialize, Serialize};
+
+pub use results::ResultRow;
+
+/// The logic sets of the paper, in the order of its figures.
+pub const LOGIC_SETS: [&str; 8] = ["none", "V", "H", "S", "V+H", "S+H", "S+V", "S+V+H"];
+
+/// The equipage cases: equipped against unequipped, equipped against equipped.
+pub const EQUIPAGES: [&str; 2] = ["eu", "ee"];
+
+/// What the user asked for.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyOptions {
+    /// The output directory.
+    pub out: PathBuf,
+    /// The quick variant (smaller tables and sets).
+    pub quick: bool,
+    /// LLCEM encounters (`None`: the variant's default).
+    pub n_llcem: Option<u64>,
+    /// OpSuit encounters.
+    pub n_opsuit: Option<u64>,
+    /// Hovering encounters.
+    pub n_hovering: Option<u64>,
+    /// Master seed of sets, simulations and bootstrap.
+    pub seed: u64,
+    /// Worker threads (`None`: all cores).
+    pub threads: Option<usize>,
+    /// Where the MIT LL model files are (else the standard search).
+    pub model_dir: Option<PathBuf>,
+}
+
+/// The resolved plan: what the options mean.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyPlan {
+    /// Format version of the plan (a directory made by another version is refused).
+    pub version: u32,
+    /// Quick variant.
+    pub quick: bool,
+    /// Master seed.
+    pub seed: u64,
+    /// The table presets, one per dimension: speed, horizontal, vertical.
+    pub tables: [String; 3],
+    /// (set name, generator model, encounter count).
+    pub sets: Vec<(String, String, u64)>,
+    /// Bootstrap resamples of each risk-ratio confidence interval.
+    pub bootstrap_resamples: usize,
+    /// Belief samples per QMDP query.
+    pub belief_samples: usize,
+    /// Alerting-profile cell size (NM).
+    pub profile_cell_nm: f64,
+}
+
+const PLAN_VERSION: u32 = 1;
+
+impl StudyPlan {
+    /// The plan for the options (the defaults live here, documented in docs/decisions/study.md).
+    pub fn new(options: &StudyOptions) -> anyhow::Result<Self> {
+        let (tables, n_llcem, n_opsuit, n_hovering, resamples, cell) = if options.quick {
+            (
+                ["speed-tiny", "horizontal-tiny", "vertical-tiny"],
+                2_000,
+                2_000,
+                1_000,
+                200,
+                0.5,
+            )
+        } else {
+            (
+                ["speed", "horizontal", "vertical"],
+                10_000,
+                10_000,
+                5_000,
+                1_000,
+                0.25,
+            )
+        };
+        let sets = vec![
+            (
+                "llcem".to_string(),
+                "llcem-close".to_string(),
+                options.n_llcem.unwrap_or(n_llcem),
+            ),
+            (
+                "opsuit".to_string(),
+                "opsuit".to_string(),
+                options.n_opsuit.unwrap_or(n_opsuit),
+            ),
+            (
+                "hovering".to_string(),
+                "hovering".to_string(),
+                options.n_hovering.unwrap_or(n_hovering),
+            ),
+        ];
+        for (name, _, n) in &sets {
+            if *n == 0 {
+                bail!("--n-{name} must be at least 1");
+            }
+        }
+        Ok(Self {
+            version: PLAN_VERSION,
+            quick: options.quick,
+            seed: options.seed,
+            tables: tables.map(String::from),
+            sets,
+            bootstrap_resamples: resamples,
+            belief_samples: SimConfig::default().belief_samples,
+            profile_cell_nm: cell,
+        })
+    }
+}
+
+/// The output directory's layout.
+#[derive(Debug, Clone)]
+pub struct Layout {
+    /// The directory itself.
+    pub root: PathBuf,
+}
+
+impl Layout {
+    fn create(root: &Path) -> anyhow::Result<Self> {
+        for sub in ["", "tables", "sets", "runs", "figures"] {
+            let dir = root.join(sub);
+            std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        Ok(Self {
+            root: root.to_path_buf(),
+        })
+    }
+    fn tables(&self) -> PathBuf {
+        self.root.join("tables")
+    }
+    fn set(&self, name: &str) -> PathBuf {
+        self.root.join("sets").join(format!("{name}.casxe"))
+    }
+    fn run(&self, set: &str, equipage: &str, logics: &str) -> PathBuf {
+        self.root
+            .join("runs")
+            .join(format!("{set}-{equipage}-{}.csv", run_tag(logics)))
+    }
+    pub(crate) fn file(&self, name: &str) -> PathBuf {
+        self.root.join(name)
+    }
+}
+
+/// `S+V+H` -> `svh`, `none` -> `none` (file-name friendly).
+fn run_tag(logics: &str) -> String {
+    if logics == "none" {
+        return "none".into();
+    }
+    logics.split('+').map(|p| p.to_ascii_lowercase()).collect()
+}
+
+/// Writes `contents` to `path` through a temporary file in the same directory.
+pub(crate) fn write_atomic(path: &Path, contents: &[u8]) -> anyhow::Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let mut temp = tempfile::NamedTempFile::new_in(dir)
+        .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
+    std::io::Write::write_all(&mut temp, contents)
+        .with_context(|| format!("writing {}", path.display()))?;
+    temp.persist(path)
+        .with_context(|| format!("renaming the finished {}", path.display()))?;
+    Ok(())
+}
+
+/// Reports what the study is doing (the CLI's terminal is one observer).
+pub trait StudyObserver: Sync {
+    /// A step starts (`what` is a short description).
+    fn step(&self, what: &str) {
+        let _ = what;
+    }
+    /// A step was skipped because its output exists.
+    fn reused(&self, what: &str) {
+        let _ = what;
+    }
+    /// Progress within the current step.
+    fn progress(&self, done: u64, total: u64) {
+        let _ = (done, total);
+    }
+}
+
+struct ProgressAdapter<'a>(&'a dyn StudyObserver);
+
+impl GenerationObserver for ProgressAdapter<'_> {
+    fn progress(&self, done: u64, total: u64) {
+        self.0.progress(done, total);
+    }
+}
+
+impl RunObserver for ProgressAdapter<'_> {
+    fn progress(&self, done: u64, total: u64) {
+        self.0.progress(done, total);
+    }
+}
+
+/// Checks or writes `study.json` so that a directory only ever holds one plan's files.
+fn check_manifest(layout: &Layout, plan: &StudyPlan) -> anyhow::Result<()> {
+    let path = layout.file("study.json");
+    if path.exists() {
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("reading {}", path.display()))?;
+        let existing: StudyPlan = serde_json::from_str(&text).with_context(|| {
+            format!(
+                "{} is not a casx study plan; use a new --out directory",
+                path.display()
+            )
+        })?;
+        if &existing != plan {
+            bail!(
+                "{} holds a study with other options ({}); rerun with the same options to resume it, or use a new --out directory",
+                layout.root.display(),
+                serde_json::to_string(&existing)?
+            );
+        }
+        return Ok(());
+    }
+    write_atomic(&path, serde_json::to_string_pretty(plan)?.as_bytes())
+}
+
+/// Solves (or reuses) the table of a preset; returns its path.
+fn ensure_table(
+    layout: &Layout,
+    preset: &str,
+    observer: &dyn StudyObserver,
+) -> anyhow::Result<PathBuf> {
+    let config = casx_logics::presets::preset_config(preset)?;
+    let hash = config.config_hash();
+    let path = layout.tables().join(format!("{preset}-{hash:016x}.casxq"));
+    if path.exists() {
+        match casx_mdp::table::QTable::open(&path, Some(hash)) {
+            Ok(_) => {
+                observer.reused(&format!("table {preset} ({})", path.display()));
+                return Ok(path);
+            }
+            Err(e) => {
+                observer.step(&format!(
+                    "table {} is unusable ({e}); solving it again",
+                    path.display()
+                ));
+            }
+        }
+    }
+    observer.step(&format!("solving table {preset}"));
+    let mut solve_observer = SolveProgress {
+        observer,
+        done: 0,
+        total: (config.solve().warm_start_iterations + config.solve().tau_layers) as u64,
+    };
+    let solution = casx_logics::solve(
+        &config,
+        casx_mdp::solver::SolveOptions::DEFAULT_MAX_MEMORY_BYTES,
+        &mut solve_observer,
+    )
+    .with_context(|| format!("solving preset {preset}"))?;
+    solution
+        .table
+        .write(&path)
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(path)
+}
+
+struct SolveProgress<'a> {
+    observer: &'a dyn StudyObserver,
+    done: u64,
+    total: u64,
+}
+
+impl casx_mdp::solver::SolveObserver for SolveProgress<'_> {
+    fn warm_start_done(&mut self, _: &casx_mdp::solver::LayerProgress) {
+        self.done += 1;
+        self.observer.progress(self.done, self.total);
+    }
+    fn layer_done(&mut self, _: &casx_mdp::solver::LayerProgress) {
+        self.done += 1;
+        self.observer.progress(self.done, self.total);
+    }
+}
+
+/// The generator of a set model.
+fn generator(model: &str, locator: &ModelLocator) -> anyhow::Result<Box<dyn EncounterGenerator>> {
+    Ok(match model {
+        "llcem" => Box::new(LlcemGenerator::new(load_llcem(locator)?.0)),
+        "llcem-close" => Box::new(LlcemGenerator::close(
+            load_llcem(locator)?.0,
+            CloseProposal::default(),
+        )?),
+        "opsuit" => Box::new(load_opsuit(locator)?.0),
+        "hovering" => Box::new(HoveringGenerator::default()),
+        other => bail!("unknown set model `{other}`"),
+    })
+}
+
+/// Generates (or reuses) a set; returns its path.
+fn ensure_set(
+    layout: &Layout,
+    name: &str,
+    model: &str,
+    n: u64,
+    seed: u64,
+    locator: &ModelLocator,
+    observer: &dyn StudyObserver,
+) -> anyhow::Result<PathBuf> {
+    let path = layout.set(name);
+    if path.exists() {
+        let reader = SetReader::open(&path)?;
+        let h = reader.header();
+        if h.model == model && h.seed == seed && h.count == n && h.first_index == 0 {
+            observer.reused(&format!("set {name} ({} encounters)", h.count));
+            return Ok(path);
+        }
+        bail!(
+            "{} holds another set (model {}, seed {}, {} encounters); remove it or use a new --out directory",
+            path.display(),
+            h.model,
+            h.seed,
+            h.count
+        );
+    }
+    observer.step(&format!("generating {n} {name} encounters ({model})"));
+    let generator = generator(model, locator)?;
+    let header = SetHeader::new(generator.describe(), seed, 0, n);
+    let mut writer = SetWriter::create(&path, &header)?;
+    generate_range(
+        generator.as_ref(),
+        seed,
+        0,
+        n,
+        &ProgressAdapter(observer),
+        |e| writer.write(&e),
+    )?;
+    writer.finish()?;
+    Ok(path)
+}
+
+/// The loaded tables, one per dimension slot (speed, horizontal, vertical).
+struct Tables {
+    slots: [TableLogic; 3],
+}
+
+impl Tables {
+    fn logic_set(&self, logics: &str) -> anyhow::Result<LogicSet<&TableLogic>> {
+        let selection: LogicSelection = logics.parse()?;
+        let chosen = self
+            .slots
+            .iter()
+            .filter(|t| selection.has(casx_sim::AdvisoryLogic::dimension(*t)));
+        Ok(LogicSet::new(chosen)?)
+    }
+}
+
+/// Simulates (or reuses) one run; returns its records.
+fn ensure_run(
+    layout: &Layout,
+    set: &str,
+    set_path: &Path,
+    equipage: &str,
+    logics: &str,
+    tables: &Tables,
+    config: &SimConfig,
+    seed: u64,
+    observer: &dyn StudyObserver,
+) -> anyhow::Result<Vec<EncounterRecord>> {
+    let path = layout.run(set, equipage, logics);
+    if path.exists() {
+        observer.reused(&format!("run {set} {equipage} {logics}"));
+        return Ok(read_records(&path)?);
+    }
+    observer.step(&format!("simulating {set} {equipage} {logics}"));
+    let own = tables.logic_set(logics)?;
+    let unequipped: LogicSet<&TableLogic> = LogicSet::default();
+    let intruder = if equipage == "ee" {
+        tables.logic_set(logics)?
+    } else {
+        LogicSet::default()
+    };
+    let intruder = if logics == "none" {
+        &unequipped
+    } else {
+        &intruder
+    };
+    let reader = SetReader::open(set_path)?;
+    let total = reader.header().count;
+    let mut records = Vec::with_capacity(total as usize);
+    simulate_stream(
+        reader.map(|e| e.map_err(anyhow::Error::from)),
+        0,
+        total,
+        Equipage {
+            own: &own,
+            intruder,
+        },
+        config,
+        seed,
+        256,
+        &ProgressAdapter(observer),
+        |r: &EncounterRecord| -> anyhow::Result<()> {
+            records.push(*r);
+            Ok(())
+        },
+    )?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let temp = tempfile::NamedTempFile::new_in(dir)?;
+    let mut writer = RecordWriter::new(BufWriter::new(temp))?;
+    for r in &records {
+        writer.write(r)?;
+    }
+    let temp = writer.finish()?.into_inner().map_err(|e| e.into_error())?;
+    temp.persist(&path)
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(records)
+}
+
+/// Every run's records, keyed by (set, equipage, logics).
+pub struct RunRecords {
+    runs: Vec<((String, String, String), Vec<EncounterRecord>)>,
+}
+
+impl RunRecords {
+    /// The records of one run.
+    pub fn get(&self, set: &str, equipage: &str, logics: &str) -> Option<&[EncounterRecord]> {
+        self.runs
+            .iter()
+            .find(|((s, e, l), _)| s == set && e == equipage && l == logics)
+            .map(|(_, r)| r.as_slice())
+    }
+}
+
+/// What the study produced (for the caller's summary line and tests).
+#[derive(Debug, Clone, Serialize)]
+pub struct StudyOutcome {
+    /// One row per (set, equipage, logic set).
+    pub rows: Vec<ResultRow>,
+    /// Wall time (s).
+    pub wall_s: f64,
+    /// The report.
+    pub report: PathBuf,
+}
+
+/// Runs the whole study.
+pub fn run(options: &StudyOptions, observer: &dyn StudyObserver) -> anyhow::Result<StudyOutcome> {
+    let start = Instant::now();
+    let plan = StudyPlan::new(options)?;
+    let layout = Layout::create(&options.out)?;
+    check_manifest(&layout, &plan)?;
+
+    let table_paths = plan
+        .tables
+        .iter()
+        .map(|preset| ensure_table(&layout, preset, observer))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let slots = table_paths
+        .iter()
+        .map(|p| TableLogic::open(p).with_context(|| format!("opening {}", p.display())))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let [speed, horizontal, vertical]: [TableLogic; 3] = slots
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("expected three tables"))?;
+    for (table, want) in [
+        (&speed, "speed"),
+        (&horizontal, "horizontal"),
+        (&vertical, "vertical"),
+    ] {
+        let got = casx_sim::AdvisoryLogic::dimension(table).name();
+        if got != want {
+            bail!("the {want} preset solved into a {got} table");
+        }
+    }
+    let tables = Tables {
+        slots: [speed, horizontal, vertical],
+    };
+
+    let locator = ModelLocator::standard(options.model_dir.as_deref());
+    let mut set_paths = Vec::new();
+    for (name, model, n) in &plan.sets {
+        set_paths.push(ensure_set(
+            &layout, name, model, *n, plan.seed, &locator, observer,
+        )?);
+    }
+
+    let config = SimConfig {
+        belief_samples: plan.belief_samples,
+        ..SimConfig::default()
+    };
+    let mut runs = Vec::new();
+    for ((set, _, _), set_path) in plan.sets.iter().zip(&set_paths) {
+        for logics in LOGIC_SETS {
+            for equipage in EQUIPAGES {
+                // The unequipped baseline is the same in both equipage cases: fly it once.
+                if logics == "none" && equipage == "ee" {
+                    continue;
+                }
+                let records = ensure_run(
+                    &layout, set, set_path, equipage, logics, &tables, &config, plan.seed, observer,
+                )?;
+                runs.push((
+                    (set.clone(), equipage.to_string(), logics.to_string()),
+                    records,
+                ));
+            }
+        }
+    }
+    let runs = RunRecords { runs };
+
+    observer.step("computing metrics");
+    let rows = results::result_rows(&plan, &runs)?;
+    results::write_results(&layout, &rows)?;
+    let histograms = results::hovering_histograms(&runs)?;
+    results::write_histograms(&layout, &histograms)?;
+    let pilot = results::pilot_response(&rows)?;
+    results::write_pilot_response(&layout, &pilot)?;
+
+    observer.step("alerting profile");
+    let profile = profile::alerting_profile(&tables.slots, plan.profile_cell_nm, plan.seed)?;
+    profile::write_profile(&layout, &profile)?;
+
+    observer.step("writing the report");
+    let wall_s = start.elapsed().as_secs_f64();
+    let report =
+        report::write_report(&layout, &plan, &rows, &histograms, &profile, &pilot, wall_s)?;
+    results::write_summary(&layout, &plan, &rows, &pilot, wall_s)?;
+    Ok(StudyOutcome {
+        rows,
+        wall_s,
+        report,
+    })
+}

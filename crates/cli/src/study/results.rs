@@ -1,0 +1,339 @@
+//! The study's numbers: one row per (set, equipage, logic set), the hovering heading histograms,
+//! the pilot-response model from the study's own P(NMAC) values, and their CSV / JSON files.
+
+use std::fmt::Write as _;
+
+use anyhow::Context;
+use casx_metrics::{
+    BootstrapConfig, DeviationScope, EncounterOutcome, HeadingHistogram, PAPER_HEADING_BINS,
+    ResponseModel, SweepPoint, SystemResponse, alert_rate, alert_timing, bootstrap_risk_ratio,
+    heading_histogram, induced_risk, path_deviation, weighted_p_nmac, weighted_p_nmac_nominal,
+};
+use casx_sim::EncounterRecord;
+use serde::Serialize;
+
+use super::{EQUIPAGES, LOGIC_SETS, Layout, RunRecords, StudyPlan, write_atomic};
+
+/// One row of `results.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ResultRow {
+    /// `llcem`, `opsuit` or `hovering`.
+    pub set: String,
+    /// `eu` or `ee`.
+    pub equipage: String,
+    /// `none`, `V`, `H`, `S`, `V+H`, `S+H`, `S+V`, `S+V+H`.
+    pub logics: String,
+    /// Number of encounters.
+    pub encounters: u64,
+    /// Weighted P(NMAC | CAS, altimetry model).
+    pub p_nmac: f64,
+    /// Weighted P(NMAC | no CAS, altimetry model) of the same encounters.
+    pub p_nmac_nominal: f64,
+    /// The risk ratio (paper eq. 2); `None` when the set has no nominal risk.
+    pub risk_ratio: Option<f64>,
+    /// Bootstrap 95% CI, low end.
+    pub ci_low: Option<f64>,
+    /// Bootstrap 95% CI, high end.
+    pub ci_high: Option<f64>,
+    /// Induced risk (DEGAS definition).
+    pub induced_risk: Option<f64>,
+    /// Weighted fraction of encounters in which the ownship alerted.
+    pub alert_rate: f64,
+    /// Number of encounters whose flight had an NMAC.
+    pub nmac_count: u64,
+    /// Weighted median time from first alert to CPA (s).
+    pub alert_lead_median_s: Option<f64>,
+    /// Weighted mean of the largest cross-track deviation over alerted encounters (ft).
+    pub cross_track_dev_mean_ft: Option<f64>,
+    /// Weighted mean of the largest vertical deviation over alerted encounters (ft).
+    pub vertical_dev_mean_ft: Option<f64>,
+    /// Weighted mean of the largest along-track deviation over alerted encounters (ft).
+    pub along_track_dev_mean_ft: Option<f64>,
+    /// Mean number of advisory changes per alerted encounter.
+    pub changes_per_alert: Option<f64>,
+    /// Mean number of reversals per alerted encounter.
+    pub reversals_per_alert: Option<f64>,
+}
+
+/// The column names of `results.csv`, in order.
+pub const RESULT_COLUMNS: &str = "set,equipage,logics,encounters,p_nmac,risk_ratio,ci_low,ci_high,alert_rate,\
+p_nmac_nominal,induced_risk,nmac_count,alert_lead_median_s,cross_track_dev_mean_ft,vertical_dev_mean_ft,\
+along_track_dev_mean_ft,changes_per_alert,reversals_per_alert";
+
+/// The metrics crate's view of a simulation record.
+pub fn outcome(r: &EncounterRecord) -> EncounterOutcome {
+    EncounterOutcome {
+        id: r.id,
+        weight: r.weight,
+        p_nmac: r.p_nmac,
+        p_nmac_nominal: r.p_nmac_nominal,
+        nmac: r.nmac,
+        alerted: r.alerted,
+        alert_lead_s: if r.alerted {
+            Some(r.alert_lead_s.unwrap_or(0.0))
+        } else {
+            None
+        },
+        rel_heading_deg: r.rel_heading_deg,
+        min_hsep_ft: r.min_hsep_ft,
+        min_vsep_ft: r.min_vsep_ft,
+        advisory_changes: r.advisory_changes,
+        reversals: r.reversals,
+        strengthenings: r.strengthenings,
+        cross_track_dev_ft: r.cross_track_dev_ft,
+        vertical_dev_ft: r.vertical_dev_ft,
+        along_track_dev_ft: r.along_track_dev_ft,
+    }
+}
+
+fn row(
+    plan: &StudyPlan,
+    set: &str,
+    equipage: &str,
+    logics: &str,
+    records: &[EncounterRecord],
+) -> anyhow::Result<ResultRow> {
+    let outcomes: Vec<EncounterOutcome> = records.iter().map(outcome).collect();
+    let p_nmac = weighted_p_nmac(&outcomes)?;
+    let p_nmac_nominal = weighted_p_nmac_nominal(&outcomes)?;
+    let (risk_ratio, ci_low, ci_high, induced) = if p_nmac_nominal > 0.0 {
+        let bootstrap = BootstrapConfig {
+            seed: plan.seed,
+            resamples: plan.bootstrap_resamples,
+            confidence: 0.95,
+        };
+        let estimate = bootstrap_risk_ratio(&outcomes, &bootstrap)
+            .with_context(|| format!("risk ratio of {set} {equipage} {logics}"))?;
+        (
+            Some(estimate.risk_ratio),
+            Some(estimate.ci_low),
+            Some(estimate.ci_high),
+            Some(induced_risk(&outcomes)?),
+        )
+    } else {
+        (None, None, None, None)
+    };
+    let alerted: Vec<&EncounterOutcome> = outcomes
+        .iter()
+        .filter(|o| o.alerted && o.weight > 0.0)
+        .collect();
+    let per_alert = |f: fn(&EncounterOutcome) -> f64| {
+        let w: f64 = alerted.iter().map(|o| o.weight).sum();
+        (w > 0.0).then(|| alerted.iter().map(|o| o.weight * f(o)).sum::<f64>() / w)
+    };
+    let deviation = path_deviation(&outcomes, DeviationScope::AlertedOnly)?;
+    Ok(ResultRow {
+        set: set.into(),
+        equipage: equipage.into(),
+        logics: logics.into(),
+        encounters: records.len() as u64,
+        p_nmac,
+        p_nmac_nominal,
+        risk_ratio,
+        ci_low,
+        ci_high,
+        induced_risk: induced,
+        alert_rate: alert_rate(&outcomes)?,
+        nmac_count: outcomes.iter().filter(|o| o.nmac).count() as u64,
+        alert_lead_median_s: alert_timing(&outcomes)?.map(|s| s.median),
+        cross_track_dev_mean_ft: deviation.map(|d| d.cross_track_ft.mean),
+        vertical_dev_mean_ft: deviation.map(|d| d.vertical_ft.mean),
+        along_track_dev_mean_ft: deviation.map(|d| d.along_track_ft.mean),
+        changes_per_alert: per_alert(|o| f64::from(o.advisory_changes)),
+        reversals_per_alert: per_alert(|o| f64::from(o.reversals)),
+    })
+}
+
+/// Every row of `results.csv`: the unequipped baseline appears under both equipage cases.
+pub fn result_rows(plan: &StudyPlan, runs: &RunRecords) -> anyhow::Result<Vec<ResultRow>> {
+    let mut rows = Vec::new();
+    for (set, _, _) in &plan.sets {
+        for equipage in EQUIPAGES {
+            for logics in LOGIC_SETS {
+                let flown = if logics == "none" { "eu" } else { equipage };
+                let records = runs
+                    .get(set, flown, logics)
+                    .with_context(|| format!("missing run {set} {flown} {logics}"))?;
+                rows.push(row(plan, set, equipage, logics, records)?);
+            }
+        }
+    }
+    Ok(rows)
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or_else(String::new, |x| format!("{x}"))
+}
+
+/// Writes `results.csv`.
+pub fn write_results(layout: &Layout, rows: &[ResultRow]) -> anyhow::Result<()> {
+    let mut text = String::from(RESULT_COLUMNS);
+    text.push('\n');
+    for r in rows {
+        let _ = writeln!(
+            text,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            r.set,
+            r.equipage,
+            r.logics,
+            r.encounters,
+            r.p_nmac,
+            opt(r.risk_ratio),
+            opt(r.ci_low),
+            opt(r.ci_high),
+            r.alert_rate,
+            r.p_nmac_nominal,
+            opt(r.induced_risk),
+            r.nmac_count,
+            opt(r.alert_lead_median_s),
+            opt(r.cross_track_dev_mean_ft),
+            opt(r.vertical_dev_mean_ft),
+            opt(r.along_track_dev_mean_ft),
+            opt(r.changes_per_alert),
+            opt(r.reversals_per_alert),
+        );
+    }
+    write_atomic(&layout.file("results.csv"), text.as_bytes())
+}
+
+/// A row by its key.
+pub fn find<'a>(
+    rows: &'a [ResultRow],
+    set: &str,
+    equipage: &str,
+    logics: &str,
+) -> Option<&'a ResultRow> {
+    rows.iter()
+        .find(|r| r.set == set && r.equipage == equipage && r.logics == logics)
+}
+
+/// The hovering set's NMACs by relative heading at CPA for the speed, horizontal and vertical
+/// logics (equipped-unequipped), the paper's 50 bins of 7.2 deg.
+pub fn hovering_histograms(runs: &RunRecords) -> anyhow::Result<Vec<(String, HeadingHistogram)>> {
+    ["S", "H", "V"]
+        .iter()
+        .map(|logics| {
+            let records = runs
+                .get("hovering", "eu", logics)
+                .context("missing hovering run")?;
+            let outcomes: Vec<EncounterOutcome> = records.iter().map(outcome).collect();
+            Ok((
+                logics.to_string(),
+                heading_histogram(&outcomes, PAPER_HEADING_BINS)?,
+            ))
+        })
+        .collect()
+}
+
+/// Writes `heading_histograms.csv`.
+pub fn write_histograms(
+    layout: &Layout,
+    histograms: &[(String, HeadingHistogram)],
+) -> anyhow::Result<()> {
+    let mut text = String::from("logics,bin_start_deg,bin_end_deg,nmac_count,weighted_p_nmac\n");
+    for (logics, h) in histograms {
+        for i in 0..h.bins() {
+            let _ = writeln!(
+                text,
+                "{logics},{},{},{},{}",
+                h.bin_start_deg(i),
+                h.bin_start_deg(i + 1),
+                h.nmac_counts[i],
+                h.weighted_p_nmac[i]
+            );
+        }
+    }
+    write_atomic(&layout.file("heading_histograms.csv"), text.as_bytes())
+}
+
+/// The pilot-response model computed from the study's LLCEM equipped-equipped P(NMAC) values
+/// (the paper's Table 4 uses those: its H, V and H+V rows over None are its EE risk ratios).
+#[derive(Debug, Clone, Serialize)]
+pub struct PilotResponse {
+    /// P(NMAC | subset responded) per subset, paper names (`None`, `H`, `H+V+S`, ...).
+    pub entries: Vec<(String, f64)>,
+    /// The system with speed (S, H, V) at P_none = 0.1.
+    pub with_speed: SystemResponse,
+    /// The system without speed (H, V) at P_none = 0.1.
+    pub without_speed: SystemResponse,
+    /// Sweep of P_none from 0 to 1 (with speed).
+    pub sweep_with_speed: Vec<SweepPoint>,
+    /// Sweep of P_none from 0 to 1 (without speed).
+    pub sweep_without_speed: Vec<SweepPoint>,
+}
+
+/// The paper's P_none of Table 4.
+pub const TABLE4_P_NONE: f64 = 0.1;
+
+/// Builds the pilot-response model from the rows.
+pub fn pilot_response(rows: &[ResultRow]) -> anyhow::Result<PilotResponse> {
+    let p = |logics: &str| -> anyhow::Result<f64> {
+        Ok(find(rows, "llcem", "ee", logics)
+            .with_context(|| format!("no llcem ee {logics} row"))?
+            .p_nmac)
+    };
+    let entries = vec![
+        ("None".to_string(), p("none")?),
+        ("H".to_string(), p("H")?),
+        ("V".to_string(), p("V")?),
+        ("S".to_string(), p("S")?),
+        ("H+S".to_string(), p("S+H")?),
+        ("V+S".to_string(), p("S+V")?),
+        ("H+V".to_string(), p("V+H")?),
+        ("H+V+S".to_string(), p("S+V+H")?),
+    ];
+    let model = ResponseModel::new(entries.iter().map(|(k, v)| (k.as_str(), *v)))?;
+    let without = model.without("S")?;
+    Ok(PilotResponse {
+        with_speed: model.evaluate(TABLE4_P_NONE)?,
+        without_speed: without.evaluate(TABLE4_P_NONE)?,
+        sweep_with_speed: model.sweep(200)?,
+        sweep_without_speed: without.sweep(200)?,
+        entries,
+    })
+}
+
+/// Writes `pilot_response.csv` (the sweep of both systems).
+pub fn write_pilot_response(layout: &Layout, pilot: &PilotResponse) -> anyhow::Result<()> {
+    let mut text = String::from("system,p_none,total_p_nmac,ratio_to_none\n");
+    for (system, sweep) in [
+        ("with_speed", &pilot.sweep_with_speed),
+        ("without_speed", &pilot.sweep_without_speed),
+    ] {
+        for point in sweep {
+            let _ = writeln!(
+                text,
+                "{system},{},{},{}",
+                point.p_none,
+                point.total_p_nmac,
+                opt(point.ratio_to_none)
+            );
+        }
+    }
+    write_atomic(&layout.file("pilot_response.csv"), text.as_bytes())
+}
+
+/// Writes `summary.json`.
+pub fn write_summary(
+    layout: &Layout,
+    plan: &StudyPlan,
+    rows: &[ResultRow],
+    pilot: &PilotResponse,
+    wall_s: f64,
+) -> anyhow::Result<()> {
+    let value = serde_json::json!({
+        "plan": plan,
+        "wall_s": wall_s,
+        "results": rows,
+        "pilot_response": {
+            "p_none": TABLE4_P_NONE,
+            "entries": pilot.entries,
+            "with_speed": pilot.with_speed,
+            "without_speed": pilot.without_speed,
+        },
+    });
+    write_atomic(
+        &layout.file("summary.json"),
+        serde_json::to_string_pretty(&value)?.as_bytes(),
+    )
+}

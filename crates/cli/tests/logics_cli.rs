@@ -1,0 +1,239 @@
+//! `casx logic`, `casx solve` and `casx policy` run as the real binary in a temporary directory.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn casx(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_casx"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .expect("run casx")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+#[test]
+fn logic_list_and_show() {
+    let dir = tempfile::TempDir::new().unwrap();
+    let out = casx(dir.path(), &["logic", "list"]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let listing = text(&out.stdout);
+    for name in [
+        "speed",
+        "speed-paper",
+        "speed-tiny",
+        "hcas-v6",
+        "horizontal",
+        "horizontal-tiny",
+        "vcas-dasc",
+        "vertical",
+        "vertical-tiny",
+    ] {
+        assert!(
+            listing
+                .lines()
+                .any(|l| l.split_whitespace().next() == Some(name)),
+            "{name} missing from\n{listing}"
+        );
+    }
+    let out = casx(dir.path(), &["logic", "show", "vcas-dasc"]);
+    assert_eq!(out.status.code(), Some(0));
+    // The shown text is a valid configuration equal to the preset.
+    let shown = text(&out.stdout);
+    assert!(shown.starts_with('#'), "commented TOML");
+    let config = casx_logics::LogicConfig::from_toml_str(&shown, "shown").unwrap();
+    assert_eq!(
+        config,
+        casx_logics::presets::preset_config("vcas-dasc").unwrap()
+    );
+    let out = casx(dir.path(), &["logic", "show", "hcas-v7"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("unknown logic preset `hcas-v7`"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn solve_a_preset_and_an_edited_file_then_query_the_policy() {
+    let dir = tempfile::TempDir::new().unwrap();
+    let out = casx(
+        dir.path(),
+        &[
+            "solve",
+            "--logic",
+            "horizontal-tiny",
+            "--out",
+            "h.casxq",
+            "--threads",
+            "2",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let summary = text(&out.stdout);
+    for word in [
+        "states",
+        "actions",
+        "layers",
+        "s wall",
+        "updates/s",
+        "peak memory",
+    ] {
+        assert!(summary.contains(word), "`{word}` missing from {summary}");
+    }
+    assert!(dir.path().join("h.casxq").is_file());
+    // The table knows its logic.
+    let logic = casx_logics::OnlineLogic::open(&dir.path().join("h.casxq")).unwrap();
+    assert_eq!(logic.dimension(), casx_logics::Dimension::Horizontal);
+    assert_eq!(logic.config().name(), "horizontal-tiny");
+
+    // An edited configuration file solves too, and records its own name.
+    let text_toml = casx_logics::presets::preset("vertical-tiny")
+        .unwrap()
+        .toml
+        .replace("name = \"vertical-tiny\"", "name = \"my-vertical\"");
+    std::fs::write(dir.path().join("my.toml"), text_toml).unwrap();
+    let out = casx(
+        dir.path(),
+        &["solve", "--logic", "my.toml", "--out", "v.casxq"],
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("my-vertical"));
+
+    // Horizontal policy: far traffic COC; a close co-altitude head-on turns.
+    std::fs::write(
+        dir.path().join("in.csv"),
+        "r_ft,theta_rad,psi_rad,v_own_fps,v_int_fps,tau_s,prev_adv\n16000,0.5,3.14159,200,200,0,COC\n4000,0.1,-3.04159,200,200,0,COC\n",
+    )
+    .unwrap();
+    let out = casx(
+        dir.path(),
+        &[
+            "policy", "--table", "h.casxq", "--states", "in.csv", "--out", "out.csv",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let csv = std::fs::read_to_string(dir.path().join("out.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "r_ft,theta_rad,psi_rad,v_own_fps,v_int_fps,tau_s,prev_adv,advisory,q_COC,q_WL,q_WR,q_SL,q_SR"
+    );
+    let far: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(far[7], "COC");
+    let head_on: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert!(
+        ["WL", "WR", "SL", "SR"].contains(&head_on[7]),
+        "{head_on:?}"
+    );
+    assert!(lines.next().is_none());
+
+    // Vertical policy columns.
+    std::fs::write(
+        dir.path().join("vin.csv"),
+        "h_ft,v_own_fps,v_int_fps,tau_s,prev_adv\n4000,0,0,20,COC\n0,0,0,10,COC\n",
+    )
+    .unwrap();
+    let out = casx(
+        dir.path(),
+        &[
+            "policy", "--table", "v.casxq", "--states", "vin.csv", "--out", "vout.csv",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let csv = std::fs::read_to_string(dir.path().join("vout.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows[0][5], "advisory");
+    assert_eq!(rows[0].len(), 6 + 9);
+    assert_eq!(rows[1][5], "COC");
+    assert!(
+        !["COC", "DNC", "DND"].contains(&rows[2][5]),
+        "co-altitude: {:?}",
+        rows[2]
+    );
+
+    // Bad rows are reported by line number and nothing is written.
+    std::fs::write(
+        dir.path().join("bad.csv"),
+        "r_ft,theta_rad,psi_rad,v_own_fps,v_int_fps,tau_s,prev_adv\n1000,0,0,200,200,0,COC\n-5,0,0,200,200,0,COC\n1000,0,0,200,200,0,XX\n1000,abc,0,200,200,0,COC\n",
+    )
+    .unwrap();
+    let out = casx(
+        dir.path(),
+        &[
+            "policy",
+            "--table",
+            "h.casxq",
+            "--states",
+            "bad.csv",
+            "--out",
+            "bad_out.csv",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("line 3") && err.contains("r_ft must be >= 0"),
+        "{err}"
+    );
+    assert!(err.contains("line 4") && err.contains("`XX`"), "{err}");
+    assert!(err.contains("line 5") && err.contains("`abc`"), "{err}");
+    assert!(!dir.path().join("bad_out.csv").exists());
+    // A missing column is named.
+    std::fs::write(dir.path().join("cols.csv"), "r_ft,theta_rad\n1,2\n").unwrap();
+    let out = casx(
+        dir.path(),
+        &[
+            "policy", "--table", "h.casxq", "--states", "cols.csv", "--out", "c.csv",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("missing column `psi_rad`"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn solve_refuses_what_does_not_fit_and_bad_configs() {
+    let dir = tempfile::TempDir::new().unwrap();
+    let out = casx(
+        dir.path(),
+        &[
+            "solve",
+            "--logic",
+            "speed-paper",
+            "--out",
+            "p.casxq",
+            "--max-memory",
+            "4",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("memory estimate") && err.contains("GiB") && err.contains("speed-paper"),
+        "{err}"
+    );
+    assert!(!dir.path().join("p.casxq").exists());
+    std::fs::write(
+        dir.path().join("bad.toml"),
+        "kind = \"horizontal\"\nname = \"x\"\n",
+    )
+    .unwrap();
+    let out = casx(
+        dir.path(),
+        &["solve", "--logic", "bad.toml", "--out", "x.casxq"],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("bad.toml"),
+        "{}",
+        text(&out.stderr)
+    );
+}

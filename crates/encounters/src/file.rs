@@ -1,0 +1,685 @@
+//! The encounter-set file (`.casxe`): a versioned binary file read and written one encounter at
+//! a time.
+//!
+//! Layout (little endian):
+//! - magic `CASXENC\0` (8 bytes), format version (u32), header length (u32), the header as JSON,
+//!   CRC-32 of the header JSON (u32);
+//! - `count` records, each: payload length (u32), payload, CRC-32 of the payload (u32);
+//! - end of file (anything after the last record is an error).
+//!
+//! A payload is: id (u64), weight, hmd, vmd, tca, relative heading (f64), the variables (u32
+//! count, f64 each), then the ownship and intruder tracks: kind (u8: 0 fixed-wing, 1 rotorcraft),
+//! initial state (x, y, h, ground speed, heading, vertical rate: f64), number of commands (u32),
+//! number of runs (u32) and the runs of identical consecutive commands (u32 length, accel,
+//! vertical rate, turn rate: f64). Every value is stored exactly (no rounding).
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{BufReader, BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+
+use casx_dynamics::{AircraftKind, AircraftState, Command};
+use tempfile::NamedTempFile;
+
+use crate::encounter::{Encounter, EncounterTrack, NominalGeometry};
+use crate::error::{EncounterError, Result};
+use crate::generate::SetDescription;
+
+/// The file's first 8 bytes.
+pub const SET_MAGIC: [u8; 8] = *b"CASXENC\0";
+/// The format version this build writes and reads.
+pub const SET_FORMAT_VERSION: u32 = 1;
+/// Upper bound on a header or record length (guards against reading garbage lengths).
+const MAX_BLOCK_BYTES: u32 = 64 << 20;
+
+/// The header of an encounter-set file.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SetHeader {
+    /// Model name (`llcem`, `llcem-close`, `opsuit`, ...).
+    pub model: String,
+    /// Generator parameters (provenance).
+    pub parameters: BTreeMap<String, serde_json::Value>,
+    /// Master seed.
+    pub seed: u64,
+    /// Global index of the first encounter (non-zero for a shard of a larger set).
+    pub first_index: u64,
+    /// Number of encounters in the file.
+    pub count: u64,
+    /// Names of the per-encounter variables.
+    pub variable_names: Vec<String>,
+    /// The program that wrote the file.
+    pub generator: String,
+}
+
+impl SetHeader {
+    /// A header for `count` encounters from index `first_index` of a generator's set.
+    pub fn new(description: SetDescription, seed: u64, first_index: u64, count: u64) -> Self {
+        Self {
+            model: description.model,
+            parameters: description.parameters,
+            seed,
+            first_index,
+            count,
+            variable_names: description.variable_names,
+            generator: concat!("casx-encounters ", env!("CARGO_PKG_VERSION")).to_string(),
+        }
+    }
+}
+
+/// Writes an encounter set to a temporary file next to `path`, renamed to `path` by
+/// [`finish`](SetWriter::finish) (dropping the writer unfinished leaves nothing behind).
+pub struct SetWriter {
+    path: PathBuf,
+    out: BufWriter<NamedTempFile>,
+    announced: u64,
+    written: u64,
+    variables: usize,
+    buffer: Vec<u8>,
+}
+
+impl std::fmt::Debug for SetWriter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SetWriter")
+            .field("path", &self.path)
+            .field("announced", &self.announced)
+            .field("written", &self.written)
+            .finish()
+    }
+}
+
+impl SetWriter {
+    /// Starts writing a set with `header` to `path`.
+    pub fn create(path: &Path, header: &SetHeader) -> Result<Self> {
+        let dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let temp = NamedTempFile::new_in(&dir).map_err(|e| EncounterError::io(&dir, e))?;
+        let mut out = BufWriter::with_capacity(1 << 20, temp);
+        let json = serde_json::to_vec(header).expect("a header always serializes");
+        let io = |e| EncounterError::io(path, e);
+        out.write_all(&SET_MAGIC).map_err(io)?;
+        out.write_all(&SET_FORMAT_VERSION.to_le_bytes())
+            .map_err(io)?;
+        out.write_all(&(json.len() as u32).to_le_bytes())
+            .map_err(io)?;
+        out.write_all(&json).map_err(io)?;
+        out.write_all(&crc32fast::hash(&json).to_le_bytes())
+            .map_err(io)?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            out,
+            announced: header.count,
+            written: 0,
+            variables: header.variable_names.len(),
+            buffer: Vec::with_capacity(4096),
+        })
+    }
+
+    /// Appends one encounter.
+    pub fn write(&mut self, encounter: &Encounter) -> Result<()> {
+        if encounter.variables.len() != self.variables {
+            return Err(EncounterError::InvalidParameter {
+                name: format!("encounter {} variables", encounter.id),
+                value: encounter.variables.len().to_string(),
+                expected: format!("{} values (one per header variable name)", self.variables),
+            });
+        }
+        self.buffer.clear();
+        encode(encounter, &mut self.buffer);
+        let io = |e| EncounterError::io(&self.path, e);
+        self.out
+            .write_all(&(self.buffer.len() as u32).to_le_bytes())
+            .map_err(io)?;
+        self.out.write_all(&self.buffer).map_err(io)?;
+        self.out
+            .write_all(&crc32fast::hash(&self.buffer).to_le_bytes())
+            .map_err(io)?;
+        self.written += 1;
+        Ok(())
+    }
+
+    /// Number of encounters written so far.
+    pub fn written(&self) -> u64 {
+        self.written
+    }
+
+    /// Flushes, checks the count against the header and renames the file into place.
+    pub fn finish(self) -> Result<PathBuf> {
+        if self.written != self.announced {
+            return Err(EncounterError::CountMismatch {
+                announced: self.announced,
+                written: self.written,
+            });
+        }
+        let path = self.path;
+        let temp = self
+            .out
+            .into_inner()
+            .map_err(|e| EncounterError::io(&path, e.into_error()))?;
+        temp.as_file()
+            .sync_all()
+            .map_err(|e| EncounterError::io(&path, e))?;
+        temp.persist(&path)
+            .map_err(|e| EncounterError::io(&path, e.error))?;
+        Ok(path)
+    }
+}
+
+/// Gives a finished temporary file the usual permissions (temporary files are created 0600).
+pub(crate) fn make_readable(file: &File) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        file.set_permissions(std::fs::Permissions::from_mode(0o644))?;
+    }
+    #[cfg(not(unix))]
+    let _ = file;
+    Ok(())
+}
+
+fn put_f64(buf: &mut Vec<u8>, v: f64) {
+    buf.extend_from_slice(&v.to_le_bytes());
+}
+
+fn put_u32(buf: &mut Vec<u8>, v: u32) {
+    buf.extend_from_slice(&v.to_le_bytes());
+}
+
+fn encode(e: &Encounter, buf: &mut Vec<u8>) {
+    buf.extend_from_slice(&e.id.to_le_bytes());
+    for v in [
+        e.weight,
+        e.nominal.hmd_ft,
+        e.nominal.vmd_ft,
+        e.nominal.tca_s,
+        e.nominal.rel_heading_rad,
+    ] {
+        put_f64(buf, v);
+    }
+    put_u32(buf, e.variables.len() as u32);
+    for &v in &e.variables {
+        put_f64(buf, v);
+    }
+    for track in [&e.own, &e.intruder] {
+        buf.push(match track.kind {
+            AircraftKind::FixedWing => 0,
+            AircraftKind::Rotorcraft => 1,
+        });
+        let s = &track.initial;
+        for v in [
+            s.x_ft,
+            s.y_ft,
+            s.h_ft,
+            s.ground_speed_fps,
+            s.heading_rad,
+            s.vertical_rate_fps,
+        ] {
+            put_f64(buf, v);
+        }
+        put_u32(buf, track.commands.len() as u32);
+        let mut runs: Vec<(u32, &Command)> = Vec::new();
+        for c in &track.commands {
+            match runs.last_mut() {
+                Some((n, last)) if same_bits(last, c) => *n += 1,
+                _ => runs.push((1, c)),
+            }
+        }
+        put_u32(buf, runs.len() as u32);
+        for (n, c) in runs {
+            put_u32(buf, n);
+            put_f64(buf, c.accel_fps2);
+            put_f64(buf, c.vertical_rate_fps);
+            put_f64(buf, c.turn_rate_radps);
+        }
+    }
+}
+
+fn same_bits(a: &Command, b: &Command) -> bool {
+    a.accel_fps2.to_bits() == b.accel_fps2.to_bits()
+        && a.vertical_rate_fps.to_bits() == b.vertical_rate_fps.to_bits()
+        && a.turn_rate_radps.to_bits() == b.turn_rate_radps.to_bits()
+}
+
+/// Reads an encounter set one encounter at a time (an iterator of `Result<Encounter>`).
+pub struct SetReader {
+    path: PathBuf,
+    input: BufReader<File>,
+    header: SetHeader,
+    offset: u64,
+    read: u64,
+    failed: bool,
+    buffer: Vec<u8>,
+}
+
+impl std::fmt::Debug for SetReader {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SetReader")
+            .field("path", &self.path)
+            .field("header", &self.header)
+            .field("read", &self.read)
+            .finish()
+    }
+}
+
+impl SetReader {
+    /// Opens a set file and reads its header.
+    pub fn open(path: &Path) -> Result<Self> {
+        let file = File::open(path).map_err(|e| EncounterError::io(path, e))?;
+        let mut reader = Self {
+            path: path.to_path_buf(),
+            input: BufReader::with_capacity(1 << 20, file),
+            header: SetHeader::new(
+                SetDescription {
+                    model: String::new(),
+                    parameters: BTreeMap::new(),
+                    variable_names: Vec::new(),
+                },
+                0,
+                0,
+                0,
+            ),
+            offset: 0,
+            read: 0,
+            failed: false,
+            buffer: Vec::new(),
+        };
+        let mut magic = [0u8; 8];
+        let got = reader.read_up_to(&mut magic)?;
+        if got < magic.len() || magic != SET_MAGIC {
+            return Err(EncounterError::BadMagic {
+                path: path.to_path_buf(),
+                found: magic[..got].to_vec(),
+                expected: SET_MAGIC.to_vec(),
+            });
+        }
+        let version = reader.read_u32("format version")?;
+        if version != SET_FORMAT_VERSION {
+            return Err(EncounterError::UnsupportedVersion {
+                path: path.to_path_buf(),
+                found: version,
+                supported: SET_FORMAT_VERSION,
+            });
+        }
+        let start = reader.offset;
+        let len = reader.read_u32("header length")?;
+        if len > MAX_BLOCK_BYTES {
+            return Err(reader.corrupt(
+                start,
+                "header length",
+                format!("{len} bytes is implausible"),
+            ));
+        }
+        let mut json = vec![0u8; len as usize];
+        reader.read_exact_named(&mut json, "header")?;
+        let crc = reader.read_u32("header checksum")?;
+        if crc != crc32fast::hash(&json) {
+            return Err(reader.corrupt(start, "header", "CRC-32 mismatch".to_string()));
+        }
+        reader.header = serde_json::from_slice(&json)
+            .map_err(|e| reader.corrupt(start + 4, "header JSON", e.to_string()))?;
+        Ok(reader)
+    }
+
+    /// The set's header.
+    pub fn header(&self) -> &SetHeader {
+        &self.header
+    }
+
+    /// The file being read.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn corrupt(&self, offset: u64, what: &str, detail: String) -> EncounterError {
+        EncounterError::Corrupt {
+            path: self.path.clone(),
+            offset,
+            what: what.to_string(),
+            detail,
+        }
+    }
+
+    fn read_up_to(&mut self, buf: &mut [u8]) -> Result<usize> {
+        let mut got = 0;
+        while got < buf.len() {
+            match self.input.read(&mut buf[got..]) {
+                Ok(0) => break,
+                Ok(n) => got += n,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(EncounterError::io(&self.path, e)),
+            }
+        }
+        self.offset += got as u64;
+        Ok(got)
+    }
+
+    fn read_exact_named(&mut self, buf: &mut [u8], what: &str) -> Result<()> {
+        let got = self.read_up_to(buf)?;
+        if got < buf.len() {
+            return Err(EncounterError::Truncated {
+                path: self.path.clone(),
+                offset: self.offset,
+                what: what.to_string(),
+            });
+        }
+        Ok(())
+    }
+
+    fn read_u32(&mut self, what: &str) -> Result<u32> {
+        let mut b = [0u8; 4];
+        self.read_exact_named(&mut b, what)?;
+        Ok(u32::from_le_bytes(b))
+    }
+
+    fn next_record(&mut self) -> Result<Option<Encounter>> {
+        let start = self.offset;
+        if self.read == self.header.count {
+            let mut probe = [0u8; 1];
+            if self.read_up_to(&mut probe)? > 0 {
+                return Err(self.corrupt(
+                    start,
+                    "end of file",
+                    format!(
+                        "data after the {} encounters the header announces",
+                        self.header.count
+                    ),
+                ));
+            }
+            return Ok(None);
+        }
+        let what = format!("encounter record {} of {}", self.read, self.header.count);
+        let len = self.read_u32(&what)?;
+        if len > MAX_BLOCK_BYTES {
+            return Err(self.corrupt(start, &what, format!("length {len} bytes is implausible")));
+        }
+        let mut buffer = std::mem::take(&mut self.buffer);
+        buffer.resize(len as usize, 0);
+        self.read_exact_named(&mut buffer, &what)?;
+        let crc = self.read_u32(&what)?;
+        if crc != crc32fast::hash(&buffer) {
+            return Err(self.corrupt(start, &what, "CRC-32 mismatch".to_string()));
+        }
+        let encounter = decode(&buffer).map_err(|detail| self.corrupt(start, &what, detail))?;
+        self.buffer = buffer;
+        self.read += 1;
+        Ok(Some(encounter))
+    }
+}
+
+impl Iterator for SetReader {
+    type Item = Result<Encounter>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.failed {
+            return None;
+        }
+        match self.next_record() {
+            Ok(Some(e)) => Some(Ok(e)),
+            Ok(None) => None,
+            Err(e) => {
+                self.failed = true;
+                Some(Err(e))
+            }
+        }
+    }
+}
+
+struct Cursor<'a> {
+    bytes: &'a [u8],
+    at: usize,
+}
+
+impl Cursor<'_> {
+    fn take<const N: usize>(&mut self) -> std::result::Result<[u8; N], String> {
+        let end = self.at + N;
+        let slice = self
+            .bytes
+            .get(self.at..end)
+            .ok_or_else(|| format!("payload ends at byte {} of {}", self.at, self.bytes.len()))?;
+        self.at = end;
+        Ok(slice.try_into().expect("slice has length N"))
+    }
+    fn f64(&mut self) -> std::result::Result<f64, String> {
+        Ok(f64::from_le_bytes(self.take::<8>()?))
+    }
+    fn u32(&mut self) -> std::result::Result<u32, String> {
+        Ok(u32::from_le_bytes(self.take::<4>()?))
+    }
+}
+
+fn decode(bytes: &[u8]) -> std::result::Result<Encounter, String> {
+    let mut c = Cursor { bytes, at: 0 };
+    let id = u64::from_le_bytes(c.take::<8>()?);
+    let weight = c.f64()?;
+    let nominal = NominalGeometry {
+        hmd_ft: c.f64()?,
+        vmd_ft: c.f64()?,
+        tca_s: c.f64()?,
+        rel_heading_rad: c.f64()?,
+    };
+    let n_vars = c.u32()? as usize;
+    if n_vars * 8 > bytes.len() {
+        return Err(format!("{n_vars} variables do not fit in the payload"));
+    }
+    let variables = (0..n_vars)
+        .map(|_| c.f64())
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    let mut tracks = Vec::with_capacity(2);
+    for _ in 0..2 {
+        let kind = match c.take::<1>()?[0] {
+            0 => AircraftKind::FixedWing,
+            1 => AircraftKind::Rotorcraft,
+            other => return Err(format!("aircraft kind {other} (expected 0 or 1)")),
+        };
+        let initial = AircraftState {
+            x_ft: c.f64()?,
+            y_ft: c.f64()?,
+            h_ft: c.f64()?,
+            ground_speed_fps: c.f64()?,
+            heading_rad: c.f64()?,
+            vertical_rate_fps: c.f64()?,
+        };
+        let n_commands = c.u32()? as usize;
+        let n_runs = c.u32()? as usize;
+        if n_runs * 28 > bytes.len() || n_commands > 10_000_000 {
+            return Err(format!(
+                "{n_runs} command runs / {n_commands} commands do not fit in the payload"
+            ));
+        }
+        let mut commands = Vec::with_capacity(n_commands);
+        for _ in 0..n_runs {
+            let n = c.u32()? as usize;
+            let command = Command {
+                accel_fps2: c.f64()?,
+                vertical_rate_fps: c.f64()?,
+                turn_rate_radps: c.f64()?,
+            };
+            commands.extend(std::iter::repeat_n(command, n));
+        }
+        if commands.len() != n_commands {
+            return Err(format!(
+                "command runs hold {} commands, the track announces {n_commands}",
+                commands.len()
+            ));
+        }
+        tracks.push(EncounterTrack {
+            kind,
+            initial,
+            commands,
+        });
+    }
+    if c.at != bytes.len() {
+        return Err(format!(
+            "{} unread bytes at the end of the payload",
+            bytes.len() - c.at
+        ));
+    }
+    let intruder = tracks.pop().expect("two tracks");
+    let own = tracks.pop().expect("two tracks");
+    Ok(Encounter {
+        id,
+        weight,
+        own,
+        intruder,
+        nominal,
+        variables,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample_encounter(id: u64) -> Encounter {
+        let cmd = |a: f64| Command {
+            accel_fps2: a,
+            vertical_rate_fps: -1.5,
+            turn_rate_radps: 0.01,
+        };
+        Encounter {
+            id,
+            weight: 0.25 + id as f64,
+            own: EncounterTrack {
+                kind: AircraftKind::FixedWing,
+                initial: AircraftState {
+                    x_ft: -1.0e4,
+                    y_ft: 3.0,
+                    h_ft: 5000.0,
+                    ground_speed_fps: 200.0,
+                    heading_rad: 0.1,
+                    vertical_rate_fps: -1.5,
+                },
+                commands: vec![cmd(0.0), cmd(0.0), cmd(1.0 / 3.0), cmd(0.0)],
+            },
+            intruder: EncounterTrack {
+                kind: AircraftKind::Rotorcraft,
+                initial: AircraftState::default(),
+                commands: vec![Command::default(); 7],
+            },
+            nominal: NominalGeometry {
+                hmd_ft: 10.0,
+                vmd_ft: 20.0,
+                tca_s: 40.0,
+                rel_heading_rad: -3.0,
+            },
+            variables: vec![1.0, f64::MIN_POSITIVE],
+        }
+    }
+
+    fn header(count: u64) -> SetHeader {
+        SetHeader::new(
+            SetDescription {
+                model: "test".into(),
+                parameters: BTreeMap::from([("a".to_string(), serde_json::json!(1.5))]),
+                variable_names: vec!["x".into(), "y".into()],
+            },
+            42,
+            0,
+            count,
+        )
+    }
+
+    fn write_set(path: &Path, n: u64) {
+        let mut w = SetWriter::create(path, &header(n)).unwrap();
+        for i in 0..n {
+            w.write(&sample_encounter(i)).unwrap();
+        }
+        w.finish().unwrap();
+    }
+
+    #[test]
+    fn round_trip_is_exact() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("s.casxe");
+        write_set(&path, 3);
+        let reader = SetReader::open(&path).unwrap();
+        assert_eq!(reader.header(), &header(3));
+        let back: Vec<Encounter> = reader.collect::<Result<_>>().unwrap();
+        assert_eq!(back, (0..3).map(sample_encounter).collect::<Vec<_>>());
+        // Only the final file remains (the temporary was renamed), readable by others.
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            assert_eq!(std::fs::metadata(&path).unwrap().permissions().mode() & 0o777, 0o644);
+        }
+    }
+
+    #[test]
+    fn unfinished_writer_leaves_nothing_and_count_is_checked() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("s.casxe");
+        let mut w = SetWriter::create(&path, &header(2)).unwrap();
+        w.write(&sample_encounter(0)).unwrap();
+        let err = w.finish().unwrap_err();
+        assert!(matches!(
+            err,
+            EncounterError::CountMismatch {
+                announced: 2,
+                written: 1
+            }
+        ));
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+
+    #[test]
+    fn rejects_bad_magic_version_truncation_and_corruption() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("s.casxe");
+        write_set(&path, 2);
+        let good = std::fs::read(&path).unwrap();
+        let bad = dir.path().join("bad.casxe");
+
+        std::fs::write(&bad, b"id,weight\n1,2\n").unwrap();
+        assert!(matches!(
+            SetReader::open(&bad),
+            Err(EncounterError::BadMagic { .. })
+        ));
+
+        let mut v2 = good.clone();
+        v2[8] = 2;
+        std::fs::write(&bad, &v2).unwrap();
+        assert!(matches!(
+            SetReader::open(&bad),
+            Err(EncounterError::UnsupportedVersion {
+                found: 2,
+                supported: 1,
+                ..
+            })
+        ));
+
+        std::fs::write(&bad, &good[..good.len() - 10]).unwrap();
+        let results: Vec<Result<Encounter>> = SetReader::open(&bad).unwrap().collect();
+        assert_eq!(results.len(), 2);
+        assert!(results[0].is_ok());
+        let err = results[1].as_ref().unwrap_err().to_string();
+        assert!(
+            err.contains("truncated") && err.contains("encounter record 1 of 2"),
+            "{err}"
+        );
+
+        let mut flipped = good.clone();
+        let last = flipped.len() - 20;
+        flipped[last] ^= 0x40;
+        std::fs::write(&bad, &flipped).unwrap();
+        let err = SetReader::open(&bad)
+            .unwrap()
+            .nth(1)
+            .unwrap()
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("CRC-32 mismatch"), "{err}");
+
+        let mut extra = good.clone();
+        extra.push(0);
+        std::fs::write(&bad, &extra).unwrap();
+        let err = SetReader::open(&bad)
+            .unwrap()
+            .nth(2)
+            .unwrap()
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("data after the 2 encounters"), "{err}");
+    }
+}

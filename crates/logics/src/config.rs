@@ -1,0 +1,505 @@
+//! Logic configurations: one TOML schema per logic kind, parsing with key-path errors,
+//! validation, the canonical serialisation, its hash, and the table metadata string.
+//!
+//! A configuration file starts with `kind = "speed" | "horizontal" | "vertical"` and a `name`;
+//! the rest of its schema depends on the kind ([`SpeedConfig`], [`HorizontalConfig`],
+//! [`VerticalConfig`]). Unknown keys and wrong types are rejected by serde (with toml's line,
+//! column and key), inconsistent values by [`LogicConfig::validate`] (with the dotted key path).
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::error::{LogicsError, Result};
+use crate::horizontal::HorizontalConfig;
+use crate::speed::SpeedConfig;
+use crate::vertical::VerticalConfig;
+
+/// The three kinds of logic, one per manoeuvre dimension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LogicKind {
+    /// Speed-change advisories (the paper's ACAS Xr candidate).
+    Speed,
+    /// Turn advisories (ACAS Xu / HorizontalCAS style).
+    Horizontal,
+    /// Vertical-rate advisories (ACAS Xa / VerticalCAS style).
+    Vertical,
+}
+
+impl LogicKind {
+    /// The lowercase name used in configuration files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LogicKind::Speed => "speed",
+            LogicKind::Horizontal => "horizontal",
+            LogicKind::Vertical => "vertical",
+        }
+    }
+}
+
+impl std::fmt::Display for LogicKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(self.as_str())
+    }
+}
+
+/// The coordination sense of an advisory: which way it moves the ownship.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Sense {
+    /// No sense (clear of conflict, maintain speed).
+    None,
+    /// Turn left (positive turn rate).
+    Left,
+    /// Turn right (negative turn rate).
+    Right,
+    /// Climb or do not descend.
+    Up,
+    /// Descend or do not climb.
+    Down,
+    /// Speed up.
+    Accelerate,
+    /// Slow down.
+    Decelerate,
+}
+
+impl Sense {
+    /// `true` for every sense except [`Sense::None`].
+    pub fn is_directional(self) -> bool {
+        self != Sense::None
+    }
+}
+
+/// Which advisory the ownship flies during a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Response {
+    /// The previous advisory (the state's): a one-step response lag, as in HorizontalCAS and
+    /// VerticalCAS; the new advisory only becomes the next state's previous advisory.
+    PreviousAdvisory,
+    /// The advisory chosen in this step takes effect at once.
+    NewAdvisory,
+}
+
+/// Time step, tau layers, warm start and discount of the backward induction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolveConfig {
+    /// Duration of one MDP step and the spacing of the tau layers (s).
+    pub time_step_s: f64,
+    /// Number of tau layers: tau = 0, step, ..., (layers - 1) * step.
+    pub tau_layers: usize,
+    /// Iterations of the tau = 0 backup from U = 0 before layer 0 (HorizontalCAS: 99).
+    pub warm_start_iterations: usize,
+    /// Discount factor in (0, 1].
+    pub discount: f64,
+}
+
+impl SolveConfig {
+    /// The tau value of every layer (s).
+    pub fn tau_values(&self) -> Vec<f64> {
+        (0..self.tau_layers)
+            .map(|i| i as f64 * self.time_step_s)
+            .collect()
+    }
+
+    pub(crate) fn validate(&self, v: &Validator) -> Result<()> {
+        if !(self.time_step_s.is_finite() && self.time_step_s > 0.0) {
+            return Err(v.err(
+                "solve.time_step_s",
+                format!(
+                    "must be a positive number of seconds, got {}",
+                    self.time_step_s
+                ),
+            ));
+        }
+        if self.tau_layers == 0 {
+            return Err(v.err(
+                "solve.tau_layers",
+                "at least one tau layer is required".into(),
+            ));
+        }
+        if !(self.discount > 0.0 && self.discount <= 1.0) {
+            return Err(v.err(
+                "solve.discount",
+                format!("must be in (0, 1], got {}", self.discount),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The ACAS Xu / HorizontalCAS reward structure (FORMULATION section 4), used by the horizontal
+/// and speed logics. Higher is better; every cost is subtracted.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct XuRewardConfig {
+    /// NMAC cost at tau = 0 when r <= `nmac_range_ft` (HorizontalCAS: 1).
+    pub nmac_cost: f64,
+    /// NMAC horizontal radius (ft).
+    pub nmac_range_ft: f64,
+    /// Beyond the radius the NMAC cost decays as exp(-(r - radius) / decay) (ft).
+    pub nmac_decay_ft: f64,
+    /// Factor on alert costs (and divisor of the COC cost) when the previous advisory is not COC.
+    pub alerting_factor: f64,
+    /// Cost of any advisory other than COC, times the factor.
+    pub alert_cost: f64,
+    /// Extra cost of a strong advisory, times the factor.
+    pub strong_alert_cost: f64,
+    /// Cost of reversing the sense of an active advisory.
+    pub reversal_cost: f64,
+    /// Cost of strengthening (including every first alert from COC).
+    pub strengthening_cost: f64,
+    /// Cost of weakening.
+    pub weakening_cost: f64,
+    /// Cost of COC near a close approach: cost * exp(-dCPA / dcpa_scale) * exp(-tCPA / tcpa_scale) / factor.
+    pub coc_cost: f64,
+    /// dCPA scale of the COC cost (ft).
+    pub coc_dcpa_scale_ft: f64,
+    /// tCPA scale of the COC cost (s).
+    pub coc_tcpa_scale_s: f64,
+}
+
+impl XuRewardConfig {
+    pub(crate) fn validate(&self, v: &Validator) -> Result<()> {
+        let fields = [
+            ("nmac_cost", self.nmac_cost),
+            ("nmac_range_ft", self.nmac_range_ft),
+            ("alerting_factor", self.alerting_factor),
+            ("alert_cost", self.alert_cost),
+            ("strong_alert_cost", self.strong_alert_cost),
+            ("reversal_cost", self.reversal_cost),
+            ("strengthening_cost", self.strengthening_cost),
+            ("weakening_cost", self.weakening_cost),
+            ("coc_cost", self.coc_cost),
+        ];
+        for (key, value) in fields {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(v.err(
+                    &format!("reward.{key}"),
+                    format!("must be a finite number >= 0, got {value}"),
+                ));
+            }
+        }
+        for (key, value) in [
+            ("nmac_decay_ft", self.nmac_decay_ft),
+            ("coc_dcpa_scale_ft", self.coc_dcpa_scale_ft),
+            ("coc_tcpa_scale_s", self.coc_tcpa_scale_s),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(v.err(
+                    &format!("reward.{key}"),
+                    format!("must be a positive number, got {value}"),
+                ));
+            }
+        }
+        if self.alerting_factor == 0.0 {
+            return Err(v.err(
+                "reward.alerting_factor",
+                "must be positive (the COC cost is divided by it)".into(),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Builds validation errors for one configuration source.
+pub(crate) struct Validator {
+    pub(crate) source_name: String,
+}
+
+impl Validator {
+    pub(crate) fn err(&self, key: &str, reason: String) -> LogicsError {
+        LogicsError::Invalid {
+            source_name: self.source_name.clone(),
+            key: key.to_string(),
+            reason,
+        }
+    }
+
+    /// Resolve and check the cut points of `grid.<axis>`.
+    pub(crate) fn cuts(&self, axis: &str, cuts: &crate::cuts::CutPoints) -> Result<Vec<f64>> {
+        cuts.resolve().map_err(|(suffix, reason)| {
+            let key = if suffix.is_empty() {
+                format!("grid.{axis}")
+            } else {
+                format!("grid.{axis}.{suffix}")
+            };
+            self.err(&key, reason)
+        })
+    }
+
+    /// Check a sigma-point distribution: same length as its values, non-negative, summing to 1.
+    pub(crate) fn probabilities(
+        &self,
+        key: &str,
+        values_len: usize,
+        probabilities: &[f64],
+    ) -> Result<()> {
+        if probabilities.is_empty() {
+            return Err(self.err(key, "at least one sigma point is required".into()));
+        }
+        if probabilities.len() != values_len {
+            return Err(self.err(
+                key,
+                format!(
+                    "{} probabilities for {} sigma points; they must pair up",
+                    probabilities.len(),
+                    values_len
+                ),
+            ));
+        }
+        if let Some(i) = probabilities
+            .iter()
+            .position(|p| !(p.is_finite() && *p >= 0.0))
+        {
+            return Err(self.err(
+                &format!("{key}[{i}]"),
+                format!("a probability must be >= 0, got {}", probabilities[i]),
+            ));
+        }
+        let sum: f64 = probabilities.iter().sum();
+        if (sum - 1.0).abs() > 1e-9 {
+            return Err(self.err(
+                key,
+                format!("probabilities must sum to 1, they sum to {sum}"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Check action names, the COC-first rule and the allowed senses.
+    pub(crate) fn actions<'a>(
+        &self,
+        names: impl Iterator<Item = (&'a str, Sense, u32)>,
+        allowed: &[Sense],
+    ) -> Result<()> {
+        let mut seen: Vec<&str> = Vec::new();
+        for (i, (name, sense, strength)) in names.enumerate() {
+            let key = format!("actions[{i}]");
+            if name.is_empty()
+                || name.contains(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == '-'))
+            {
+                return Err(self.err(
+                    &format!("{key}.name"),
+                    format!("`{name}` is not a valid action name (letters, digits, _ and -)"),
+                ));
+            }
+            if seen.contains(&name) {
+                return Err(self.err(
+                    &format!("{key}.name"),
+                    format!("duplicate action name `{name}`"),
+                ));
+            }
+            seen.push(name);
+            if i == 0 && (sense != Sense::None || strength != 0) {
+                return Err(self.err(
+                    &key,
+                    "the first action must be clear of conflict (sense \"none\", strength 0)"
+                        .into(),
+                ));
+            }
+            if !allowed.contains(&sense) {
+                return Err(self.err(
+                    &format!("{key}.sense"),
+                    format!("sense {sense:?} is not one of {allowed:?} for this kind of logic"),
+                ));
+            }
+        }
+        if seen.len() < 2 {
+            return Err(self.err(
+                "actions",
+                "at least two actions (COC and one advisory) are required".into(),
+            ));
+        }
+        if seen.len() > 64 {
+            return Err(self.err(
+                "actions",
+                format!("at most 64 actions are supported, got {}", seen.len()),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A validated logic configuration of any kind.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LogicConfig {
+    /// A speed logic.
+    Speed(SpeedConfig),
+    /// A horizontal logic.
+    Horizontal(HorizontalConfig),
+    /// A vertical logic.
+    Vertical(VerticalConfig),
+}
+
+#[derive(Deserialize)]
+struct KindProbe {
+    kind: Option<toml::Value>,
+}
+
+/// Prefix of the metadata string a casx logic writes into its Q table.
+pub const METADATA_HEADER: &str = "casx-logic-config v1\n";
+
+impl LogicConfig {
+    /// Parse and validate a configuration from TOML text; `source_name` (a file name or
+    /// `preset NAME`) prefixes every error message.
+    pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self> {
+        let toml_err = |e: toml::de::Error| LogicsError::Toml {
+            source_name: source_name.to_string(),
+            message: e.to_string(),
+        };
+        let probe: KindProbe = toml::from_str(text).map_err(toml_err)?;
+        let v = Validator {
+            source_name: source_name.to_string(),
+        };
+        let kind = match probe.kind {
+            Some(toml::Value::String(s)) => s,
+            Some(other) => {
+                return Err(v.err(
+                    "kind",
+                    format!(
+                        "must be a string (\"speed\", \"horizontal\" or \"vertical\"), got {other}"
+                    ),
+                ));
+            }
+            None => return Err(v.err(
+                "kind",
+                "missing: the first line must say kind = \"speed\", \"horizontal\" or \"vertical\""
+                    .into(),
+            )),
+        };
+        let config = match kind.as_str() {
+            "speed" => LogicConfig::Speed(toml::from_str(text).map_err(toml_err)?),
+            "horizontal" => LogicConfig::Horizontal(toml::from_str(text).map_err(toml_err)?),
+            "vertical" => LogicConfig::Vertical(toml::from_str(text).map_err(toml_err)?),
+            other => return Err(v.err("kind", format!("unknown logic kind `{other}`; expected \"speed\", \"horizontal\" or \"vertical\""))),
+        };
+        config.validate_as(source_name)?;
+        Ok(config)
+    }
+
+    /// Read, parse and validate a configuration file.
+    pub fn from_file(path: &std::path::Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| LogicsError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// Validate every value; errors name `source_name` and the key path.
+    pub fn validate_as(&self, source_name: &str) -> Result<()> {
+        let v = Validator {
+            source_name: source_name.to_string(),
+        };
+        if self.name().is_empty() {
+            return Err(v.err("name", "must not be empty".into()));
+        }
+        match self {
+            LogicConfig::Speed(c) => c.validate(&v),
+            LogicConfig::Horizontal(c) => c.validate(&v),
+            LogicConfig::Vertical(c) => c.validate(&v),
+        }
+    }
+
+    /// The kind of logic.
+    pub fn kind(&self) -> LogicKind {
+        match self {
+            LogicConfig::Speed(_) => LogicKind::Speed,
+            LogicConfig::Horizontal(_) => LogicKind::Horizontal,
+            LogicConfig::Vertical(_) => LogicKind::Vertical,
+        }
+    }
+
+    /// The configuration's name (e.g. `hcas-v6`).
+    pub fn name(&self) -> &str {
+        match self {
+            LogicConfig::Speed(c) => &c.name,
+            LogicConfig::Horizontal(c) => &c.name,
+            LogicConfig::Vertical(c) => &c.name,
+        }
+    }
+
+    /// The solve section (time step, layers, warm start, discount).
+    pub fn solve(&self) -> &SolveConfig {
+        match self {
+            LogicConfig::Speed(c) => &c.solve,
+            LogicConfig::Horizontal(c) => &c.solve,
+            LogicConfig::Vertical(c) => &c.solve,
+        }
+    }
+
+    /// Action names in action-index order.
+    pub fn action_names(&self) -> Vec<String> {
+        match self {
+            LogicConfig::Speed(c) => c.actions.iter().map(|a| a.name.clone()).collect(),
+            LogicConfig::Horizontal(c) => c.actions.iter().map(|a| a.name.clone()).collect(),
+            LogicConfig::Vertical(c) => c.actions.iter().map(|a| a.name.clone()).collect(),
+        }
+    }
+
+    /// The canonical serialisation: the configuration re-serialised by toml without comments, in
+    /// the schema's field order. Equal configurations have equal canonical texts.
+    pub fn canonical_toml(&self) -> String {
+        let result = match self {
+            LogicConfig::Speed(c) => toml::to_string(c),
+            LogicConfig::Horizontal(c) => toml::to_string(c),
+            LogicConfig::Vertical(c) => toml::to_string(c),
+        };
+        // The schemas are plain structs of numbers, strings and arrays: serialisation cannot fail.
+        result.expect("logic configurations always serialise to TOML")
+    }
+
+    /// The configuration hash recorded in a table header: the first 8 bytes (little endian) of the
+    /// SHA-256 of the canonical serialisation.
+    pub fn config_hash(&self) -> u64 {
+        let digest = Sha256::digest(self.canonical_toml().as_bytes());
+        let mut bytes = [0u8; 8];
+        bytes.copy_from_slice(&digest[..8]);
+        u64::from_le_bytes(bytes)
+    }
+
+    /// The metadata string stored in a table: [`METADATA_HEADER`] then the canonical TOML (which
+    /// holds the kind and the name).
+    pub fn table_metadata(&self) -> String {
+        format!("{METADATA_HEADER}{}", self.canonical_toml())
+    }
+
+    /// Recover the configuration from a table's metadata string.
+    pub fn from_table_metadata(metadata: &str, table_name: &str) -> Result<Self> {
+        let body =
+            metadata
+                .strip_prefix(METADATA_HEADER)
+                .ok_or_else(|| LogicsError::NotALogicTable {
+                    table: table_name.to_string(),
+                    reason: "its metadata does not start with a casx logic configuration".into(),
+                })?;
+        Self::from_toml_str(body, &format!("{table_name} (metadata)"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kind_errors_name_the_key() {
+        let err = LogicConfig::from_toml_str("name = \"x\"\n", "a.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("a.toml") && err.contains("`kind`"), "{err}");
+        let err = LogicConfig::from_toml_str("kind = \"lateral\"\n", "a.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("unknown logic kind `lateral`"), "{err}");
+        let err = LogicConfig::from_toml_str("kind = 3\n", "a.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("must be a string"), "{err}");
+        let err = LogicConfig::from_toml_str("kind = \"speed\"\nname = [\n", "a.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.starts_with("a.toml: "), "{err}");
+    }
+}

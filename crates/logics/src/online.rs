@@ -1,0 +1,624 @@
+//! Online queries: load a solved table as a logic of a known [`Dimension`], turn a belief over
+//! the relative state into table coordinates, run QMDP with an action mask, and describe each
+//! advisory's physical meaning and coordination sense.
+//!
+//! # Table coordinates
+//! - Speed and horizontal tables: `(r, theta, psi, v_own, v_int, prev, tau)` with tau the time
+//!   until the vertical separation falls below 100 ft: 0 when `|h| < 100 ft`, else
+//!   `(|h| - 100) / closing vertical rate`, and *no threat* when the aircraft do not close
+//!   vertically.
+//! - Vertical tables: `(h, own rate, intruder rate, prev, tau)` with tau the time to horizontal
+//!   closest approach, `(r - 500 ft) / range closure rate` (0 inside 500 ft), *no threat* when
+//!   the range is not decreasing.
+//! - A tau beyond the last layer is *no threat* too.
+//!
+//! # Belief and QMDP
+//! `Q(b, a) = sum_i w_i Q(s_i, a) / sum_i w_i` over the samples that are threats (every
+//! continuous coordinate interpolated, tau included). When the samples that are no threat carry
+//! at least half of the weight, the advisory is COC (index 0).
+//!
+//! # Grid overflow (speed and horizontal)
+//! When a speed exceeds the grid maximum, r and both speeds are divided by
+//! `k = max(v_own / v_own_max, v_int / v_int_max)` (the speed-logic prototype's rule): the
+//! times of the encounter are unchanged and the geometry is shrunk into the grid. Every other
+//! coordinate beyond the grid is clamped to its edge (interpolation semantics).
+
+use std::path::Path;
+
+use casx_mdp::grid::{Interpolants, RectilinearGrid};
+use casx_mdp::model::MAX_AXES;
+use casx_mdp::table::QTable;
+
+use crate::config::{LogicConfig, LogicKind, Sense};
+use crate::error::{LogicsError, Result};
+use crate::horizontal::{HORIZONTAL_AXES, deg_to_rad};
+use crate::speed::SpeedMode;
+use crate::vertical::VERTICAL_AXES;
+
+/// Vertical separation below which the speed and horizontal logics consider the aircraft
+/// co-altitude (tau = 0), ft.
+pub const VERTICAL_NMAC_FT: f64 = 100.0;
+/// Horizontal NMAC radius used by the vertical logic's tau, ft.
+pub const HORIZONTAL_NMAC_FT: f64 = 500.0;
+
+/// The relative state of an encounter as the logics see it (FORMULATION section 1): ownship at
+/// the origin heading along +x.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RelativeState {
+    /// Horizontal range (ft).
+    pub r_ft: f64,
+    /// Bearing of the intruder, counter-clockwise from the ownship heading (rad, positive = left).
+    pub theta_rad: f64,
+    /// Intruder heading relative to the ownship heading, counter-clockwise (rad).
+    pub psi_rad: f64,
+    /// Ownship horizontal speed (ft/s).
+    pub v_own_fps: f64,
+    /// Intruder horizontal speed (ft/s).
+    pub v_int_fps: f64,
+    /// Intruder altitude minus ownship altitude (ft).
+    pub h_ft: f64,
+    /// Ownship vertical rate (ft/s, up positive).
+    pub own_vertical_rate_fps: f64,
+    /// Intruder vertical rate (ft/s, up positive).
+    pub int_vertical_rate_fps: f64,
+}
+
+impl RelativeState {
+    /// Time until the vertical separation falls below 100 ft (s): 0 if it already is, `None`
+    /// when the aircraft do not close vertically.
+    pub fn vertical_tau_s(&self) -> Option<f64> {
+        let sep = self.h_ft.abs();
+        if sep < VERTICAL_NMAC_FT {
+            return Some(0.0);
+        }
+        let closing =
+            -self.h_ft.signum() * (self.int_vertical_rate_fps - self.own_vertical_rate_fps);
+        (closing > 0.0).then(|| (sep - VERTICAL_NMAC_FT) / closing)
+    }
+
+    /// Time until the range falls to 500 ft at the current range rate (s): 0 inside 500 ft,
+    /// `None` when the range is not decreasing.
+    pub fn horizontal_tau_s(&self) -> Option<f64> {
+        if self.r_ft <= HORIZONTAL_NMAC_FT {
+            return Some(0.0);
+        }
+        let (px, py) = (
+            self.r_ft * self.theta_rad.cos(),
+            self.r_ft * self.theta_rad.sin(),
+        );
+        let vx = self.v_int_fps * self.psi_rad.cos() - self.v_own_fps;
+        let vy = self.v_int_fps * self.psi_rad.sin();
+        let closing = -(px * vx + py * vy) / self.r_ft;
+        (closing > 0.0).then(|| (self.r_ft - HORIZONTAL_NMAC_FT) / closing)
+    }
+}
+
+/// The manoeuvre dimension of a logic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Dimension {
+    /// Speed changes along the flight path.
+    Speed,
+    /// Turns.
+    Horizontal,
+    /// Vertical rates.
+    Vertical,
+}
+
+impl From<LogicKind> for Dimension {
+    fn from(kind: LogicKind) -> Self {
+        match kind {
+            LogicKind::Speed => Dimension::Speed,
+            LogicKind::Horizontal => Dimension::Horizontal,
+            LogicKind::Vertical => Dimension::Vertical,
+        }
+    }
+}
+
+/// What an advisory asks the pilot to do.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AdvisoryCommand {
+    /// Clear of conflict: fly the nominal path.
+    ClearOfConflict,
+    /// Accelerate along the flight path at this rate (ft/s^2; negative decelerates), heading
+    /// unchanged.
+    Acceleration {
+        /// Along-path acceleration (ft/s^2).
+        accel_fps2: f64,
+    },
+    /// Hold the current speed.
+    MaintainSpeed,
+    /// Turn at this rate (rad/s, left positive). A rotorcraft below `min_speed_fps` first
+    /// accelerates along its heading at `accel_fps2` to reach it.
+    TurnRate {
+        /// Turn rate (rad/s, counter-clockwise positive).
+        rate_rad_s: f64,
+        /// Minimum speed for the turn to take effect (ft/s; 0: none).
+        min_speed_fps: f64,
+        /// Acceleration used to reach it (ft/s^2).
+        accel_fps2: f64,
+    },
+    /// Bring the vertical rate into [min_fps, max_fps] (one side infinite) and keep it there.
+    VerticalRate {
+        /// Lowest compliant rate (ft/s; `-inf` for down-sense advisories).
+        min_fps: f64,
+        /// Highest compliant rate (ft/s; `+inf` for up-sense advisories).
+        max_fps: f64,
+        /// A strong advisory (SDES/SCL: ACAS X pilots respond at 1/3 g instead of 1/4 g).
+        strong: bool,
+        /// The nominal acceleration the MDP assumes (magnitude of the first sigma point, ft/s^2).
+        accel_fps2: f64,
+    },
+}
+
+/// One advisory of a logic.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Advisory {
+    /// Its name (`COC`, `SD`, `WL`, `CL1500`, ...).
+    pub name: String,
+    /// What the pilot is asked to do.
+    pub command: AdvisoryCommand,
+    /// Its coordination sense.
+    pub sense: Sense,
+}
+
+/// The sense an aircraft may choose when the other aircraft of an equipped-equipped encounter
+/// has already alerted with `other`: vertical and speed senses are complementary (one climbs,
+/// one descends; one accelerates, one decelerates); horizontal senses are the same (both turn
+/// left or both right, each in its own frame: in a head-on this is the manoeuvre that separates).
+/// `None` for a sense that constrains nothing.
+pub fn compatible_sense(other: Sense) -> Option<Sense> {
+    match other {
+        Sense::None => None,
+        Sense::Up => Some(Sense::Down),
+        Sense::Down => Some(Sense::Up),
+        Sense::Accelerate => Some(Sense::Decelerate),
+        Sense::Decelerate => Some(Sense::Accelerate),
+        Sense::Left => Some(Sense::Left),
+        Sense::Right => Some(Sense::Right),
+    }
+}
+
+/// A solved table loaded as a logic of a known dimension.
+#[derive(Debug)]
+pub struct OnlineLogic {
+    config: LogicConfig,
+    table: QTable,
+    tau_grid: RectilinearGrid,
+    advisories: Vec<Advisory>,
+    tau_max: f64,
+    /// Speed grid maxima (speed and horizontal logics) for the overflow rule.
+    v_own_max: f64,
+    v_int_max: f64,
+}
+
+impl OnlineLogic {
+    /// Open a table file (memory-mapped) written by `casx solve`.
+    pub fn open(path: &Path) -> Result<Self> {
+        let table = QTable::open(path, None).map_err(|e| LogicsError::Mdp {
+            context: format!("opening table {}", path.display()),
+            message: e.to_string(),
+        })?;
+        Self::from_table(table, &path.display().to_string())
+    }
+
+    /// Use an in-memory (or already opened) table; `table_name` names it in errors. Checks that
+    /// the table's metadata holds a logic configuration whose hash, axes and actions match it.
+    pub fn from_table(table: QTable, table_name: &str) -> Result<Self> {
+        let config = LogicConfig::from_table_metadata(table.metadata(), table_name)?;
+        let bad = |reason: String| LogicsError::NotALogicTable {
+            table: table_name.to_string(),
+            reason,
+        };
+        if config.config_hash() != table.logic_hash() {
+            return Err(bad(format!(
+                "its logic hash {:#018x} does not match the hash {:#018x} of the configuration in its metadata",
+                table.logic_hash(),
+                config.config_hash()
+            )));
+        }
+        let mdp = crate::LogicMdp::new(&config)?;
+        let expected = casx_mdp::model::StateSpace::state_grid(&mdp);
+        if expected != table.state_grid() {
+            return Err(bad(format!(
+                "its state grid does not match the grid of logic `{}`",
+                config.name()
+            )));
+        }
+        if table.action_names() != config.action_names().as_slice() {
+            return Err(bad(format!(
+                "its actions {:?} are not those of logic `{}`",
+                table.action_names(),
+                config.name()
+            )));
+        }
+        if table.tau_values() != config.solve().tau_values().as_slice() {
+            return Err(bad(format!(
+                "its tau values are not those of logic `{}`",
+                config.name()
+            )));
+        }
+        let tau_grid = table.tau_grid().map_err(|e| LogicsError::Mdp {
+            context: format!("table {table_name}"),
+            message: e.to_string(),
+        })?;
+        let advisories = advisories_of(&config);
+        let tau_max = *table.tau_values().last().unwrap_or(&0.0);
+        let (v_own_max, v_int_max) = match table.state_grid().axes() {
+            axes if config.kind() != LogicKind::Vertical => {
+                (axis_max(&axes[3]), axis_max(&axes[4]))
+            }
+            _ => (f64::INFINITY, f64::INFINITY),
+        };
+        Ok(Self {
+            config,
+            table,
+            tau_grid,
+            advisories,
+            tau_max,
+            v_own_max,
+            v_int_max,
+        })
+    }
+
+    /// The logic's dimension.
+    pub fn dimension(&self) -> Dimension {
+        self.config.kind().into()
+    }
+
+    /// The logic configuration recorded in the table.
+    pub fn config(&self) -> &LogicConfig {
+        &self.config
+    }
+
+    /// The underlying table.
+    pub fn table(&self) -> &QTable {
+        &self.table
+    }
+
+    /// Every advisory, in action-index order (index 0 is COC).
+    pub fn advisories(&self) -> &[Advisory] {
+        &self.advisories
+    }
+
+    /// Number of actions.
+    pub fn n_actions(&self) -> usize {
+        self.advisories.len()
+    }
+
+    /// The index of the advisory called `name`.
+    pub fn advisory_index(&self, name: &str) -> Option<usize> {
+        self.advisories.iter().position(|a| a.name == name)
+    }
+
+    /// The last tau layer (s); larger taus are no threat.
+    pub fn tau_max_s(&self) -> f64 {
+        self.tau_max
+    }
+
+    /// The logic's tau for this state (see the module docs); `None` is no threat (diverging, or
+    /// beyond the last layer).
+    pub fn tau_s(&self, s: &RelativeState) -> Option<f64> {
+        let tau = match self.dimension() {
+            Dimension::Vertical => s.horizontal_tau_s(),
+            Dimension::Speed | Dimension::Horizontal => s.vertical_tau_s(),
+        }?;
+        (tau <= self.tau_max).then_some(tau)
+    }
+
+    /// The coordinates of `s` in the table (state axes then tau), with the overflow rule
+    /// applied; returns the number of coordinates written.
+    pub fn table_coordinates(
+        &self,
+        s: &RelativeState,
+        prev: usize,
+        tau_s: f64,
+        out: &mut [f64; MAX_AXES],
+    ) -> usize {
+        match self.dimension() {
+            Dimension::Vertical => {
+                out[..5].copy_from_slice(&[
+                    s.h_ft,
+                    s.own_vertical_rate_fps,
+                    s.int_vertical_rate_fps,
+                    prev as f64,
+                    tau_s,
+                ]);
+                5
+            }
+            Dimension::Speed | Dimension::Horizontal => {
+                let k = (s.v_own_fps / self.v_own_max)
+                    .max(s.v_int_fps / self.v_int_max)
+                    .max(1.0);
+                out[..7].copy_from_slice(&[
+                    s.r_ft / k,
+                    s.theta_rad,
+                    s.psi_rad,
+                    s.v_own_fps / k,
+                    s.v_int_fps / k,
+                    prev as f64,
+                    tau_s,
+                ]);
+                7
+            }
+        }
+    }
+
+    /// Q values at explicit table coordinates (state axes then tau), interpolated; `out` has one
+    /// entry per action.
+    pub fn q_at(&self, coords: &[f64], out: &mut [f64]) {
+        let mut interp = Interpolants::new();
+        self.tau_grid.interpolants(coords, &mut interp);
+        out.iter_mut().for_each(|q| *q = 0.0);
+        let n = self.n_actions();
+        let values = self.table.values();
+        for (corner, w) in interp.iter() {
+            for (a, q) in out.iter_mut().enumerate() {
+                *q += w * f64::from(values[corner * n + a]);
+            }
+        }
+    }
+
+    /// QMDP Q values of a belief (weighted samples) with previous advisory `prev`; `out` has
+    /// one entry per action. Returns the weight fraction of the samples that are a threat (0:
+    /// no threat at all, and `out` is all zeros).
+    pub fn q_values(
+        &self,
+        belief: &[(f64, RelativeState)],
+        prev: usize,
+        out: &mut [f64],
+    ) -> Result<f64> {
+        self.check_query(belief, prev, out.len())?;
+        out.iter_mut().for_each(|q| *q = 0.0);
+        let mut sample_q = [0.0f64; 64];
+        let sample_q = &mut sample_q[..self.n_actions()];
+        let (mut total, mut threat) = (0.0, 0.0);
+        let mut coords = [0.0; MAX_AXES];
+        for (w, s) in belief {
+            total += w;
+            let Some(tau) = self.tau_s(s) else { continue };
+            threat += w;
+            let n = self.table_coordinates(s, prev, tau, &mut coords);
+            self.q_at(&coords[..n], sample_q);
+            for (q, sq) in out.iter_mut().zip(sample_q.iter()) {
+                *q += w * sq;
+            }
+        }
+        if threat > 0.0 {
+            out.iter_mut().for_each(|q| *q /= threat);
+        }
+        Ok(if total > 0.0 { threat / total } else { 0.0 })
+    }
+
+    /// The advisory for a belief: COC when the samples that are no threat carry at least half of
+    /// the weight, else the QMDP argmax among the actions `mask` allows (all when `None`), ties
+    /// to the lowest index. If the mask allows nothing, COC.
+    pub fn advise(
+        &self,
+        belief: &[(f64, RelativeState)],
+        prev: usize,
+        mask: Option<&[bool]>,
+    ) -> Result<usize> {
+        let mut q = [0.0f64; 64];
+        let q = &mut q[..self.n_actions()];
+        let threat = self.q_values(belief, prev, q)?;
+        if let Some(mask) = mask
+            && mask.len() != q.len()
+        {
+            return Err(LogicsError::Query {
+                reason: format!("mask has {} entries for {} actions", mask.len(), q.len()),
+            });
+        }
+        if threat < 0.5 {
+            return Ok(0);
+        }
+        Ok(best_action(q, mask))
+    }
+
+    /// The mask an aircraft uses once the other aircraft has alerted with an advisory of sense
+    /// `other`: COC, sense-less advisories, and advisories of the [`compatible_sense`].
+    pub fn coordination_mask(&self, other: Sense) -> Vec<bool> {
+        let allowed = compatible_sense(other);
+        self.advisories
+            .iter()
+            .map(|a| a.sense == Sense::None || allowed.is_none_or(|s| s == a.sense))
+            .collect()
+    }
+
+    fn check_query(
+        &self,
+        belief: &[(f64, RelativeState)],
+        prev: usize,
+        out_len: usize,
+    ) -> Result<()> {
+        if belief.is_empty() {
+            return Err(LogicsError::Query {
+                reason: "empty belief".into(),
+            });
+        }
+        if prev >= self.n_actions() {
+            return Err(LogicsError::Query {
+                reason: format!(
+                    "previous advisory {prev} out of range (0..{})",
+                    self.n_actions()
+                ),
+            });
+        }
+        if out_len != self.n_actions() {
+            return Err(LogicsError::Query {
+                reason: format!(
+                    "output has {out_len} entries for {} actions",
+                    self.n_actions()
+                ),
+            });
+        }
+        if let Some((w, _)) = belief.iter().find(|(w, _)| !(w.is_finite() && *w >= 0.0)) {
+            return Err(LogicsError::Query {
+                reason: format!("belief weight {w} is not a finite number >= 0"),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The argmax of `q` among the allowed actions (all when `mask` is `None`), ties to the lowest
+/// index; 0 (COC) when nothing is allowed.
+pub fn best_action(q: &[f64], mask: Option<&[bool]>) -> usize {
+    let mut best: Option<usize> = None;
+    for (a, &value) in q.iter().enumerate() {
+        if mask.is_some_and(|m| !m[a]) {
+            continue;
+        }
+        if best.is_none_or(|b| value > q[b]) {
+            best = Some(a);
+        }
+    }
+    best.unwrap_or(0)
+}
+
+fn axis_max(axis: &casx_mdp::grid::Axis) -> f64 {
+    axis.cuts()
+        .and_then(|c| c.last().copied())
+        .unwrap_or(f64::INFINITY)
+}
+
+/// Axis names of a logic kind's table state grid.
+pub fn axis_names(kind: LogicKind) -> &'static [&'static str] {
+    match kind {
+        LogicKind::Vertical => &VERTICAL_AXES,
+        LogicKind::Speed | LogicKind::Horizontal => &HORIZONTAL_AXES,
+    }
+}
+
+/// The physical meaning of every action of a configuration.
+pub fn advisories_of(config: &LogicConfig) -> Vec<Advisory> {
+    match config {
+        LogicConfig::Speed(c) => c
+            .actions
+            .iter()
+            .map(|a| Advisory {
+                name: a.name.clone(),
+                sense: a.sense,
+                command: match a.mode {
+                    SpeedMode::Coc => AdvisoryCommand::ClearOfConflict,
+                    SpeedMode::Maintain => AdvisoryCommand::MaintainSpeed,
+                    SpeedMode::Accelerate => AdvisoryCommand::Acceleration {
+                        accel_fps2: a.accel_g * c.dynamics.g_fps2,
+                    },
+                },
+            })
+            .collect(),
+        LogicConfig::Horizontal(c) => c
+            .actions
+            .iter()
+            .enumerate()
+            .map(|(i, a)| Advisory {
+                name: a.name.clone(),
+                sense: a.sense,
+                command: if i == 0 {
+                    AdvisoryCommand::ClearOfConflict
+                } else {
+                    AdvisoryCommand::TurnRate {
+                        rate_rad_s: deg_to_rad(a.turn_rate_deg_s),
+                        min_speed_fps: c.dynamics.min_turn_speed_fps,
+                        accel_fps2: c.dynamics.hover_accel_g * c.dynamics.g_fps2,
+                    }
+                },
+            })
+            .collect(),
+        LogicConfig::Vertical(c) => c
+            .actions
+            .iter()
+            .enumerate()
+            .map(|(i, a)| Advisory {
+                name: a.name.clone(),
+                sense: a.sense,
+                command: if i == 0 {
+                    AdvisoryCommand::ClearOfConflict
+                } else {
+                    let [low, high] = a.noncompliant_fps;
+                    let (min_fps, max_fps) = if a.sense == Sense::Down {
+                        (f64::NEG_INFINITY, low)
+                    } else {
+                        (high, f64::INFINITY)
+                    };
+                    AdvisoryCommand::VerticalRate {
+                        min_fps,
+                        max_fps,
+                        strong: a.strong,
+                        accel_fps2: a.own_accels_fps2.first().map_or(0.0, |x| x.abs()),
+                    }
+                },
+            })
+            .collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vertical_tau_by_hand() {
+        // h = 600 ft above, intruder descending 10 ft/s, ownship climbing 15 ft/s:
+        // closing 25 ft/s, (600 - 100) / 25 = 20 s.
+        let s = RelativeState {
+            h_ft: 600.0,
+            int_vertical_rate_fps: -10.0,
+            own_vertical_rate_fps: 15.0,
+            ..Default::default()
+        };
+        assert_eq!(s.vertical_tau_s(), Some(20.0));
+        // Diverging: none. Co-altitude: zero.
+        let s = RelativeState {
+            h_ft: -600.0,
+            int_vertical_rate_fps: -10.0,
+            ..Default::default()
+        };
+        assert_eq!(s.vertical_tau_s(), None);
+        let s = RelativeState {
+            h_ft: -60.0,
+            ..Default::default()
+        };
+        assert_eq!(s.vertical_tau_s(), Some(0.0));
+    }
+
+    #[test]
+    fn horizontal_tau_by_hand() {
+        // Head-on, 10500 ft, 200 ft/s each: closing 400 ft/s, (10500 - 500) / 400 = 25 s.
+        let s = RelativeState {
+            r_ft: 10500.0,
+            theta_rad: 0.0,
+            psi_rad: std::f64::consts::PI,
+            v_own_fps: 200.0,
+            v_int_fps: 200.0,
+            ..Default::default()
+        };
+        assert!((s.horizontal_tau_s().unwrap() - 25.0).abs() < 1e-9);
+        // Tail chase with a slower intruder ahead... is closing; a faster one is not.
+        let s = RelativeState {
+            r_ft: 2500.0,
+            v_own_fps: 200.0,
+            v_int_fps: 300.0,
+            ..Default::default()
+        };
+        assert_eq!(s.horizontal_tau_s(), None);
+    }
+
+    #[test]
+    fn best_action_mask_and_ties() {
+        assert_eq!(best_action(&[-1.0, -0.5, -0.5, -2.0], None), 1);
+        assert_eq!(
+            best_action(&[-1.0, -0.5, -0.5, -2.0], Some(&[true, false, true, true])),
+            2
+        );
+        assert_eq!(best_action(&[-1.0, -0.5], Some(&[false, false])), 0);
+    }
+
+    #[test]
+    fn compatible_senses() {
+        assert_eq!(compatible_sense(Sense::Up), Some(Sense::Down));
+        assert_eq!(compatible_sense(Sense::Decelerate), Some(Sense::Accelerate));
+        assert_eq!(compatible_sense(Sense::Left), Some(Sense::Left));
+        assert_eq!(compatible_sense(Sense::None), None);
+    }
+}

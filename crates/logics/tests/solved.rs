@@ -1,0 +1,293 @@
+//! Behaviour of solved tables on the tiny presets: far or diverging traffic gives COC, a close
+//! co-altitude head-on gives a turn (horizontal) or a climb/descent (vertical), mirror symmetry,
+//! and the speed logic cannot resolve a co-altitude head-on.
+
+use std::f64::consts::PI;
+use std::sync::OnceLock;
+
+use casx_logics::presets::preset_config;
+use casx_logics::{OnlineLogic, RelativeState, Sense};
+use casx_mdp::solver::NoObserver;
+
+fn solved(name: &str) -> OnlineLogic {
+    let config = preset_config(name).unwrap();
+    let solution = casx_logics::solve(&config, 1 << 30, &mut NoObserver).unwrap();
+    OnlineLogic::from_table(solution.table, name).unwrap()
+}
+
+fn horizontal() -> &'static OnlineLogic {
+    static L: OnceLock<OnlineLogic> = OnceLock::new();
+    L.get_or_init(|| solved("horizontal-tiny"))
+}
+
+fn vertical() -> &'static OnlineLogic {
+    static L: OnceLock<OnlineLogic> = OnceLock::new();
+    L.get_or_init(|| solved("vertical-tiny"))
+}
+
+fn speed() -> &'static OnlineLogic {
+    static L: OnceLock<OnlineLogic> = OnceLock::new();
+    L.get_or_init(|| solved("speed-tiny"))
+}
+
+/// A co-altitude, level encounter (tau = 0 for the speed and horizontal logics).
+fn co_altitude(r: f64, theta: f64, psi: f64, v_own: f64, v_int: f64) -> RelativeState {
+    RelativeState {
+        r_ft: r,
+        theta_rad: theta,
+        psi_rad: psi,
+        v_own_fps: v_own,
+        v_int_fps: v_int,
+        ..Default::default()
+    }
+}
+
+fn advise(logic: &OnlineLogic, s: RelativeState, prev: usize) -> usize {
+    logic.advise(&[(1.0, s)], prev, None).unwrap()
+}
+
+fn q(logic: &OnlineLogic, s: RelativeState, prev: usize) -> Vec<f64> {
+    let mut q = vec![0.0; logic.n_actions()];
+    logic.q_values(&[(1.0, s)], prev, &mut q).unwrap();
+    q
+}
+
+#[test]
+fn horizontal_far_or_diverging_is_coc_and_head_on_turns() {
+    let l = horizontal();
+    assert_eq!(l.dimension(), casx_logics::Dimension::Horizontal);
+    // Far away, and diverging (intruder behind, flying away).
+    assert_eq!(advise(l, co_altitude(16000.0, 0.5, PI, 200.0, 200.0), 0), 0);
+    assert_eq!(advise(l, co_altitude(2000.0, PI, PI, 200.0, 200.0), 0), 0);
+    // Not co-altitude and vertically diverging: no threat, COC.
+    let mut s = co_altitude(2000.0, 0.0, PI, 200.0, 200.0);
+    s.h_ft = 800.0;
+    s.int_vertical_rate_fps = 10.0;
+    assert_eq!(advise(l, s, 0), 0);
+    // Close co-altitude head-on (slightly off-axis): a turn.
+    let a = advise(l, co_altitude(4000.0, 0.1, -PI + 0.1, 200.0, 200.0), 0);
+    assert!(
+        matches!(l.advisories()[a].sense, Sense::Left | Sense::Right),
+        "advisory {}",
+        l.advisories()[a].name
+    );
+}
+
+#[test]
+fn horizontal_mirror_symmetry_swaps_left_and_right() {
+    let l = horizontal();
+    let mirror = [0usize, 2, 1, 4, 3];
+    for &(r, theta, psi) in &[
+        (4000.0, 0.3, -2.8),
+        (2000.0, 0.8, -2.0),
+        (1000.0, -0.4, 2.9),
+        (8000.0, 0.2, 3.0),
+    ] {
+        for prev in 0..5 {
+            let a = q(l, co_altitude(r, theta, psi, 200.0, 200.0), prev);
+            let b = q(l, co_altitude(r, -theta, -psi, 200.0, 200.0), mirror[prev]);
+            for action in 0..5 {
+                assert!(
+                    (a[action] - b[mirror[action]]).abs() < 1e-5,
+                    "r {r} theta {theta} prev {prev} action {action}: {a:?} vs {b:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn vertical_far_is_coc_and_co_altitude_climbs_or_descends() {
+    let l = vertical();
+    // Horizontal tau: head-on at 500 + 400 * 10 ft, closing 400 ft/s: tau = 10 s.
+    let base = RelativeState {
+        r_ft: 4500.0,
+        theta_rad: 0.0,
+        psi_rad: PI,
+        v_own_fps: 200.0,
+        v_int_fps: 200.0,
+        ..Default::default()
+    };
+    assert!((l.tau_s(&base).unwrap() - 10.0).abs() < 1e-9);
+    // 2000 ft apart vertically and level: COC.
+    assert_eq!(
+        advise(
+            l,
+            RelativeState {
+                h_ft: 2000.0,
+                ..base
+            },
+            0
+        ),
+        0
+    );
+    // Horizontally diverging: no threat.
+    assert_eq!(
+        advise(
+            l,
+            RelativeState {
+                psi_rad: 0.0,
+                v_int_fps: 300.0,
+                ..base
+            },
+            0
+        ),
+        0
+    );
+    // Co-altitude, level: a climb or a descent (not a level-off).
+    let a = advise(l, RelativeState { h_ft: 0.0, ..base }, 0);
+    let adv = &l.advisories()[a];
+    assert!(
+        matches!(adv.sense, Sense::Up | Sense::Down),
+        "advisory {}",
+        adv.name
+    );
+    assert!(
+        !matches!(adv.name.as_str(), "DNC" | "DND"),
+        "advisory {}",
+        adv.name
+    );
+    // Intruder 150 ft above, level: the ownship descends (or is told not to climb).
+    let a = advise(
+        l,
+        RelativeState {
+            h_ft: 150.0,
+            ..base
+        },
+        0,
+    );
+    assert_eq!(
+        l.advisories()[a].sense,
+        Sense::Down,
+        "advisory {}",
+        l.advisories()[a].name
+    );
+}
+
+#[test]
+fn vertical_mirror_symmetry_swaps_up_and_down() {
+    let l = vertical();
+    // Mirror: COC<->COC, DNC<->DND, DES1500<->CL1500, SDES1500<->SCL1500, SDES2500<->SCL2500.
+    let mirror = [0usize, 2, 1, 4, 3, 6, 5, 8, 7];
+    let base = RelativeState {
+        r_ft: 4500.0,
+        theta_rad: 0.0,
+        psi_rad: PI,
+        v_own_fps: 200.0,
+        v_int_fps: 200.0,
+        ..Default::default()
+    };
+    for &(h, own, int) in &[
+        (150.0, 0.0, 0.0),
+        (300.0, 10.0, -10.0),
+        (-600.0, 25.0, 0.0),
+        (50.0, -5.0, 20.0),
+    ] {
+        for prev in 0..9 {
+            let s = RelativeState {
+                h_ft: h,
+                own_vertical_rate_fps: own,
+                int_vertical_rate_fps: int,
+                ..base
+            };
+            let m = RelativeState {
+                h_ft: -h,
+                own_vertical_rate_fps: -own,
+                int_vertical_rate_fps: -int,
+                ..base
+            };
+            let a = q(l, s, prev);
+            let b = q(l, m, mirror[prev]);
+            for action in 0..9 {
+                assert!(
+                    (a[action] - b[mirror[action]]).abs() < 1e-5,
+                    "h {h} prev {prev} action {action}: {a:?} vs {b:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn speed_logic_cannot_resolve_a_co_altitude_head_on() {
+    let l = speed();
+    // Co-altitude head-on, 4000 ft, 100 ft/s each: the encounter reaches the NMAC radius within
+    // 20 s whatever the ownship's speed (50..237 ft/s), so even the best action's value is
+    // dominated by the NMAC cost (-1): a speed change can only delay the collision.
+    let head_on = q(l, co_altitude(4000.0, 0.0, PI, 100.0, 100.0), 0);
+    let best = head_on.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    assert!(best < -0.5, "head-on values {head_on:?}");
+    // By contrast, when the vertical conflict is still 40 s away (intruder 500 ft above,
+    // descending 10 ft/s onto the ownship's altitude, range 8000 ft closing 200 ft/s), a speed
+    // change moves the point of vertical coincidence away from the intruder (accelerating at
+    // 2 ft/s^2 for 40 s, the aircraft have passed each other by about 1600 ft when the altitudes
+    // meet): the best advisory is clearly better than COC (the soft NMAC cost still charges
+    // for passing within a few hundred feet of 500 ft).
+    let mut delayed = co_altitude(8000.0, 0.0, PI, 100.0, 100.0);
+    delayed.h_ft = 500.0;
+    delayed.int_vertical_rate_fps = -10.0;
+    assert!((l.tau_s(&delayed).unwrap() - 40.0).abs() < 1e-9);
+    let crossing = q(l, delayed, 0);
+    let best_delayed = crossing.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        best_delayed > crossing[0] + 0.1,
+        "tau 40 s head-on {crossing:?}"
+    );
+    assert!(
+        best_delayed > best + 0.3,
+        "tau 40 s {crossing:?} vs co-altitude {head_on:?}"
+    );
+    // Far traffic: COC.
+    assert_eq!(
+        advise(l, co_altitude(40000.0, 0.0, 0.0, 100.0, 100.0), 0),
+        0
+    );
+}
+
+#[test]
+fn coordination_masks() {
+    let l = vertical();
+    let mask = l.coordination_mask(Sense::Up);
+    // The other aircraft climbs: only COC and the down-sense advisories remain.
+    for (a, allowed) in l.advisories().iter().zip(&mask) {
+        assert_eq!(
+            *allowed,
+            matches!(a.sense, Sense::None | Sense::Down),
+            "{}",
+            a.name
+        );
+    }
+    let s = speed().coordination_mask(Sense::Accelerate);
+    assert_eq!(
+        s,
+        vec![true, true, false, true],
+        "COC, SD and MA remain when the other accelerates"
+    );
+}
+
+#[test]
+fn belief_of_mostly_no_threat_is_coc_and_queries_are_checked() {
+    let l = horizontal();
+    let threat = co_altitude(4000.0, 0.1, -PI + 0.1, 200.0, 200.0);
+    let mut no_threat = threat;
+    no_threat.h_ft = 2000.0;
+    assert_ne!(l.advise(&[(1.0, threat)], 0, None).unwrap(), 0);
+    assert_eq!(
+        l.advise(&[(0.4, threat), (0.6, no_threat)], 0, None)
+            .unwrap(),
+        0
+    );
+    assert!(l.advise(&[], 0, None).is_err());
+    assert!(l.advise(&[(1.0, threat)], 7, None).is_err());
+    assert!(l.advise(&[(1.0, threat)], 0, Some(&[true])).is_err());
+    // Masking every advisory but COC gives COC.
+    assert_eq!(
+        l.advise(
+            &[(1.0, threat)],
+            0,
+            Some(&[true, false, false, false, false])
+        )
+        .unwrap(),
+        0
+    );
+}

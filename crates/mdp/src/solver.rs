@@ -1,0 +1,793 @@
+//! Backward induction over tau layers (FORMULATION section 2).
+//!
+//! For each layer `tau_index = 0, 1, ...` (layer 0 is the last step before the horizon):
+//! `Q_tau(s, a) = R_tau(s, a) + discount * sum_k w_k * U_{tau-1}(corner_k)` and
+//! `U_tau(s) = max_a Q_tau(s, a)`, where the `(corner_k, w_k)` are the successor samples of
+//! `(s, a)` interpolated over the state grid. `U_{-1}` comes from a warm start: `U = 0`, then
+//! `warm_start_iterations` applications of the layer-0 backup (HorizontalCAS: 99, so layer 0 is
+//! the 100th application; VerticalCAS: 10).
+//!
+//! # Numerics (as the Julia reference solvers)
+//! The tau-independent successor structure is built once: per row, every sample's corners with
+//! weight `(corner weight * sample probability)` rounded to f32, duplicate corners merged by
+//! adding their f32 weights in order of appearance, then sorted by corner index (the order a CSC
+//! sparse matrix-vector product accumulates in). The backup accumulates `f64(w) * U` in f64 in
+//! that order; `U` is kept in f64 for the whole solve; the table stores Q as f32.
+//!
+//! When [`Transition::action_changes_only_discrete_axes`](crate::model::Transition::action_changes_only_discrete_axes) is `true`, one row per state (built
+//! from action 0) is shared by every action, each action adding its own constant index offset
+//! (its discrete successor): the structure is `n_actions` times smaller and so is the memory
+//! traffic. The solver checks that promise state by state and fails with
+//! [`MdpError::InvalidMdp`] if an action's samples differ in a continuous coordinate.
+//!
+//! # Determinism
+//! States are processed in fixed chunks of [`SolveOptions::chunk_states`]; every state's value
+//! depends only on the previous layer, and the arithmetic inside a state is sequential, so the
+//! result is bitwise identical at any number of threads.
+
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+
+use crate::error::MdpError;
+use crate::grid::{Bracket, GridWalker, Interpolants, RectilinearGrid};
+use crate::model::{LayeredMdp, MAX_AXES, SuccessorSample};
+use crate::table::{QTable, TableHeader};
+
+/// Solver options.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SolveOptions {
+    /// The tau value of each layer (strictly increasing); the number of layers is its length.
+    /// Layer `i` uses `Reward::reward(.., tau_index = i)`.
+    pub tau_values: Vec<f64>,
+    /// Iterations of the layer-0 backup from `U = 0` before layer 0 (HorizontalCAS: 99).
+    pub warm_start_iterations: usize,
+    /// Discount factor in `(0, 1]`.
+    pub discount: f64,
+    /// Refuse to solve when the memory estimate exceeds this many bytes.
+    pub max_memory_bytes: u64,
+    /// States per parallel work item (does not change the result).
+    pub chunk_states: usize,
+}
+
+impl SolveOptions {
+    /// Default chunk size.
+    pub const DEFAULT_CHUNK_STATES: usize = 2048;
+    /// Default memory limit: 16 GiB.
+    pub const DEFAULT_MAX_MEMORY_BYTES: u64 = 16 << 30;
+
+    /// Options for layers at `tau_values`, no warm start, discount 1, the default memory limit
+    /// and chunk size.
+    pub fn new(tau_values: Vec<f64>) -> Self {
+        Self {
+            tau_values,
+            warm_start_iterations: 0,
+            discount: 1.0,
+            max_memory_bytes: Self::DEFAULT_MAX_MEMORY_BYTES,
+            chunk_states: Self::DEFAULT_CHUNK_STATES,
+        }
+    }
+
+    fn validate(&self) -> Result<(), MdpError> {
+        let invalid = |option, reason: String| Err(MdpError::InvalidOption { option, reason });
+        if self.tau_values.is_empty() {
+            return invalid(
+                "tau_values",
+                "no layers (expected at least one tau value)".into(),
+            );
+        }
+        if let Err(e) = crate::grid::Axis::continuous("tau", self.tau_values.clone()) {
+            return invalid("tau_values", e.to_string());
+        }
+        if !(self.discount > 0.0 && self.discount <= 1.0) {
+            return invalid(
+                "discount",
+                format!("{} (expected 0 < discount <= 1)", self.discount),
+            );
+        }
+        if self.chunk_states == 0 || self.chunk_states > 1 << 20 {
+            return invalid(
+                "chunk_states",
+                format!("{} (expected 1 ..= 1048576)", self.chunk_states),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Progress of one backup sweep (a warm-start iteration or a layer).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LayerProgress {
+    /// Layer index (or warm-start iteration index).
+    pub index: usize,
+    /// Number of layers (or warm-start iterations).
+    pub total: usize,
+    /// The layer's tau value (NaN for a warm-start iteration).
+    pub tau: f64,
+    /// States swept.
+    pub states: usize,
+    /// Successor-corner multiply-adds performed.
+    pub updates: u64,
+    /// Wall time of this sweep.
+    pub elapsed: Duration,
+}
+
+/// The successor structure, once built.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StructureInfo {
+    /// Stored rows (states, or states x actions when rows are not shared).
+    pub rows: usize,
+    /// Stored (corner, weight) entries after merging duplicates.
+    pub entries: u64,
+    /// `true` when one row per state is shared by all actions.
+    pub shared_rows: bool,
+    /// Bytes held by the structure.
+    pub bytes: u64,
+    /// Wall time to build it.
+    pub elapsed: Duration,
+}
+
+/// Observer of a solve (all methods default to doing nothing). Called on the calling thread.
+pub trait SolveObserver {
+    /// The memory estimate, before anything large is allocated.
+    fn memory_estimated(&mut self, _estimate: &MemoryEstimate) {}
+    /// Part of the successor structure is built (`states_done` of `total`).
+    fn structure_progress(&mut self, _states_done: usize, _total: usize) {}
+    /// The successor structure is complete.
+    fn structure_built(&mut self, _info: &StructureInfo) {}
+    /// One warm-start iteration is done.
+    fn warm_start_done(&mut self, _progress: &LayerProgress) {}
+    /// One layer is done.
+    fn layer_done(&mut self, _progress: &LayerProgress) {}
+}
+
+/// An observer that ignores everything.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoObserver;
+
+impl SolveObserver for NoObserver {}
+
+/// The memory a solve needs, by part.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MemoryEstimate {
+    /// Successor structure: (u32 corner + f32 weight) per entry, row starts, action offsets.
+    pub structure_bytes: u64,
+    /// Two f64 value vectors (previous and next layer).
+    pub value_bytes: u64,
+    /// The f32 Q table (layers x states x actions).
+    pub table_bytes: u64,
+    /// Per-thread scratch space.
+    pub scratch_bytes: u64,
+    /// Estimated entries per stored row (from probing states spread over the grid).
+    pub entries_per_row: f64,
+    /// `true` when rows are shared by all actions.
+    pub shared_rows: bool,
+}
+
+impl MemoryEstimate {
+    /// Sum of the parts.
+    pub fn total_bytes(&self) -> u64 {
+        self.structure_bytes + self.value_bytes + self.table_bytes + self.scratch_bytes
+    }
+
+    /// One-line breakdown for messages.
+    pub fn breakdown(&self) -> String {
+        let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+        format!(
+            "successor structure {:.3} GiB ({:.1} entries per row{}), values {:.3} GiB, table {:.3} GiB, scratch {:.3} GiB",
+            gib(self.structure_bytes),
+            self.entries_per_row,
+            if self.shared_rows {
+                ", shared by all actions"
+            } else {
+                ""
+            },
+            gib(self.value_bytes),
+            gib(self.table_bytes),
+            gib(self.scratch_bytes)
+        )
+    }
+}
+
+/// Figures of a finished solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolveStats {
+    /// The structure that was built.
+    pub structure: StructureInfo,
+    /// The memory estimate made before solving.
+    pub estimate: MemoryEstimate,
+    /// Wall time of the warm start.
+    pub warm_start_elapsed: Duration,
+    /// Wall time of the layers.
+    pub layers_elapsed: Duration,
+    /// Successor-corner multiply-adds over warm start and layers.
+    pub updates: u64,
+    /// `updates` per second of backup wall time (all threads together).
+    pub updates_per_second: f64,
+    /// Threads of the rayon pool the solve ran in.
+    pub threads: usize,
+}
+
+/// A finished solve: the table and how it went.
+#[derive(Debug)]
+pub struct Solution {
+    /// The Q table (logic hash 0 and empty metadata: the caller sets them with
+    /// [`QTable::set_logic`]).
+    pub table: QTable,
+    /// Figures of the solve.
+    pub stats: SolveStats,
+}
+
+/// Rows of one chunk of consecutive states.
+#[derive(Debug)]
+struct Chunk {
+    first_state: usize,
+    states: usize,
+    /// Row `r`'s entries are `row_starts[r] .. row_starts[r + 1]`.
+    row_starts: Vec<u32>,
+    corners: Vec<u32>,
+    weights: Vec<f32>,
+    /// Shared rows only: per-action offset added to every corner.
+    offsets: ActionOffsets,
+}
+
+#[derive(Debug)]
+enum ActionOffsets {
+    /// Rows are per (state, action): no offsets.
+    None,
+    /// The same offsets for every state of the chunk (one per action).
+    PerAction(Vec<i64>),
+    /// Offsets per (state, action), state-major.
+    PerState(Vec<i64>),
+}
+
+impl Chunk {
+    fn bytes(&self) -> u64 {
+        let offsets = match &self.offsets {
+            ActionOffsets::None => 0,
+            ActionOffsets::PerAction(v) | ActionOffsets::PerState(v) => v.len() * 8,
+        };
+        (self.row_starts.len() * 4 + self.corners.len() * 4 + self.weights.len() * 4 + offsets)
+            as u64
+    }
+}
+
+/// Reusable per-worker buffers for building rows.
+struct RowBuilder {
+    coords: [f64; MAX_AXES],
+    samples: Vec<SuccessorSample>,
+    other: Vec<SuccessorSample>,
+    interp: Interpolants,
+    /// (corner, order of appearance, weight).
+    entries: Vec<(u32, u32, f32)>,
+}
+
+impl RowBuilder {
+    fn new() -> Self {
+        Self {
+            coords: [0.0; MAX_AXES],
+            samples: Vec::with_capacity(32),
+            other: Vec::with_capacity(32),
+            interp: Interpolants::new(),
+            entries: Vec::with_capacity(1024),
+        }
+    }
+
+    /// Interpolate `self.samples` into merged, index-sorted `(corner, weight)` entries appended to
+    /// `corners` / `weights`. Returns the number of entries.
+    fn merge_row(
+        &mut self,
+        grid: &RectilinearGrid,
+        state: usize,
+        action: usize,
+        corners: &mut Vec<u32>,
+        weights: &mut Vec<f32>,
+    ) -> Result<usize, MdpError> {
+        self.entries.clear();
+        let dims = grid.dims();
+        let mut total_weight = 0.0;
+        for (k, sample) in self.samples.iter().enumerate() {
+            if !(sample.weight >= 0.0 && sample.weight.is_finite()) {
+                return Err(MdpError::InvalidMdp {
+                    reason: format!(
+                        "state {state}, action {action}: sample {k} has weight {}",
+                        sample.weight
+                    ),
+                });
+            }
+            total_weight += sample.weight;
+            // As the Julia solver: samples of zero probability contribute nothing.
+            if sample.weight == 0.0 {
+                continue;
+            }
+            if let Some(d) = sample.point[..dims].iter().position(|c| !c.is_finite()) {
+                return Err(MdpError::InvalidMdp {
+                    reason: format!(
+                        "state {state}, action {action}: sample {k} has coordinate `{}` = {}",
+                        grid.axis(d).name(),
+                        sample.point[d]
+                    ),
+                });
+            }
+            grid.interpolants(&sample.point, &mut self.interp);
+            for (index, w) in self.interp.iter() {
+                let order = self.entries.len() as u32;
+                self.entries
+                    .push((index as u32, order, (w * sample.weight) as f32));
+            }
+        }
+        if total_weight > 1.0 + 1e-6 {
+            return Err(MdpError::InvalidMdp {
+                reason: format!(
+                    "state {state}, action {action}: sample weights sum to {total_weight} (> 1)"
+                ),
+            });
+        }
+        // (corner, order) keys are unique, so the unstable sort is deterministic; equal corners
+        // stay in order of appearance and their f32 weights are added in that order.
+        self.entries
+            .sort_unstable_by_key(|&(corner, order, _)| (corner, order));
+        let before = corners.len();
+        let mut i = 0;
+        while i < self.entries.len() {
+            let corner = self.entries[i].0;
+            let mut w = self.entries[i].2;
+            i += 1;
+            while i < self.entries.len() && self.entries[i].0 == corner {
+                w += self.entries[i].2;
+                i += 1;
+            }
+            if w != 0.0 {
+                corners.push(corner);
+                weights.push(w);
+            }
+        }
+        Ok(corners.len() - before)
+    }
+}
+
+/// Linear-index contribution of the discrete axes of a sample.
+fn discrete_offset(grid: &RectilinearGrid, point: &[f64]) -> i64 {
+    let mut offset = 0i64;
+    for (d, axis) in grid.axes().iter().enumerate() {
+        if axis.is_discrete()
+            && let Bracket::Single(i) = axis.bracket(point[d])
+        {
+            offset += (i * grid.strides()[d]) as i64;
+        }
+    }
+    offset
+}
+
+/// For shared rows: the index offset of `action`'s successors relative to action 0's, after
+/// checking that they differ from action 0's only in discrete coordinates.
+fn shared_action_offset(
+    grid: &RectilinearGrid,
+    state: usize,
+    action: usize,
+    base: &[SuccessorSample],
+    other: &[SuccessorSample],
+) -> Result<i64, MdpError> {
+    let mismatch = |reason: String| MdpError::InvalidMdp {
+        reason: format!(
+            "action_changes_only_discrete_axes() is true, but at state {state} action {action} {reason}"
+        ),
+    };
+    if base.len() != other.len() {
+        return Err(mismatch(format!(
+            "has {} samples and action 0 has {}",
+            other.len(),
+            base.len()
+        )));
+    }
+    let mut offset = None;
+    for (k, (b, o)) in base.iter().zip(other).enumerate() {
+        if b.weight.to_bits() != o.weight.to_bits() {
+            return Err(mismatch(format!(
+                "sample {k} has weight {} and action 0's has {}",
+                o.weight, b.weight
+            )));
+        }
+        for (d, axis) in grid.axes().iter().enumerate() {
+            if axis.is_discrete() && !o.point[d].is_finite() {
+                return Err(mismatch(format!(
+                    "sample {k} has `{}` = {}",
+                    axis.name(),
+                    o.point[d]
+                )));
+            }
+            if !axis.is_discrete() && b.point[d].to_bits() != o.point[d].to_bits() {
+                return Err(mismatch(format!(
+                    "sample {k} has `{}` = {} and action 0's has {}",
+                    axis.name(),
+                    o.point[d],
+                    b.point[d]
+                )));
+            }
+        }
+        if b.weight == 0.0 {
+            continue;
+        }
+        let delta = discrete_offset(grid, &o.point) - discrete_offset(grid, &b.point);
+        match offset {
+            None => offset = Some(delta),
+            Some(prev) if prev != delta => {
+                return Err(mismatch(format!(
+                    "sample {k} moves the discrete axes differently from sample 0 (the offset must be one per action)"
+                )));
+            }
+            Some(_) => {}
+        }
+    }
+    Ok(offset.unwrap_or(0))
+}
+
+fn build_chunk<M: LayeredMdp>(
+    mdp: &M,
+    first_state: usize,
+    states: usize,
+    shared: bool,
+    n_actions: usize,
+) -> Result<Chunk, MdpError> {
+    let grid = mdp.state_grid();
+    let mut b = RowBuilder::new();
+    let rows = if shared { states } else { states * n_actions };
+    let mut row_starts = Vec::with_capacity(rows + 1);
+    row_starts.push(0u32);
+    let mut corners = Vec::new();
+    let mut weights = Vec::new();
+    let mut offsets = Vec::with_capacity(if shared { states * n_actions } else { 0 });
+    let mut walker = GridWalker::new(grid, first_state);
+    for state in first_state..first_state + states {
+        b.coords[..grid.dims()].copy_from_slice(walker.coords());
+        walker.advance();
+        let row_actions = if shared { 1 } else { n_actions };
+        for action in 0..row_actions {
+            b.samples.clear();
+            mdp.successors(&b.coords[..grid.dims()], action, &mut b.samples);
+            b.merge_row(grid, state, action, &mut corners, &mut weights)?;
+            let end = u32::try_from(corners.len()).map_err(|_| MdpError::InvalidOption {
+                option: "chunk_states",
+                reason: "a chunk holds more than 2^32 successor entries; use smaller chunks".into(),
+            })?;
+            row_starts.push(end);
+        }
+        if shared {
+            offsets.push(0);
+            for action in 1..n_actions {
+                b.other.clear();
+                mdp.successors(&b.coords[..grid.dims()], action, &mut b.other);
+                offsets.push(shared_action_offset(
+                    grid, state, action, &b.samples, &b.other,
+                )?);
+            }
+        }
+    }
+    corners.shrink_to_fit();
+    weights.shrink_to_fit();
+    let offsets = if !shared {
+        ActionOffsets::None
+    } else if offsets
+        .chunks_exact(n_actions)
+        .all(|o| o == &offsets[..n_actions])
+    {
+        ActionOffsets::PerAction(offsets[..n_actions].to_vec())
+    } else {
+        ActionOffsets::PerState(offsets)
+    };
+    Ok(Chunk {
+        first_state,
+        states,
+        row_starts,
+        corners,
+        weights,
+        offsets,
+    })
+}
+
+fn check_mdp<M: LayeredMdp>(mdp: &M) -> Result<(), MdpError> {
+    let grid = mdp.state_grid();
+    if mdp.action_names().is_empty() {
+        return Err(MdpError::InvalidMdp {
+            reason: "no actions".into(),
+        });
+    }
+    if grid.len() > u32::MAX as usize {
+        return Err(MdpError::InvalidMdp {
+            reason: format!(
+                "{} states per layer; the solver stores corners as u32 (at most {})",
+                grid.len(),
+                u32::MAX
+            ),
+        });
+    }
+    if grid.dims() + 1 > MAX_AXES {
+        return Err(MdpError::InvalidMdp {
+            reason: format!(
+                "{} state axes; a Q table allows at most {} (tau is one more)",
+                grid.dims(),
+                MAX_AXES - 1
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Estimate the memory a solve of `mdp` with `options` needs, by building the rows of up to 256
+/// states spread evenly over the grid and extrapolating their mean size.
+pub fn estimate_memory<M: LayeredMdp>(
+    mdp: &M,
+    options: &SolveOptions,
+) -> Result<MemoryEstimate, MdpError> {
+    options.validate()?;
+    check_mdp(mdp)?;
+    let grid = mdp.state_grid();
+    let n_states = grid.len();
+    let n_actions = mdp.action_names().len();
+    let shared = mdp.action_changes_only_discrete_axes();
+    let probes = n_states.min(256);
+    let mut b = RowBuilder::new();
+    let mut corners = Vec::new();
+    let mut weights = Vec::new();
+    let mut probed_rows = 0usize;
+    for p in 0..probes {
+        // Evenly spread, including the first and last state.
+        let state = if probes == 1 {
+            0
+        } else {
+            p * (n_states - 1) / (probes - 1)
+        };
+        grid.point(state, &mut b.coords);
+        for action in 0..if shared { 1 } else { n_actions } {
+            b.samples.clear();
+            mdp.successors(&b.coords[..grid.dims()], action, &mut b.samples);
+            b.merge_row(grid, state, action, &mut corners, &mut weights)?;
+            probed_rows += 1;
+        }
+    }
+    let entries_per_row = corners.len() as f64 / probed_rows as f64;
+    let rows = if shared {
+        n_states
+    } else {
+        n_states * n_actions
+    } as u64;
+    let chunks = n_states.div_ceil(options.chunk_states) as u64;
+    let offsets = if shared {
+        n_states as u64 * n_actions as u64 * 8
+    } else {
+        0
+    };
+    // 10% margin on the extrapolated entries: the probes are few.
+    let structure_bytes =
+        (rows as f64 * entries_per_row * 1.1 * 8.0) as u64 + (rows + chunks) * 4 + offsets;
+    let threads = rayon::current_num_threads() as u64;
+    Ok(MemoryEstimate {
+        structure_bytes,
+        value_bytes: 2 * 8 * n_states as u64,
+        table_bytes: 4 * options.tau_values.len() as u64 * n_states as u64 * n_actions as u64,
+        scratch_bytes: threads * (64 << 10),
+        entries_per_row,
+        shared_rows: shared,
+    })
+}
+
+/// One backup sweep of every chunk: `u_next = max_a Q`, and `Q` into `q_layer` when given.
+fn sweep<M: LayeredMdp>(
+    mdp: &M,
+    chunks: &[Chunk],
+    chunk_states: usize,
+    tau_index: usize,
+    discount: f64,
+    u_prev: &[f64],
+    u_next: &mut [f64],
+    q_layer: Option<&mut [f32]>,
+) {
+    let n_actions = mdp.action_names().len();
+    let work = |chunk: &Chunk, u_out: &mut [f64], mut q_out: Option<&mut [f32]>| {
+        let grid = mdp.state_grid();
+        let mut walker = GridWalker::new(grid, chunk.first_state);
+        let per_state_rows = if matches!(chunk.offsets, ActionOffsets::None) {
+            n_actions
+        } else {
+            1
+        };
+        for local in 0..chunk.states {
+            let mut best = f64::NEG_INFINITY;
+            for action in 0..n_actions {
+                let (row, offset) = match &chunk.offsets {
+                    ActionOffsets::None => (local * per_state_rows + action, 0i64),
+                    ActionOffsets::PerAction(o) => (local, o[action]),
+                    ActionOffsets::PerState(o) => (local, o[local * n_actions + action]),
+                };
+                let range = chunk.row_starts[row] as usize..chunk.row_starts[row + 1] as usize;
+                let corners = &chunk.corners[range.clone()];
+                let weights = &chunk.weights[range];
+                let mut sum = 0.0f64;
+                if offset == 0 {
+                    for (&c, &w) in corners.iter().zip(weights) {
+                        sum += f64::from(w) * u_prev[c as usize];
+                    }
+                } else {
+                    for (&c, &w) in corners.iter().zip(weights) {
+                        sum += f64::from(w) * u_prev[(i64::from(c) + offset) as usize];
+                    }
+                }
+                let q = mdp.reward(walker.coords(), action, tau_index) + discount * sum;
+                // NaN propagates (as Julia's `maximum`), so a broken reward is visible.
+                if !best.is_nan() && (q.is_nan() || q > best) {
+                    best = q;
+                }
+                if let Some(q_out) = q_out.as_deref_mut() {
+                    q_out[local * n_actions + action] = q as f32;
+                }
+            }
+            u_out[local] = best;
+            walker.advance();
+        }
+    };
+    match q_layer {
+        Some(q_layer) => chunks
+            .par_iter()
+            .zip(u_next.par_chunks_mut(chunk_states))
+            .zip(q_layer.par_chunks_mut(chunk_states * n_actions))
+            .for_each(|((chunk, u_out), q_out)| work(chunk, u_out, Some(q_out))),
+        None => chunks
+            .par_iter()
+            .zip(u_next.par_chunks_mut(chunk_states))
+            .for_each(|(chunk, u_out)| work(chunk, u_out, None)),
+    }
+}
+
+/// Solve `mdp` by backward induction (see the module docs), reporting to `observer`.
+///
+/// Runs in the current rayon pool (wrap the call in `ThreadPool::install` to choose the number
+/// of threads; the result does not depend on it). Fails before allocating anything large if
+/// [`estimate_memory`] exceeds [`SolveOptions::max_memory_bytes`].
+pub fn solve<M: LayeredMdp, O: SolveObserver>(
+    mdp: &M,
+    options: &SolveOptions,
+    observer: &mut O,
+) -> Result<Solution, MdpError> {
+    let estimate = estimate_memory(mdp, options)?;
+    observer.memory_estimated(&estimate);
+    if estimate.total_bytes() > options.max_memory_bytes {
+        let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+        return Err(MdpError::MemoryLimit {
+            estimate_bytes: estimate.total_bytes(),
+            estimate_gib: gib(estimate.total_bytes()),
+            limit_bytes: options.max_memory_bytes,
+            limit_gib: gib(options.max_memory_bytes),
+            breakdown: estimate.breakdown(),
+        });
+    }
+    let grid = mdp.state_grid();
+    let n_states = grid.len();
+    let n_actions = mdp.action_names().len();
+    let shared = mdp.action_changes_only_discrete_axes();
+    let chunk_states = options.chunk_states;
+    let n_chunks = n_states.div_ceil(chunk_states);
+
+    // Build the structure in batches so the observer hears about progress from this thread.
+    let started = Instant::now();
+    let batch = 64usize;
+    let mut chunks: Vec<Chunk> = Vec::with_capacity(n_chunks);
+    for batch_start in (0..n_chunks).step_by(batch) {
+        let batch_end = (batch_start + batch).min(n_chunks);
+        let built: Vec<Chunk> = (batch_start..batch_end)
+            .into_par_iter()
+            .map(|c| {
+                let first = c * chunk_states;
+                build_chunk(
+                    mdp,
+                    first,
+                    chunk_states.min(n_states - first),
+                    shared,
+                    n_actions,
+                )
+            })
+            .collect::<Result<_, _>>()?;
+        chunks.extend(built);
+        observer.structure_progress((batch_end * chunk_states).min(n_states), n_states);
+    }
+    let entries: u64 = chunks.iter().map(|c| c.corners.len() as u64).sum();
+    let structure = StructureInfo {
+        rows: if shared {
+            n_states
+        } else {
+            n_states * n_actions
+        },
+        entries,
+        shared_rows: shared,
+        bytes: chunks.iter().map(Chunk::bytes).sum(),
+        elapsed: started.elapsed(),
+    };
+    observer.structure_built(&structure);
+    // Every action reads every entry of its row (shared rows are read once per action).
+    let updates_per_sweep = if shared {
+        entries * n_actions as u64
+    } else {
+        entries
+    };
+
+    let mut u_prev = vec![0.0f64; n_states];
+    let mut u_next = vec![0.0f64; n_states];
+    let started = Instant::now();
+    for iteration in 0..options.warm_start_iterations {
+        let t = Instant::now();
+        sweep(
+            mdp,
+            &chunks,
+            chunk_states,
+            0,
+            options.discount,
+            &u_prev,
+            &mut u_next,
+            None,
+        );
+        std::mem::swap(&mut u_prev, &mut u_next);
+        observer.warm_start_done(&LayerProgress {
+            index: iteration,
+            total: options.warm_start_iterations,
+            tau: f64::NAN,
+            states: n_states,
+            updates: updates_per_sweep,
+            elapsed: t.elapsed(),
+        });
+    }
+    let warm_start_elapsed = started.elapsed();
+
+    let n_tau = options.tau_values.len();
+    let per_layer = n_states * n_actions;
+    let mut values = vec![0.0f32; n_tau * per_layer];
+    let started = Instant::now();
+    for (tau_index, q_layer) in values.chunks_mut(per_layer).enumerate() {
+        let t = Instant::now();
+        sweep(
+            mdp,
+            &chunks,
+            chunk_states,
+            tau_index,
+            options.discount,
+            &u_prev,
+            &mut u_next,
+            Some(q_layer),
+        );
+        std::mem::swap(&mut u_prev, &mut u_next);
+        observer.layer_done(&LayerProgress {
+            index: tau_index,
+            total: n_tau,
+            tau: options.tau_values[tau_index],
+            states: n_states,
+            updates: updates_per_sweep,
+            elapsed: t.elapsed(),
+        });
+    }
+    let layers_elapsed = started.elapsed();
+    let sweeps = (options.warm_start_iterations + n_tau) as u64;
+    let updates = updates_per_sweep * sweeps;
+    let backup_seconds = (warm_start_elapsed + layers_elapsed).as_secs_f64();
+    let header = TableHeader {
+        state_grid: grid.clone(),
+        action_names: mdp.action_names().to_vec(),
+        tau_values: options.tau_values.clone(),
+        logic_hash: 0,
+        metadata: String::new(),
+    };
+    let table = QTable::new(header, values)?;
+    Ok(Solution {
+        table,
+        stats: SolveStats {
+            structure,
+            estimate,
+            warm_start_elapsed,
+            layers_elapsed,
+            updates,
+            updates_per_second: if backup_seconds > 0.0 {
+                updates as f64 / backup_seconds
+            } else {
+                0.0
+            },
+            threads: rayon::current_num_threads(),
+        },
+    })
+}

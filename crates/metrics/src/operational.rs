@@ -1,0 +1,208 @@
+//! Operational metrics: alert rate, alert timing and path deviations.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{MetricsError, Result};
+use crate::outcome::{EncounterOutcome, check_weights};
+use crate::summary::{WeightedSummary, weighted_summary};
+
+/// Weighted fraction of encounters in which the equipped aircraft issued any advisory (the paper
+/// measures it on OpSuit).
+pub fn alert_rate(outcomes: &[EncounterOutcome]) -> Result<f64> {
+    let total = check_weights(outcomes, "alert rate")?;
+    Ok(outcomes
+        .iter()
+        .filter(|o| o.alerted)
+        .map(|o| o.weight)
+        .sum::<f64>()
+        / total)
+}
+
+/// Weighted summary of the time from first alert to CPA (s) over the alerted encounters, or `None`
+/// when no encounter alerted.
+///
+/// # Errors
+/// Invalid weights, an alerted record without `alert_lead_s`, or a non-finite lead time.
+pub fn alert_timing(outcomes: &[EncounterOutcome]) -> Result<Option<WeightedSummary>> {
+    check_weights(outcomes, "alert timing")?;
+    let mut pairs = Vec::new();
+    for (index, o) in outcomes.iter().enumerate().filter(|(_, o)| o.alerted) {
+        let lead = o
+            .alert_lead_s
+            .ok_or_else(|| MetricsError::InvalidParameter {
+                parameter: "alert_lead_s",
+                value: format!("none for alerted encounter {} (record {index})", o.id),
+                expected: "a lead time for every alerted encounter",
+            })?;
+        if !lead.is_finite() {
+            return Err(MetricsError::NonFiniteValue {
+                index,
+                id: o.id,
+                field: "alert_lead_s",
+                value: lead,
+            });
+        }
+        pairs.push((lead, o.weight));
+    }
+    if pairs.iter().all(|&(_, w)| w == 0.0) {
+        return Ok(None);
+    }
+    weighted_summary("alert timing", pairs).map(Some)
+}
+
+/// Which encounters a path-deviation summary covers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DeviationScope {
+    /// Every encounter (those without alerts count with zero deviation).
+    AllEncounters,
+    /// Only encounters with an alert (without one the path is the nominal one).
+    AlertedOnly,
+}
+
+/// Weighted summaries of the largest absolute path deviations (ft).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PathDeviationSummary {
+    /// Cross-track deviation.
+    pub cross_track_ft: WeightedSummary,
+    /// Vertical deviation.
+    pub vertical_ft: WeightedSummary,
+    /// Along-track deviation.
+    pub along_track_ft: WeightedSummary,
+}
+
+/// Path-deviation summaries (mean, median, p95, ...) of the encounters in `scope`, or `None` when the
+/// scope is empty (no alerted encounter).
+pub fn path_deviation(
+    outcomes: &[EncounterOutcome],
+    scope: DeviationScope,
+) -> Result<Option<PathDeviationSummary>> {
+    check_weights(outcomes, "path deviation")?;
+    let in_scope: Vec<(usize, &EncounterOutcome)> = outcomes
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| scope == DeviationScope::AllEncounters || o.alerted)
+        .filter(|(_, o)| o.weight > 0.0)
+        .collect();
+    if in_scope.is_empty() {
+        return Ok(None);
+    }
+    let summarise = |what: &'static str, field: fn(&EncounterOutcome) -> f64| {
+        for &(index, o) in &in_scope {
+            let value = field(o);
+            if !value.is_finite() {
+                return Err(MetricsError::NonFiniteValue {
+                    index,
+                    id: o.id,
+                    field: what,
+                    value,
+                });
+            }
+        }
+        weighted_summary(
+            what,
+            in_scope.iter().map(|(_, o)| (field(o).abs(), o.weight)),
+        )
+    };
+    Ok(Some(PathDeviationSummary {
+        cross_track_ft: summarise("cross_track_dev_ft", |o| o.cross_track_dev_ft)?,
+        vertical_ft: summarise("vertical_dev_ft", |o| o.vertical_dev_ft)?,
+        along_track_ft: summarise("along_track_dev_ft", |o| o.along_track_dev_ft)?,
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn alerted(id: u64, weight: f64, lead: f64, dev: [f64; 3]) -> EncounterOutcome {
+        EncounterOutcome {
+            id,
+            weight,
+            alerted: true,
+            alert_lead_s: Some(lead),
+            cross_track_dev_ft: dev[0],
+            vertical_dev_ft: dev[1],
+            along_track_dev_ft: dev[2],
+            ..EncounterOutcome::default()
+        }
+    }
+
+    fn quiet(id: u64, weight: f64) -> EncounterOutcome {
+        EncounterOutcome {
+            id,
+            weight,
+            ..EncounterOutcome::default()
+        }
+    }
+
+    #[test]
+    fn alert_rate_known_answer() {
+        // Alerted weight 1 + 3 = 4 of total 1 + 3 + 2 + 2 = 8 -> 0.5 (unweighted it would be 2/4 too,
+        // so also check an asymmetric case: alerted weight 3 of 3 + 1 = 4 -> 0.75).
+        let set = [
+            alerted(0, 1.0, 20.0, [0.0; 3]),
+            alerted(1, 3.0, 30.0, [0.0; 3]),
+            quiet(2, 2.0),
+            quiet(3, 2.0),
+        ];
+        assert_eq!(alert_rate(&set).unwrap(), 0.5);
+        assert_eq!(
+            alert_rate(&[alerted(0, 3.0, 1.0, [0.0; 3]), quiet(1, 1.0)]).unwrap(),
+            0.75
+        );
+    }
+
+    #[test]
+    fn alert_timing_known_answer() {
+        // Leads 20 s (w 1) and 30 s (w 3): mean (20 + 90) / 4 = 27.5; median needs weight 2 -> 30.
+        let set = [
+            alerted(0, 1.0, 20.0, [0.0; 3]),
+            alerted(1, 3.0, 30.0, [0.0; 3]),
+            quiet(2, 5.0),
+        ];
+        let t = alert_timing(&set).unwrap().unwrap();
+        assert_eq!(
+            (t.count, t.mean, t.median, t.min, t.max),
+            (2, 27.5, 30.0, 20.0, 30.0)
+        );
+        assert_eq!(alert_timing(&[quiet(0, 1.0)]).unwrap(), None);
+        let mut missing = alerted(4, 1.0, 0.0, [0.0; 3]);
+        missing.alert_lead_s = None;
+        assert!(alert_timing(&[missing]).is_err());
+    }
+
+    #[test]
+    fn path_deviation_known_answer() {
+        // Alerted: cross-track |-100| and 300 (w 1 each) -> mean 200, median 100, p95 300.
+        let set = [
+            alerted(0, 1.0, 10.0, [-100.0, 50.0, 0.0]),
+            alerted(1, 1.0, 10.0, [300.0, 150.0, 20.0]),
+            quiet(2, 2.0),
+        ];
+        let d = path_deviation(&set, DeviationScope::AlertedOnly)
+            .unwrap()
+            .unwrap();
+        assert_eq!(
+            (
+                d.cross_track_ft.mean,
+                d.cross_track_ft.median,
+                d.cross_track_ft.p95
+            ),
+            (200.0, 100.0, 300.0)
+        );
+        assert_eq!((d.vertical_ft.mean, d.along_track_ft.max), (100.0, 20.0));
+        // All encounters: the quiet one (w 2, deviation 0) pulls the mean to 400 / 4 = 100 and the
+        // median to 0.
+        let d = path_deviation(&set, DeviationScope::AllEncounters)
+            .unwrap()
+            .unwrap();
+        assert_eq!(
+            (d.cross_track_ft.mean, d.cross_track_ft.median),
+            (100.0, 0.0)
+        );
+        assert_eq!(
+            path_deviation(&[quiet(0, 1.0)], DeviationScope::AlertedOnly).unwrap(),
+            None
+        );
+    }
+}

@@ -1,0 +1,690 @@
+//! The closed loop: one encounter flown with the logics in the loop.
+//!
+//! Each second `t = 0, 1, ..`:
+//! 1. every equipped aircraft measures itself and the other aircraft (surveillance noise, the
+//!    reported altitude carrying the altimetry bias), updates its tracks, draws its belief
+//!    samples and queries each of its logics (QMDP over the samples, with the coordination mask
+//!    when the other aircraft leads the dimension); the ownship decides first, so in a
+//!    same-second conflict its sense wins;
+//! 2. each equipped aircraft's pilot takes in the advisories in force and the aircraft flies the
+//!    resulting command for one second; unequipped aircraft fly their nominal commands;
+//! 3. the relative motion is examined within the second (sub-stepped so that the straight chord
+//!    between sub-steps is within [`SimConfig::chord_tolerance_ft`] of the true path) for the
+//!    separation figures and NMAC.
+//!
+//! The nominal flight (both aircraft on their nominal commands, no CAS, no noise) is flown too:
+//! it gives P(NMAC | no CAS) for the same encounter and the reference for the path deviations.
+
+use crate::altimetry::{self, layer_for_altitude};
+use crate::error::SimError;
+use crate::logic::{
+    ALL_ACTIONS, AdvisoryInfo, AdvisoryLogic, Dimension, LogicSet, Maneuver, Sense,
+    coordination_mask,
+};
+use crate::outcome::EncounterRecord;
+use crate::relative::{RelativeState, relative_state};
+use crate::rng::{StreamTag, stream_rng};
+use crate::separation::{RelativeSample, SeparationMonitor, SeparationSummary, wrap_pi};
+use crate::surveillance::{Nacp, SurveillanceModel};
+use crate::tracker::{AircraftTrack, Kinematics, TrackerConfig};
+use casx_dynamics::{
+    Advisories, AircraftState, Command, FlightCommand, Performance, Pilot, PilotConfig, integrate,
+};
+use casx_encounters::Encounter;
+use rand_chacha::ChaCha8Rng;
+
+/// How altimetry error enters the simulation (FORMULATION section 10).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum AltimetryMode {
+    /// DEGAS's "post" mode: the simulated altitudes are the reported ones (no bias injected) and
+    /// P(NMAC) is integrated exactly over the bias distribution at DEGAS's TCA.
+    #[default]
+    Analytic,
+    /// A bias is drawn per aircraft per encounter (layer from the aircraft's first altitude) and
+    /// added to the altitude every system reports; the simulated altitudes are the true ones and
+    /// P(NMAC) is the NMAC indicator of the flown trajectories.
+    Sampled,
+    /// No altimetry error at all: P(NMAC) is the NMAC indicator.
+    None,
+}
+
+/// Everything that configures the closed loop except the logics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimConfig {
+    /// Surveillance noise.
+    pub surveillance: SurveillanceModel,
+    /// Tracker tuning.
+    pub tracker: TrackerConfig,
+    /// Belief samples per query (QMDP); 1 means the tracker's posterior mean alone.
+    pub belief_samples: usize,
+    /// How altimetry error is treated.
+    pub altimetry: AltimetryMode,
+    /// The pilot model of every equipped aircraft.
+    pub pilot: PilotConfig,
+    /// Coordinate senses in equipped-equipped encounters.
+    pub coordination: bool,
+    /// Ownship performance; `None`: the default of its aircraft kind.
+    pub own_performance: Option<Performance>,
+    /// Intruder performance; `None`: the default of its aircraft kind.
+    pub intruder_performance: Option<Performance>,
+    /// Largest allowed distance (ft) between the true relative path and the straight chords the
+    /// separation monitor examines.
+    pub chord_tolerance_ft: f64,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self {
+            surveillance: SurveillanceModel::default(),
+            tracker: TrackerConfig::default(),
+            belief_samples: 5,
+            altimetry: AltimetryMode::Analytic,
+            pilot: PilotConfig::classic(),
+            coordination: true,
+            own_performance: None,
+            intruder_performance: None,
+            chord_tolerance_ft: 1.0,
+        }
+    }
+}
+
+impl SimConfig {
+    /// Check the settings.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidConfig`] naming the first invalid setting.
+    pub fn validate(&self) -> Result<(), SimError> {
+        if !(1..=64).contains(&self.belief_samples) {
+            return Err(SimError::InvalidConfig {
+                field: "belief_samples",
+                value: self.belief_samples.to_string(),
+                expected: "1..=64",
+            });
+        }
+        if !(self.chord_tolerance_ft.is_finite() && self.chord_tolerance_ft > 0.0) {
+            return Err(SimError::InvalidConfig {
+                field: "chord_tolerance_ft",
+                value: self.chord_tolerance_ft.to_string(),
+                expected: "a finite value > 0",
+            });
+        }
+        let total: f64 = self.surveillance.intruder_nacp.iter().map(|(_, p)| p).sum();
+        if (total - 1.0).abs() > 1e-9
+            || self
+                .surveillance
+                .intruder_nacp
+                .iter()
+                .any(|(_, p)| *p < 0.0)
+        {
+            return Err(SimError::InvalidConfig {
+                field: "surveillance.intruder_nacp",
+                value: format!("{:?}", self.surveillance.intruder_nacp),
+                expected: "probabilities >= 0 summing to 1",
+            });
+        }
+        self.pilot.validate().map_err(|e| SimError::InvalidConfig {
+            field: "pilot",
+            value: e.to_string(),
+            expected: "a valid pilot model",
+        })
+    }
+}
+
+/// The two aircraft's logics. An empty [`LogicSet`] is an unequipped aircraft.
+#[derive(Debug)]
+pub struct Equipage<'a, L> {
+    /// The ownship's logics.
+    pub own: &'a LogicSet<L>,
+    /// The intruder's logics.
+    pub intruder: &'a LogicSet<L>,
+}
+
+impl<L> Clone for Equipage<'_, L> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<L> Copy for Equipage<'_, L> {}
+
+/// Per-dimension alerting statistics of one aircraft.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AlertStats {
+    /// First alert time per dimension slot (S, H, V) (s).
+    pub first_alert_s: [Option<f64>; 3],
+    /// Advisory changes after each dimension's first alert, summed over dimensions.
+    pub changes: u32,
+    /// Sense reversals, summed over dimensions.
+    pub reversals: u32,
+    /// Strengthenings (same sense, stronger), summed over dimensions.
+    pub strengthenings: u32,
+    /// The sense of each dimension's first advisory (coordination checks).
+    pub first_sense: [Option<Sense>; 3],
+}
+
+impl AlertStats {
+    /// Whether any dimension alerted.
+    pub fn alerted(&self) -> bool {
+        self.first_alert_s.iter().any(Option::is_some)
+    }
+
+    /// The first alert over all dimensions (s).
+    pub fn first_alert(&self) -> Option<f64> {
+        self.first_alert_s
+            .iter()
+            .flatten()
+            .copied()
+            .reduce(f64::min)
+    }
+}
+
+/// The full result of one encounter: the CSV record and the details tests look at.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EncounterRun {
+    /// The per-encounter record.
+    pub record: EncounterRecord,
+    /// Separation figures of the flight with CAS.
+    pub separation: SeparationSummary,
+    /// Separation figures of the nominal flight.
+    pub nominal: SeparationSummary,
+    /// The ownship's alerting statistics.
+    pub own_alerts: AlertStats,
+    /// The intruder's alerting statistics.
+    pub intruder_alerts: AlertStats,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct DimensionState {
+    current: usize,
+    issued_at_s: f64,
+}
+
+/// One equipped aircraft's collision avoidance system.
+struct System<'a, L> {
+    logics: &'a LogicSet<L>,
+    self_nacp: Nacp,
+    other_nacp: Nacp,
+    self_bias_ft: f64,
+    other_bias_ft: f64,
+    tracks: Option<(AircraftTrack, AircraftTrack)>,
+    dims: [DimensionState; 3],
+    pilot: Pilot,
+    surveillance_rng: ChaCha8Rng,
+    belief_rng: ChaCha8Rng,
+    pilot_rng: ChaCha8Rng,
+    stats: AlertStats,
+    belief: Vec<(f64, RelativeState)>,
+}
+
+/// Which aircraft leads (sent the first sense of) each dimension, and with which sense.
+type Leaders = [Option<(usize, Sense)>; 3];
+
+impl<L: AdvisoryLogic> System<'_, L> {
+    /// Measure, track, build the belief, query every logic; returns the advisories in force.
+    fn decide(
+        &mut self,
+        me: usize,
+        t_s: f64,
+        own_truth: &AircraftState,
+        other_truth: &AircraftState,
+        config: &SimConfig,
+        leaders: &mut Leaders,
+    ) -> Result<Advisories, SimError> {
+        let surv = &config.surveillance;
+        let m_self = surv.measure(
+            own_truth,
+            self.self_nacp,
+            self.self_bias_ft,
+            &mut self.surveillance_rng,
+        );
+        let m_other = surv.measure(
+            other_truth,
+            self.other_nacp,
+            self.other_bias_ft,
+            &mut self.surveillance_rng,
+        );
+        let (track_self, track_other) = match self.tracks.as_mut() {
+            None => {
+                self.tracks = Some((
+                    AircraftTrack::start(&m_self, self.self_nacp, surv),
+                    AircraftTrack::start(&m_other, self.other_nacp, surv),
+                ));
+                let (a, b) = self.tracks.as_ref().expect("just set");
+                (*a, *b)
+            }
+            Some((a, b)) => {
+                a.step(&m_self, 1.0, &config.tracker);
+                b.step(&m_other, 1.0, &config.tracker);
+                (*a, *b)
+            }
+        };
+        let (h_self, h_other) = (own_truth.heading_rad, other_truth.heading_rad);
+        let mean = relative_state(&track_self.mean(), &track_other.mean(), h_self, h_other);
+        self.belief.clear();
+        let k = config.belief_samples;
+        if k == 1 {
+            self.belief.push((1.0, mean));
+        } else {
+            let w = 1.0 / k as f64;
+            for _ in 0..k {
+                let a: Kinematics = track_self.draw(&mut self.belief_rng);
+                let b: Kinematics = track_other.draw(&mut self.belief_rng);
+                self.belief
+                    .push((w, relative_state(&a, &b, h_self, h_other)));
+            }
+        }
+
+        let mut advisories = Advisories::NONE;
+        for d in Dimension::ALL {
+            let Some(logic) = self.logics.get(d) else {
+                continue;
+            };
+            let infos = logic.advisories();
+            let state = &mut self.dims[d.slot()];
+            let held = state.current != 0 && t_s - state.issued_at_s < logic.hold_s() - 1e-9;
+            if !held {
+                let mask = match leaders[d.slot()] {
+                    Some((leader, sense)) if config.coordination && leader != me => {
+                        coordination_mask(infos, sense, mean.psi_rad) | 1
+                    }
+                    _ => ALL_ACTIONS,
+                };
+                let next = logic.advise(&self.belief, state.current, mask)?;
+                let next = if next < infos.len() { next } else { 0 };
+                if next != state.current {
+                    record_change(&mut self.stats, d, infos, state.current, next, t_s);
+                    state.current = next;
+                    state.issued_at_s = t_s;
+                }
+            }
+            let current = &infos[state.current];
+            // Coordination: the first aircraft with an advisory in a dimension leads it.
+            let slot = &mut leaders[d.slot()];
+            if state.current == 0 {
+                if matches!(slot, Some((leader, _)) if *leader == me) {
+                    *slot = None;
+                }
+            } else if slot.is_none() || matches!(slot, Some((leader, _)) if *leader == me) {
+                *slot = Some((me, current.sense));
+            }
+            match current.maneuver {
+                Maneuver::None => {}
+                Maneuver::Speed(a) => advisories.speed = Some(a),
+                Maneuver::Turn(a) => advisories.horizontal = Some(a),
+                Maneuver::Vertical(a) => advisories.vertical = Some(a),
+            }
+        }
+        self.pilot.update(&advisories, 1.0, &mut self.pilot_rng);
+        Ok(advisories)
+    }
+}
+
+fn opposite(a: Sense, b: Sense) -> bool {
+    use Sense::*;
+    matches!(
+        (a, b),
+        (Up, Down)
+            | (Down, Up)
+            | (Left, Right)
+            | (Right, Left)
+            | (Accelerate, Decelerate)
+            | (Decelerate, Accelerate)
+    )
+}
+
+fn record_change(
+    stats: &mut AlertStats,
+    d: Dimension,
+    infos: &[AdvisoryInfo],
+    prev: usize,
+    next: usize,
+    t_s: f64,
+) {
+    let slot = d.slot();
+    if stats.first_alert_s[slot].is_none() {
+        // The first alert of the dimension is not a "change".
+        stats.first_alert_s[slot] = Some(t_s);
+        stats.first_sense[slot] = Some(infos[next].sense);
+        return;
+    }
+    stats.changes += 1;
+    if prev == 0 || next == 0 {
+        return;
+    }
+    let (p, n) = (&infos[prev], &infos[next]);
+    if opposite(p.sense, n.sense) {
+        stats.reversals += 1;
+    } else if p.sense == n.sense && n.strength > p.strength {
+        stats.strengthenings += 1;
+    }
+}
+
+/// The acceleration bound (ft/s^2) of an aircraft over the next step: centripetal plus
+/// along-path plus vertical; a chord over `tau` s is within `A tau^2 / 8` of the path.
+fn acceleration_bound(state: &AircraftState, command: &FlightCommand) -> f64 {
+    let v = state.ground_speed_fps + command.accel_fps2.abs();
+    let vertical = if command.target_vertical_rate_fps != state.vertical_rate_fps
+        && command.vertical_accel_fps2.is_finite()
+    {
+        command.vertical_accel_fps2.abs()
+    } else {
+        0.0
+    };
+    v * command.turn_rate_radps.abs() + command.accel_fps2.abs() + vertical
+}
+
+fn sample_of(t_s: f64, own: &AircraftState, intruder: &AircraftState) -> RelativeSample {
+    RelativeSample {
+        t_s,
+        dx_ft: intruder.x_ft - own.x_ft,
+        dy_ft: intruder.y_ft - own.y_ft,
+        dh_ft: intruder.h_ft - own.h_ft,
+        rel_heading_rad: wrap_pi(intruder.heading_rad - own.heading_rad),
+        mean_altitude_ft: 0.5 * (own.h_ft + intruder.h_ft),
+    }
+}
+
+/// Fly both aircraft for one second from `t_s`, sub-stepped for the separation monitor.
+fn fly_second(
+    t_s: f64,
+    own: &mut AircraftState,
+    intruder: &mut AircraftState,
+    own_cmd: &FlightCommand,
+    int_cmd: &FlightCommand,
+    tolerance_ft: f64,
+    monitor: &mut SeparationMonitor,
+) -> u32 {
+    let bound = (acceleration_bound(own, own_cmd) + acceleration_bound(intruder, int_cmd)) / 8.0;
+    let n = ((bound / tolerance_ft).sqrt().ceil() as u32).clamp(1, 64);
+    let dt = 1.0 / f64::from(n);
+    for k in 1..=n {
+        *own = integrate(own, own_cmd, dt);
+        *intruder = integrate(intruder, int_cmd, dt);
+        monitor.push(sample_of(t_s + f64::from(k) * dt, own, intruder));
+    }
+    n
+}
+
+/// Number of seconds flown: the shorter of the two tracks.
+fn duration(encounter: &Encounter) -> usize {
+    encounter
+        .own
+        .commands
+        .len()
+        .min(encounter.intruder.commands.len())
+}
+
+fn check_encounter(encounter: &Encounter) -> Result<(), SimError> {
+    let bad = |reason: String| SimError::BadEncounter {
+        id: encounter.id,
+        reason,
+    };
+    for (name, track) in [("own", &encounter.own), ("intruder", &encounter.intruder)] {
+        let s = &track.initial;
+        let finite = [
+            s.x_ft,
+            s.y_ft,
+            s.h_ft,
+            s.ground_speed_fps,
+            s.heading_rad,
+            s.vertical_rate_fps,
+        ];
+        if finite.iter().any(|v| !v.is_finite()) {
+            return Err(bad(format!("{name} initial state is not finite: {s:?}")));
+        }
+        if let Some(k) = track.commands.iter().position(|c| {
+            !(c.accel_fps2.is_finite()
+                && c.vertical_rate_fps.is_finite()
+                && c.turn_rate_radps.is_finite())
+        }) {
+            return Err(bad(format!("{name} command {k} is not finite")));
+        }
+    }
+    if !(encounter.weight.is_finite() && encounter.weight >= 0.0) {
+        return Err(bad(format!(
+            "weight {} is not a finite value >= 0",
+            encounter.weight
+        )));
+    }
+    Ok(())
+}
+
+/// Fly the nominal encounter (no CAS): its separation summary and the ownship's states at
+/// `t = 0, 1, ..`.
+fn fly_nominal_pair(
+    encounter: &Encounter,
+    perf: (&Performance, &Performance),
+    tolerance_ft: f64,
+) -> (SeparationSummary, Vec<AircraftState>) {
+    let n = duration(encounter);
+    let (mut own, mut intruder) = (encounter.own.initial, encounter.intruder.initial);
+    let mut monitor = SeparationMonitor::new();
+    monitor.push(sample_of(0.0, &own, &intruder));
+    let mut own_states = Vec::with_capacity(n + 1);
+    own_states.push(own);
+    for k in 0..n {
+        let oc = perf.0.nominal_command(&encounter.own.commands[k]);
+        let ic = perf.1.nominal_command(&encounter.intruder.commands[k]);
+        fly_second(
+            k as f64,
+            &mut own,
+            &mut intruder,
+            &oc,
+            &ic,
+            tolerance_ft,
+            &mut monitor,
+        );
+        own_states.push(own);
+    }
+    (monitor.summary(), own_states)
+}
+
+/// P(NMAC) of a flight: the closed form (analytic altimetry) or the NMAC indicator.
+fn p_nmac_of(
+    s: &SeparationSummary,
+    mode: AltimetryMode,
+    own_equipped: bool,
+    int_equipped: bool,
+) -> f64 {
+    match mode {
+        AltimetryMode::Analytic => {
+            let tca = &s.at_tca;
+            altimetry::p_nmac(
+                tca.dx_ft.hypot(tca.dy_ft),
+                tca.dh_ft,
+                tca.mean_altitude_ft,
+                own_equipped,
+                int_equipped,
+            )
+        }
+        AltimetryMode::Sampled | AltimetryMode::None => f64::from(u8::from(s.nmac)),
+    }
+}
+
+/// The path deviation of `flown` from `nominal` at one instant: (cross-track, vertical,
+/// along-track), in the nominal's heading frame (cross-track positive to the left).
+fn deviation(flown: &AircraftState, nominal: &AircraftState) -> (f64, f64, f64) {
+    let (dx, dy) = (flown.x_ft - nominal.x_ft, flown.y_ft - nominal.y_ft);
+    let (s, c) = nominal.heading_rad.sin_cos();
+    (-s * dx + c * dy, flown.h_ft - nominal.h_ft, c * dx + s * dy)
+}
+
+/// Fly one encounter with the given equipage under master seed `seed`; `index` is the
+/// encounter's position in its set (written to the record). Every random stream derives from
+/// `(seed, encounter.id, tag)`.
+///
+/// # Errors
+/// [`SimError::BadEncounter`] when the encounter has non-finite values or a negative weight.
+pub fn simulate_encounter<L: AdvisoryLogic>(
+    encounter: &Encounter,
+    index: u64,
+    equipage: Equipage<'_, L>,
+    config: &SimConfig,
+    seed: u64,
+) -> Result<EncounterRun, SimError> {
+    check_encounter(encounter)?;
+    let own_perf = config
+        .own_performance
+        .unwrap_or_else(|| Performance::for_kind(encounter.own.kind));
+    let int_perf = config
+        .intruder_performance
+        .unwrap_or_else(|| Performance::for_kind(encounter.intruder.kind));
+    let tol = config.chord_tolerance_ft;
+    let (nominal, own_nominal) = fly_nominal_pair(encounter, (&own_perf, &int_perf), tol);
+    let own_equipped = equipage.own.selection().any();
+    let int_equipped = equipage.intruder.selection().any();
+    let id = encounter.id;
+
+    let mut nacp_rng = stream_rng(seed, id, StreamTag::IntruderNacp);
+    let intruder_nacp = config.surveillance.draw_intruder_nacp(&mut nacp_rng);
+    let own_nacp = config.surveillance.own_nacp;
+    let (own_bias, int_bias) = if config.altimetry == AltimetryMode::Sampled {
+        let mut rng = stream_rng(seed, id, StreamTag::Altimetry);
+        let own_layer = layer_for_altitude(encounter.own.initial.h_ft);
+        let int_layer = layer_for_altitude(encounter.intruder.initial.h_ft);
+        (
+            altimetry::sample_bias(&mut rng, own_layer, own_equipped),
+            altimetry::sample_bias(&mut rng, int_layer, int_equipped),
+        )
+    } else {
+        (0.0, 0.0)
+    };
+
+    let make_system = |logics, me_nacp, other_nacp, me_bias, other_bias, tags: [StreamTag; 3]| {
+        let mut pilot_rng = stream_rng(seed, id, tags[2]);
+        let pilot = Pilot::new(config.pilot, &mut pilot_rng);
+        System {
+            logics,
+            self_nacp: me_nacp,
+            other_nacp,
+            self_bias_ft: me_bias,
+            other_bias_ft: other_bias,
+            tracks: None,
+            dims: [DimensionState {
+                current: 0,
+                issued_at_s: 0.0,
+            }; 3],
+            pilot,
+            surveillance_rng: stream_rng(seed, id, tags[0]),
+            belief_rng: stream_rng(seed, id, tags[1]),
+            pilot_rng,
+            stats: AlertStats::default(),
+            belief: Vec::with_capacity(config.belief_samples),
+        }
+    };
+    let mut own_system = own_equipped.then(|| {
+        make_system(
+            equipage.own,
+            own_nacp,
+            intruder_nacp,
+            own_bias,
+            int_bias,
+            [
+                StreamTag::OwnSurveillance,
+                StreamTag::OwnBelief,
+                StreamTag::OwnPilot,
+            ],
+        )
+    });
+    let mut int_system = int_equipped.then(|| {
+        make_system(
+            equipage.intruder,
+            intruder_nacp,
+            own_nacp,
+            int_bias,
+            own_bias,
+            [
+                StreamTag::IntruderSurveillance,
+                StreamTag::IntruderBelief,
+                StreamTag::IntruderPilot,
+            ],
+        )
+    });
+
+    let (separation, deviations) = if !own_equipped && !int_equipped {
+        (nominal, (0.0, 0.0, 0.0))
+    } else {
+        let n = duration(encounter);
+        let (mut own, mut intruder) = (encounter.own.initial, encounter.intruder.initial);
+        let mut monitor = SeparationMonitor::new();
+        monitor.push(sample_of(0.0, &own, &intruder));
+        let mut leaders: Leaders = [None; 3];
+        let mut dev = (0.0f64, 0.0f64, 0.0f64);
+        for k in 0..n {
+            let t = k as f64;
+            if let Some(sys) = own_system.as_mut() {
+                sys.decide(0, t, &own, &intruder, config, &mut leaders)?;
+            }
+            if let Some(sys) = int_system.as_mut() {
+                sys.decide(1, t, &intruder, &own, config, &mut leaders)?;
+            }
+            let own_nominal_cmd: &Command = &encounter.own.commands[k];
+            let int_nominal_cmd: &Command = &encounter.intruder.commands[k];
+            let oc = match &own_system {
+                Some(sys) => sys.pilot.command(own_nominal_cmd, &own, &own_perf),
+                None => own_perf.nominal_command(own_nominal_cmd),
+            };
+            let ic = match &int_system {
+                Some(sys) => sys.pilot.command(int_nominal_cmd, &intruder, &int_perf),
+                None => int_perf.nominal_command(int_nominal_cmd),
+            };
+            fly_second(t, &mut own, &mut intruder, &oc, &ic, tol, &mut monitor);
+            let (c, v, a) = deviation(&own, &own_nominal[k + 1]);
+            dev = (dev.0.max(c.abs()), dev.1.max(v.abs()), dev.2.max(a.abs()));
+        }
+        (monitor.summary(), dev)
+    };
+
+    let own_alerts = own_system.as_ref().map(|s| s.stats).unwrap_or_default();
+    let intruder_alerts = int_system.as_ref().map(|s| s.stats).unwrap_or_default();
+    let p_nmac = p_nmac_of(&separation, config.altimetry, own_equipped, int_equipped);
+    let p_nmac_nominal = p_nmac_of(&nominal, config.altimetry, false, false);
+    let tca = &separation.at_tca;
+    let first_alert_s = own_alerts.first_alert();
+    let record = EncounterRecord {
+        index,
+        id,
+        weight: encounter.weight,
+        p_nmac,
+        p_nmac_nominal,
+        nmac: separation.nmac,
+        nmac_nominal: nominal.nmac,
+        alerted: own_alerts.alerted(),
+        first_alert_s,
+        alert_lead_s: first_alert_s.map(|t| nominal.at_cpa.t_s - t),
+        min_hsep_ft: separation.min_hsep_ft,
+        min_vsep_ft: separation.min_vsep_ft,
+        hmd_ft: tca.dx_ft.hypot(tca.dy_ft),
+        vmd_ft: tca.dh_ft.abs(),
+        tca_s: tca.t_s,
+        cpa_s: separation.at_cpa.t_s,
+        rel_heading_deg: separation
+            .at_cpa
+            .rel_heading_rad
+            .to_degrees()
+            .rem_euclid(360.0)
+            + 0.0,
+        speed_alerted: own_alerts.first_alert_s[0].is_some(),
+        speed_first_alert_s: own_alerts.first_alert_s[0],
+        horizontal_alerted: own_alerts.first_alert_s[1].is_some(),
+        horizontal_first_alert_s: own_alerts.first_alert_s[1],
+        vertical_alerted: own_alerts.first_alert_s[2].is_some(),
+        vertical_first_alert_s: own_alerts.first_alert_s[2],
+        intruder_alerted: intruder_alerts.alerted(),
+        intruder_first_alert_s: intruder_alerts.first_alert(),
+        advisory_changes: own_alerts.changes,
+        reversals: own_alerts.reversals,
+        strengthenings: own_alerts.strengthenings,
+        cross_track_dev_ft: deviations.0,
+        vertical_dev_ft: deviations.1,
+        along_track_dev_ft: deviations.2,
+        intruder_nacp: intruder_nacp.number(),
+    };
+    Ok(EncounterRun {
+        record,
+        separation,
+        nominal,
+        own_alerts,
+        intruder_alerts,
+    })
+}

@@ -1,0 +1,225 @@
+//! Closed-loop behaviour with the logics' `-tiny` presets solved in the test (seconds): the
+//! paper's head-on findings, large misses, the no-CAS closed form, and coordination.
+
+use casx_dynamics::{AircraftKind, AircraftState, Command};
+use casx_encounters::{Encounter, EncounterTrack, NominalGeometry};
+use casx_sim::{Dimension, Equipage, LogicSet, Sense, SimConfig, TableLogic, simulate_encounter};
+use std::f64::consts::PI;
+use std::sync::OnceLock;
+
+fn solve(preset: &str) -> TableLogic {
+    let config = casx_logics::presets::preset_config(preset).expect("preset");
+    let solution =
+        casx_logics::solve(&config, u64::MAX, &mut casx_mdp::solver::NoObserver).expect("solve");
+    TableLogic::new(casx_logics::OnlineLogic::from_table(solution.table, preset).expect("table"))
+}
+
+/// The three tiny tables, solved once per test binary.
+fn tables() -> &'static [TableLogic; 3] {
+    static TABLES: OnceLock<[TableLogic; 3]> = OnceLock::new();
+    TABLES.get_or_init(|| {
+        [
+            solve("speed-tiny"),
+            solve("horizontal-tiny"),
+            solve("vertical-tiny"),
+        ]
+    })
+}
+
+/// A logic set of the tiny tables for the given dimensions (the tables are shared by reference).
+fn set(dims: &[Dimension]) -> LogicSet<&'static TableLogic> {
+    LogicSet::new(dims.iter().map(|d| &tables()[d.slot()])).expect("set")
+}
+
+fn track(x: f64, y: f64, h: f64, heading: f64, speed: f64, seconds: usize) -> EncounterTrack {
+    EncounterTrack {
+        kind: AircraftKind::FixedWing,
+        initial: AircraftState {
+            x_ft: x,
+            y_ft: y,
+            h_ft: h,
+            ground_speed_fps: speed,
+            heading_rad: heading,
+            vertical_rate_fps: 0.0,
+        },
+        commands: vec![Command::default(); seconds],
+    }
+}
+
+/// Head-on at 200 ft/s each, closest approach at t = 40 s with lateral offset `offset_ft` and
+/// the intruder `dh_ft` above; 60 s long.
+fn head_on(id: u64, offset_ft: f64, dh_ft: f64) -> Encounter {
+    Encounter {
+        id,
+        weight: 1.0,
+        own: track(0.0, 0.0, 5000.0, 0.0, 200.0, 60),
+        intruder: track(16_000.0, offset_ft, 5000.0 + dh_ft, PI, 200.0, 60),
+        nominal: NominalGeometry {
+            hmd_ft: offset_ft.abs(),
+            vmd_ft: dh_ft.abs(),
+            tca_s: 40.0,
+            rel_heading_rad: PI,
+        },
+        variables: vec![],
+    }
+}
+
+fn fly(
+    e: &Encounter,
+    own: &[Dimension],
+    intruder: &[Dimension],
+    seed: u64,
+) -> casx_sim::EncounterRun {
+    let (own, intruder) = (set(own), set(intruder));
+    simulate_encounter(
+        e,
+        0,
+        Equipage {
+            own: &own,
+            intruder: &intruder,
+        },
+        &SimConfig::default(),
+        seed,
+    )
+    .expect("run")
+}
+
+use Dimension::{Horizontal as H, Speed as S, Vertical as V};
+
+#[test]
+fn co_altitude_head_on_without_cas_is_an_nmac() {
+    let run = fly(&head_on(1, 0.0, 0.0), &[], &[], 1);
+    assert!(run.record.nmac && run.record.nmac_nominal);
+    assert!(!run.record.alerted);
+    assert!(run.record.min_hsep_ft < 1e-6, "{}", run.record.min_hsep_ft);
+    assert!((run.record.cpa_s - 40.0).abs() < 1e-9);
+    assert!((run.record.rel_heading_deg - 180.0).abs() < 1e-9);
+}
+
+#[test]
+fn no_cas_p_nmac_equals_the_closed_form() {
+    // Intruder 50 ft above, zero lateral offset, mean altitude 5025 ft: layer 5000-10000 ft
+    // (lambda1 43, lambda2 69, P(lambda1) 0.345), both unequipped. For a difference D of two
+    // Laplace errors, P(D > z) = (1/2) e^(-z/l) (1 + z/(2l)) for equal scales l and
+    // (a^2 e^(-z/a) - b^2 e^(-z/b)) / (2 (a^2 - b^2)) otherwise; the true separation is within
+    // 100 ft when -150 < D < 50, probability 1 - P(D > 50) - P(D > 150).
+    let tail = |z: f64, a: f64, b: f64| -> f64 {
+        if a == b {
+            0.5 * (-z / a).exp() * (1.0 + z / (2.0 * a))
+        } else {
+            (a * a * (-z / a).exp() - b * b * (-z / b).exp()) / (2.0 * (a * a - b * b))
+        }
+    };
+    let within = |a: f64, b: f64| 1.0 - tail(50.0, a, b) - tail(150.0, a, b);
+    let (p1, p2) = (0.345, 0.655);
+    let expected = p1 * p1 * within(43.0, 43.0)
+        + 2.0 * p1 * p2 * within(43.0, 69.0)
+        + p2 * p2 * within(69.0, 69.0);
+    let run = fly(&head_on(2, 0.0, 50.0), &[], &[], 1);
+    assert!(
+        (run.record.p_nmac - expected).abs() < 1e-12,
+        "{} vs {expected}",
+        run.record.p_nmac
+    );
+    assert_eq!(run.record.p_nmac, run.record.p_nmac_nominal);
+    assert!((run.record.vmd_ft - 50.0).abs() < 1e-9);
+    // Equipped ownship (lambda1 for it) against the same encounter's nominal flight: the
+    // nominal figure is still the both-unequipped one.
+    let run = fly(&head_on(2, 0.0, 50.0), &[H], &[], 1);
+    assert!((run.record.p_nmac_nominal - expected).abs() < 1e-12);
+}
+
+#[test]
+fn head_on_is_resolved_by_h_v_and_vh() {
+    for dims in [&[H][..], &[V], &[V, H]] {
+        for seed in 1..=3 {
+            let run = fly(&head_on(3, 0.0, 0.0), dims, &[], seed);
+            assert!(run.record.alerted, "{dims:?} seed {seed}: no alert");
+            assert!(
+                !run.record.nmac,
+                "{dims:?} seed {seed}: NMAC, min hsep {} vsep {}",
+                run.record.min_hsep_ft, run.record.min_vsep_ft
+            );
+            assert!(
+                run.record.p_nmac < run.record.p_nmac_nominal,
+                "{dims:?}: {:?}",
+                run.record
+            );
+        }
+    }
+}
+
+#[test]
+fn head_on_is_not_resolved_by_speed_alone() {
+    // A speed change only shifts the time of a co-altitude head-on, never its geometry.
+    for seed in 1..=3 {
+        let run = fly(&head_on(4, 0.0, 0.0), &[S], &[], seed);
+        assert!(
+            run.record.speed_alerted,
+            "seed {seed}: the speed logic did not alert"
+        );
+        assert!(
+            run.record.nmac,
+            "seed {seed}: min hsep {}",
+            run.record.min_hsep_ft
+        );
+    }
+}
+
+#[test]
+fn large_miss_never_alerts() {
+    // 5 NM lateral offset, co-altitude: far outside every logic's threat volume.
+    for seed in 1..=3 {
+        let run = fly(&head_on(5, 30_000.0, 0.0), &[S, H, V], &[], seed);
+        assert!(!run.record.alerted && !run.record.nmac, "{:?}", run.record);
+        assert_eq!(run.record.cross_track_dev_ft, 0.0);
+        assert_eq!(run.record.p_nmac, 0.0);
+    }
+}
+
+#[test]
+fn coordinated_head_on_senses_are_complementary() {
+    for seed in 1..=4 {
+        let run = fly(&head_on(6, 0.0, 0.0), &[V], &[V], seed);
+        let (own, int) = (
+            run.own_alerts.first_sense[V.slot()],
+            run.intruder_alerts.first_sense[V.slot()],
+        );
+        assert!(
+            own.is_some() && int.is_some(),
+            "seed {seed}: both should alert: {own:?} {int:?}"
+        );
+        assert!(
+            matches!(
+                (own, int),
+                (Some(Sense::Up), Some(Sense::Down)) | (Some(Sense::Down), Some(Sense::Up))
+            ),
+            "seed {seed}: vertical senses {own:?} {int:?}"
+        );
+        assert!(!run.record.nmac);
+        let run = fly(&head_on(7, 0.0, 0.0), &[H], &[H], seed);
+        let (own, int) = (
+            run.own_alerts.first_sense[H.slot()],
+            run.intruder_alerts.first_sense[H.slot()],
+        );
+        // Head-on: turning the same way in each aircraft's own frame separates them.
+        assert!(
+            own.is_some() && own == int,
+            "seed {seed}: horizontal senses {own:?} {int:?}"
+        );
+        assert!(!run.record.nmac);
+    }
+}
+
+#[test]
+fn deviation_is_measured_against_the_nominal_path() {
+    let run = fly(&head_on(8, 0.0, 0.0), &[H], &[], 1);
+    assert!(run.record.cross_track_dev_ft > 100.0, "{:?}", run.record);
+    assert_eq!(run.record.vertical_dev_ft, 0.0);
+    let run = fly(&head_on(8, 0.0, 0.0), &[V], &[], 1);
+    assert!(
+        run.record.vertical_dev_ft > 50.0 && run.record.cross_track_dev_ft < 1e-6,
+        "{:?}",
+        run.record
+    );
+}
