@@ -11,13 +11,21 @@ fn casx() -> Command {
 
 fn run_ok(args: &[&str]) -> String {
     let out = casx().args(args).output().expect("run casx");
-    assert!(out.status.success(), "casx {args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "casx {args:?} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
 fn run_err(args: &[&str]) -> String {
     let out = casx().args(args).output().expect("run casx");
-    assert_eq!(out.status.code(), Some(2), "casx {args:?} should fail with exit code 2");
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "casx {args:?} should fail with exit code 2"
+    );
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
@@ -30,11 +38,28 @@ fn fixture() -> &'static (tempfile::TempDir, PathBuf, PathBuf) {
         std::fs::create_dir(&tables).expect("mkdir");
         // File names are deliberately unrelated to the dimensions.
         for (preset, file) in [("horizontal-tiny", "a.casxq"), ("vertical-tiny", "b.casxq")] {
-            run_ok(&["solve", "--logic", preset, "--out", tables.join(file).to_str().unwrap()]);
+            run_ok(&[
+                "solve",
+                "--logic",
+                preset,
+                "--out",
+                tables.join(file).to_str().unwrap(),
+            ]);
         }
         std::fs::write(tables.join("notes.txt"), "not a table").unwrap();
         let set = dir.path().join("headon.casxe");
-        run_ok(&["encounters", "generate", "--model", "headon", "--n", "30", "--seed", "3", "--out", set.to_str().unwrap()]);
+        run_ok(&[
+            "encounters",
+            "generate",
+            "--model",
+            "headon",
+            "--n",
+            "30",
+            "--seed",
+            "3",
+            "--out",
+            set.to_str().unwrap(),
+        ]);
         (dir, tables, set)
     })
 }
@@ -65,16 +90,34 @@ fn writes_csv_and_summary() {
     simulate(&out, "V+H", &["--threads", "2"]);
     let text = std::fs::read_to_string(&out).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    for column in ["id", "weight", "p_nmac", "nmac", "alerted", "first_alert_s", "min_hsep_ft", "min_vsep_ft", "rel_heading_deg"] {
+    for column in [
+        "id",
+        "weight",
+        "p_nmac",
+        "nmac",
+        "alerted",
+        "first_alert_s",
+        "min_hsep_ft",
+        "min_vsep_ft",
+        "rel_heading_deg",
+    ] {
         assert!(header.contains(&column), "missing column {column}");
     }
     assert_eq!(text.lines().count(), 31);
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("vh.summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("vh.summary.json")).unwrap())
+            .unwrap();
     assert_eq!(summary["encounters"], 30);
     assert!(summary["alert_rate"].as_f64().unwrap() > 0.5, "{summary}");
-    assert!(summary["p_nmac_weighted"].as_f64().unwrap() < summary["p_nmac_nominal_weighted"].as_f64().unwrap());
+    assert!(
+        summary["p_nmac_weighted"].as_f64().unwrap()
+            < summary["p_nmac_nominal_weighted"].as_f64().unwrap()
+    );
     // No temporary file is left behind.
-    let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(names.len(), 2, "{names:?}");
 }
 
@@ -85,7 +128,10 @@ fn shards_merge_into_the_unsharded_file_and_threads_do_not_matter() {
     simulate(&whole, "H", &["--threads", "1"]);
     let two = dir.path().join("two.csv");
     simulate(&two, "H", &["--threads", "2"]);
-    assert!(std::fs::read(&whole).unwrap() == std::fs::read(&two).unwrap(), "1 and 2 threads differ");
+    assert!(
+        std::fs::read(&whole).unwrap() == std::fs::read(&two).unwrap(),
+        "1 and 2 threads differ"
+    );
     let mut shards = Vec::new();
     for i in [2, 0, 1] {
         let path = dir.path().join(format!("shard{i}.csv"));
@@ -96,14 +142,29 @@ fn shards_merge_into_the_unsharded_file_and_threads_do_not_matter() {
     let mut args = vec!["merge", "--out", merged.to_str().unwrap()];
     args.extend(shards.iter().map(|p| p.to_str().unwrap()));
     run_ok(&args);
-    assert!(std::fs::read(&whole).unwrap() == std::fs::read(&merged).unwrap(), "merged shards differ from the unsharded run");
-    let a: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("whole.summary.json")).unwrap()).unwrap();
-    let b: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("merged.summary.json")).unwrap()).unwrap();
+    assert!(
+        std::fs::read(&whole).unwrap() == std::fs::read(&merged).unwrap(),
+        "merged shards differ from the unsharded run"
+    );
+    let a: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("whole.summary.json")).unwrap(),
+    )
+    .unwrap();
+    let b: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("merged.summary.json")).unwrap(),
+    )
+    .unwrap();
     assert_eq!(a["p_nmac_weighted"], b["p_nmac_weighted"]);
     assert_eq!(a["alert_rate"], b["alert_rate"]);
     // A missing shard is an error, and nothing is written.
     let partial = dir.path().join("partial.csv");
-    let err = run_err(&["merge", "--out", partial.to_str().unwrap(), shards[0].to_str().unwrap(), shards[1].to_str().unwrap()]);
+    let err = run_err(&[
+        "merge",
+        "--out",
+        partial.to_str().unwrap(),
+        shards[0].to_str().unwrap(),
+        shards[1].to_str().unwrap(),
+    ]);
     assert!(err.contains("missing"), "{err}");
     assert!(!partial.exists());
 }
@@ -117,7 +178,17 @@ fn bad_inputs_fail_before_any_work() {
     let t = tables.to_str().unwrap();
     let s = set.to_str().unwrap();
     // No speed table in the directory.
-    let err = run_err(&["simulate", "--encounters", s, "--own", "S+H", "--tables", t, "--out", o]);
+    let err = run_err(&[
+        "simulate",
+        "--encounters",
+        s,
+        "--own",
+        "S+H",
+        "--tables",
+        t,
+        "--out",
+        o,
+    ]);
     assert!(err.contains("no speed table"), "{err}");
     // Two horizontal tables.
     let dup = dir.path().join("dup");
@@ -126,28 +197,86 @@ fn bad_inputs_fail_before_any_work() {
         std::fs::copy(tables.join(f), dup.join(f)).unwrap();
     }
     std::fs::copy(tables.join("a.casxq"), dup.join("zz.casxq")).unwrap();
-    let err = run_err(&["simulate", "--encounters", s, "--own", "H", "--tables", dup.to_str().unwrap(), "--out", o]);
+    let err = run_err(&[
+        "simulate",
+        "--encounters",
+        s,
+        "--own",
+        "H",
+        "--tables",
+        dup.to_str().unwrap(),
+        "--out",
+        o,
+    ]);
     assert!(err.contains("two horizontal tables"), "{err}");
     // A file that claims to be a table but is not a logic table.
     let bad = dir.path().join("bad");
     std::fs::create_dir(&bad).unwrap();
     std::fs::write(bad.join("x.casxq"), b"CASXQTAB garbage").unwrap();
-    let err = run_err(&["simulate", "--encounters", s, "--own", "H", "--tables", bad.to_str().unwrap(), "--out", o]);
+    let err = run_err(&[
+        "simulate",
+        "--encounters",
+        s,
+        "--own",
+        "H",
+        "--tables",
+        bad.to_str().unwrap(),
+        "--out",
+        o,
+    ]);
     assert!(err.contains("x.casxq"), "{err}");
     // An encounter file of another format version.
     let mut bytes = std::fs::read(set).unwrap();
     bytes[8..12].copy_from_slice(&99u32.to_le_bytes());
     let other = dir.path().join("v99.casxe");
     std::fs::write(&other, bytes).unwrap();
-    let err = run_err(&["simulate", "--encounters", other.to_str().unwrap(), "--own", "H", "--tables", t, "--out", o]);
+    let err = run_err(&[
+        "simulate",
+        "--encounters",
+        other.to_str().unwrap(),
+        "--own",
+        "H",
+        "--tables",
+        t,
+        "--out",
+        o,
+    ]);
     assert!(err.contains("99") || err.contains("version"), "{err}");
     // Bad logic set and shard texts.
-    let err = run_err(&["simulate", "--encounters", s, "--own", "H+X", "--tables", t, "--out", o]);
+    let err = run_err(&[
+        "simulate",
+        "--encounters",
+        s,
+        "--own",
+        "H+X",
+        "--tables",
+        t,
+        "--out",
+        o,
+    ]);
     assert!(err.contains("unknown dimension"), "{err}");
-    let err = run_err(&["simulate", "--encounters", s, "--own", "H", "--tables", t, "--out", o, "--shard", "3/3"]);
+    let err = run_err(&[
+        "simulate",
+        "--encounters",
+        s,
+        "--own",
+        "H",
+        "--tables",
+        t,
+        "--out",
+        o,
+        "--shard",
+        "3/3",
+    ]);
     assert!(err.contains("shard"), "{err}");
     assert!(!out.exists());
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().filter(|e| e.as_ref().unwrap().path().is_file()).count(), 1);
+    assert_eq!(
+        std::fs::read_dir(dir.path())
+            .unwrap()
+            .filter(|e| e.as_ref().unwrap().path().is_file())
+            .count(),
+        1
+    );
 }
 
 #[test]
@@ -155,9 +284,23 @@ fn baseline_needs_no_tables() {
     let (_, _, set) = fixture();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("none.csv");
-    let stdout = run_ok(&["simulate", "--encounters", set.to_str().unwrap(), "--own", "none", "--out", out.to_str().unwrap()]);
+    let stdout = run_ok(&[
+        "simulate",
+        "--encounters",
+        set.to_str().unwrap(),
+        "--own",
+        "none",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(stdout.contains("alert rate"), "{stdout}");
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("none.summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("none.summary.json")).unwrap(),
+    )
+    .unwrap();
     assert_eq!(summary["alert_rate"], 0.0);
-    assert_eq!(summary["p_nmac_weighted"], summary["p_nmac_nominal_weighted"]);
+    assert_eq!(
+        summary["p_nmac_weighted"],
+        summary["p_nmac_nominal_weighted"]
+    );
 }

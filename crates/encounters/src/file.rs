@@ -160,6 +160,7 @@ impl SetWriter {
         temp.as_file()
             .sync_all()
             .map_err(|e| EncounterError::io(&path, e))?;
+        make_readable(temp.as_file()).map_err(|e| EncounterError::io(&path, e))?;
         temp.persist(&path)
             .map_err(|e| EncounterError::io(&path, e.error))?;
         Ok(path)
@@ -602,7 +603,10 @@ mod tests {
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
-            assert_eq!(std::fs::metadata(&path).unwrap().permissions().mode() & 0o777, 0o644);
+            assert_eq!(
+                std::fs::metadata(&path).unwrap().permissions().mode() & 0o777,
+                0o644
+            );
         }
     }
 

@@ -205,19 +205,33 @@ pub fn construct(
         oy = -oy;
     }
     let h1_tca = draw.lower_altitude_ft + draw.vmd_ft;
-    own.initial = move_rigidly(
-        &own.initial,
+    let own_motion = (
         (s1.x_ft, s1.y_ft),
         -s1.heading_rad,
         (-s1.x_ft, -s1.y_ft, h1_tca - s1.h_ft),
     );
-    intruder.initial = move_rigidly(
-        &intruder.initial,
+    let intruder_motion = (
         (s2.x_ft, s2.y_ft),
         beta - s2.heading_rad,
         (ox - s2.x_ft, oy - s2.y_ft, draw.lower_altitude_ft - s2.h_ft),
     );
-    let nominal = nominal_at(&own, &intruder, tca as f64);
+    own.initial = move_rigidly(&own.initial, own_motion.0, own_motion.1, own_motion.2);
+    intruder.initial = move_rigidly(
+        &intruder.initial,
+        intruder_motion.0,
+        intruder_motion.1,
+        intruder_motion.2,
+    );
+    // The moved tracks fly the moved TCA states (rigid-motion invariance, tested in `track`), so
+    // the nominal geometry comes from those without flying the tracks again.
+    let a = move_rigidly(&s1, own_motion.0, own_motion.1, own_motion.2);
+    let b = move_rigidly(&s2, intruder_motion.0, intruder_motion.1, intruder_motion.2);
+    let nominal = NominalGeometry {
+        hmd_ft: (b.x_ft - a.x_ft).hypot(b.y_ft - a.y_ft),
+        vmd_ft: (b.h_ft - a.h_ft).abs(),
+        tca_s: tca as f64,
+        rel_heading_rad: wrap_pi(b.heading_rad - a.heading_rad),
+    };
     (own, intruder, nominal)
 }
 

@@ -4,7 +4,7 @@
 //! A configuration file starts with `kind = "speed" | "horizontal" | "vertical"` and a `name`;
 //! the rest of its schema depends on the kind ([`SpeedConfig`], [`HorizontalConfig`],
 //! [`VerticalConfig`]). Unknown keys and wrong types are rejected by serde (with toml's line,
-//! column and key), inconsistent values by [`LogicConfig::validate`] (with the dotted key path).
+//! column and key), inconsistent values by [`LogicConfig::validate_as`] (with the dotted key path).
 
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};

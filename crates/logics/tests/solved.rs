@@ -291,3 +291,9 @@ fn belief_of_mostly_no_threat_is_coc_and_queries_are_checked() {
         0
     );
 }
+
+#[test]
+fn online_logic_can_be_shared_between_threads() {
+    fn shared<T: Send + Sync>() {}
+    shared::<OnlineLogic>();
+}

@@ -61,6 +61,14 @@ pub trait Reward {
     /// Reward of taking `action` in the state at `state` in tau layer `tau_index`
     /// (0 = the last step before the horizon).
     fn reward(&self, state: &[f64], action: usize, tau_index: usize) -> f64;
+
+    /// The first tau layer `k` from which the reward no longer depends on the layer:
+    /// `reward(s, a, t) == reward(s, a, k)` for every `t >= k` (HorizontalCAS: `Some(1)`, the NMAC
+    /// term only counts at tau = 0). The solver then computes those rewards once instead of once
+    /// per layer. Default: `None` (every layer may differ).
+    fn reward_constant_from_layer(&self) -> Option<usize> {
+        None
+    }
 }
 
 /// A finite-horizon layered MDP: everything the backward-induction solver needs.

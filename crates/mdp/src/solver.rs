@@ -20,6 +20,10 @@
 //! traffic. The solver checks that promise state by state and fails with
 //! [`MdpError::InvalidMdp`] if an action's samples differ in a continuous coordinate.
 //!
+//! With a warm start the layer-0 rewards are computed once, while the structure is built, and
+//! reused by every warm-start iteration and layer 0 (rewards such as HorizontalCAS's CPA term
+//! cost more than the backup itself).
+//!
 //! # Determinism
 //! States are processed in fixed chunks of [`SolveOptions::chunk_states`]; every state's value
 //! depends only on the previous layer, and the arithmetic inside a state is sequential, so the
@@ -48,6 +52,12 @@ pub struct SolveOptions {
     pub max_memory_bytes: u64,
     /// States per parallel work item (does not change the result).
     pub chunk_states: usize,
+    /// Compute the layer-0 rewards once when they are used more than once (warm start), and the
+    /// rewards of the layers from
+    /// [`Reward::reward_constant_from_layer`](crate::model::Reward::reward_constant_from_layer) on once; costs 8 bytes
+    /// per state and action for each cached layer (in the memory estimate). Does not change the
+    /// result. Default `true`.
+    pub cache_rewards: bool,
 }
 
 impl SolveOptions {
@@ -65,6 +75,7 @@ impl SolveOptions {
             discount: 1.0,
             max_memory_bytes: Self::DEFAULT_MAX_MEMORY_BYTES,
             chunk_states: Self::DEFAULT_CHUNK_STATES,
+            cache_rewards: true,
         }
     }
 
@@ -158,6 +169,9 @@ pub struct MemoryEstimate {
     pub table_bytes: u64,
     /// Per-thread scratch space.
     pub scratch_bytes: u64,
+    /// Layer-0 rewards cached for the warm start (f64 per state and action; 0 without warm
+    /// start).
+    pub reward_cache_bytes: u64,
     /// Estimated entries per stored row (from probing states spread over the grid).
     pub entries_per_row: f64,
     /// `true` when rows are shared by all actions.
@@ -167,14 +181,18 @@ pub struct MemoryEstimate {
 impl MemoryEstimate {
     /// Sum of the parts.
     pub fn total_bytes(&self) -> u64 {
-        self.structure_bytes + self.value_bytes + self.table_bytes + self.scratch_bytes
+        self.structure_bytes
+            + self.reward_cache_bytes
+            + self.value_bytes
+            + self.table_bytes
+            + self.scratch_bytes
     }
 
     /// One-line breakdown for messages.
     pub fn breakdown(&self) -> String {
         let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
         format!(
-            "successor structure {:.3} GiB ({:.1} entries per row{}), values {:.3} GiB, table {:.3} GiB, scratch {:.3} GiB",
+            "successor structure {:.3} GiB ({:.1} entries per row{}), layer-0 reward cache {:.3} GiB, values {:.3} GiB, table {:.3} GiB, scratch {:.3} GiB",
             gib(self.structure_bytes),
             self.entries_per_row,
             if self.shared_rows {
@@ -182,6 +200,7 @@ impl MemoryEstimate {
             } else {
                 ""
             },
+            gib(self.reward_cache_bytes),
             gib(self.value_bytes),
             gib(self.table_bytes),
             gib(self.scratch_bytes)
@@ -229,6 +248,12 @@ struct Chunk {
     weights: Vec<f32>,
     /// Shared rows only: per-action offset added to every corner.
     offsets: ActionOffsets,
+    /// Layer-0 rewards per (state, action), state-major, when cached (the warm start applies the
+    /// layer-0 backup many times; rewards can be costly). Empty when not cached.
+    layer0_rewards: Vec<f64>,
+    /// Rewards of the layers from `Reward::reward_constant_from_layer()` on (when that is
+    /// greater than 0), state-major. Empty when not cached.
+    steady_rewards: Vec<f64>,
 }
 
 #[derive(Debug)]
@@ -422,12 +447,65 @@ fn shared_action_offset(
     Ok(offset.unwrap_or(0))
 }
 
+/// Which rewards the solver computes once and keeps (see [`SolveOptions::cache_rewards`]).
+#[derive(Debug, Clone, Copy)]
+struct RewardCache {
+    /// Layer-0 rewards are cached (used by every warm-start iteration and layer 0).
+    layer0: bool,
+    /// Rewards are constant from layer 0 on, so the layer-0 cache serves every layer.
+    layer0_serves_all: bool,
+    /// Rewards of this layer (> 0) are cached and serve it and every later layer.
+    steady_from: Option<usize>,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum RewardSource {
+    Layer0,
+    Steady,
+    Compute,
+}
+
+impl RewardCache {
+    fn plan<M: LayeredMdp>(mdp: &M, options: &SolveOptions) -> Self {
+        let n_tau = options.tau_values.len();
+        let constant_from = mdp
+            .reward_constant_from_layer()
+            .filter(|_| options.cache_rewards);
+        let layer0_serves_all = constant_from == Some(0) && n_tau > 1;
+        // A layer's rewards are worth caching when they are used more than once.
+        let layer0 =
+            options.cache_rewards && (options.warm_start_iterations > 0 || layer0_serves_all);
+        let steady_from = constant_from.filter(|&k| k > 0 && k + 1 < n_tau);
+        Self {
+            layer0,
+            layer0_serves_all,
+            steady_from,
+        }
+    }
+
+    fn source(self, tau_index: usize) -> RewardSource {
+        if self.layer0 && (tau_index == 0 || self.layer0_serves_all) {
+            RewardSource::Layer0
+        } else if self.steady_from.is_some_and(|k| tau_index >= k) {
+            RewardSource::Steady
+        } else {
+            RewardSource::Compute
+        }
+    }
+
+    fn bytes(self, n_states: usize, n_actions: usize) -> u64 {
+        let per_layer = 8 * n_states as u64 * n_actions as u64;
+        (u64::from(self.layer0) + u64::from(self.steady_from.is_some())) * per_layer
+    }
+}
+
 fn build_chunk<M: LayeredMdp>(
     mdp: &M,
     first_state: usize,
     states: usize,
     shared: bool,
     n_actions: usize,
+    cache: RewardCache,
 ) -> Result<Chunk, MdpError> {
     let grid = mdp.state_grid();
     let mut b = RowBuilder::new();
@@ -437,10 +515,23 @@ fn build_chunk<M: LayeredMdp>(
     let mut corners = Vec::new();
     let mut weights = Vec::new();
     let mut offsets = Vec::with_capacity(if shared { states * n_actions } else { 0 });
+    let cached = |yes: bool| if yes { states * n_actions } else { 0 };
+    let mut layer0_rewards = Vec::with_capacity(cached(cache.layer0));
+    let mut steady_rewards = Vec::with_capacity(cached(cache.steady_from.is_some()));
     let mut walker = GridWalker::new(grid, first_state);
     for state in first_state..first_state + states {
         b.coords[..grid.dims()].copy_from_slice(walker.coords());
         walker.advance();
+        if cache.layer0 {
+            for action in 0..n_actions {
+                layer0_rewards.push(mdp.reward(&b.coords[..grid.dims()], action, 0));
+            }
+        }
+        if let Some(k) = cache.steady_from {
+            for action in 0..n_actions {
+                steady_rewards.push(mdp.reward(&b.coords[..grid.dims()], action, k));
+            }
+        }
         let row_actions = if shared { 1 } else { n_actions };
         for action in 0..row_actions {
             b.samples.clear();
@@ -482,6 +573,8 @@ fn build_chunk<M: LayeredMdp>(
         corners,
         weights,
         offsets,
+        layer0_rewards,
+        steady_rewards,
     })
 }
 
@@ -566,6 +659,7 @@ pub fn estimate_memory<M: LayeredMdp>(
         value_bytes: 2 * 8 * n_states as u64,
         table_bytes: 4 * options.tau_values.len() as u64 * n_states as u64 * n_actions as u64,
         scratch_bytes: threads * (64 << 10),
+        reward_cache_bytes: RewardCache::plan(mdp, options).bytes(n_states, n_actions),
         entries_per_row,
         shared_rows: shared,
     })
@@ -574,6 +668,7 @@ pub fn estimate_memory<M: LayeredMdp>(
 /// One backup sweep of every chunk: `u_next = max_a Q`, and `Q` into `q_layer` when given.
 fn sweep<M: LayeredMdp>(
     mdp: &M,
+    cache: RewardCache,
     chunks: &[Chunk],
     chunk_states: usize,
     tau_index: usize,
@@ -583,6 +678,7 @@ fn sweep<M: LayeredMdp>(
     q_layer: Option<&mut [f32]>,
 ) {
     let n_actions = mdp.action_names().len();
+    let reward_source = cache.source(tau_index);
     let work = |chunk: &Chunk, u_out: &mut [f64], mut q_out: Option<&mut [f32]>| {
         let grid = mdp.state_grid();
         let mut walker = GridWalker::new(grid, chunk.first_state);
@@ -612,7 +708,12 @@ fn sweep<M: LayeredMdp>(
                         sum += f64::from(w) * u_prev[(i64::from(c) + offset) as usize];
                     }
                 }
-                let q = mdp.reward(walker.coords(), action, tau_index) + discount * sum;
+                let reward = match reward_source {
+                    RewardSource::Layer0 => chunk.layer0_rewards[local * n_actions + action],
+                    RewardSource::Steady => chunk.steady_rewards[local * n_actions + action],
+                    RewardSource::Compute => mdp.reward(walker.coords(), action, tau_index),
+                };
+                let q = reward + discount * sum;
                 // NaN propagates (as Julia's `maximum`), so a broken reward is visible.
                 if !best.is_nan() && (q.is_nan() || q > best) {
                     best = q;
@@ -666,6 +767,7 @@ pub fn solve<M: LayeredMdp, O: SolveObserver>(
     let shared = mdp.action_changes_only_discrete_axes();
     let chunk_states = options.chunk_states;
     let n_chunks = n_states.div_ceil(chunk_states);
+    let cache = RewardCache::plan(mdp, options);
 
     // Build the structure in batches so the observer hears about progress from this thread.
     let started = Instant::now();
@@ -683,6 +785,7 @@ pub fn solve<M: LayeredMdp, O: SolveObserver>(
                     chunk_states.min(n_states - first),
                     shared,
                     n_actions,
+                    cache,
                 )
             })
             .collect::<Result<_, _>>()?;
@@ -716,6 +819,7 @@ pub fn solve<M: LayeredMdp, O: SolveObserver>(
         let t = Instant::now();
         sweep(
             mdp,
+            cache,
             &chunks,
             chunk_states,
             0,
@@ -744,6 +848,7 @@ pub fn solve<M: LayeredMdp, O: SolveObserver>(
         let t = Instant::now();
         sweep(
             mdp,
+            cache,
             &chunks,
             chunk_states,
             tau_index,

@@ -168,6 +168,10 @@ struct Lagged {
     claim: bool,
     /// Make the continuous part depend on the action (breaks the claim).
     cheat: bool,
+    /// What `reward_constant_from_layer` declares (the reward really is constant from layer 1).
+    constant_from: Option<usize>,
+    /// Counts reward calls.
+    reward_calls: std::sync::atomic::AtomicUsize,
 }
 
 impl Lagged {
@@ -183,6 +187,8 @@ impl Lagged {
             actions: vec!["none".into(), "left".into(), "right".into()],
             claim,
             cheat,
+            constant_from: None,
+            reward_calls: Default::default(),
         }
     }
 }
@@ -219,7 +225,13 @@ impl Transition for Lagged {
 }
 
 impl Reward for Lagged {
+    fn reward_constant_from_layer(&self) -> Option<usize> {
+        self.constant_from
+    }
+
     fn reward(&self, state: &[f64], action: usize, tau_index: usize) -> f64 {
+        self.reward_calls
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let near = if tau_index == 0 {
             -(-state[0] / 2.0).exp() * (1.0 - state[1].abs())
         } else {
@@ -480,4 +492,52 @@ fn solve_write_open_and_query() {
                 .is_some()
         );
     }
+}
+
+/// Reward caching never changes the table, and computes each cached layer once: 8 layers after
+/// 5 warm-start iterations is 13 sweeps; without caching every sweep calls the reward for every
+/// (state, action); with the layer-0 cache only layers 1..8 do (plus the one cached layer 0);
+/// declaring the reward constant from layer 1 leaves two computed layers in all.
+#[test]
+fn reward_caching_is_exact_and_counts() {
+    use std::sync::atomic::Ordering;
+    let states_actions = Lagged::new(true, false).grid.len() * 3;
+    let mut tables = Vec::new();
+    for (cache, constant_from, layers_computed) in [
+        (false, None, 13),
+        (true, None, 1 + 7),
+        (true, Some(1), 2),
+        (false, Some(1), 13),
+    ] {
+        let mut mdp = Lagged::new(true, false);
+        mdp.constant_from = constant_from;
+        let mut options = lagged_options();
+        options.cache_rewards = cache;
+        let estimate = casx_mdp::solver::estimate_memory(&mdp, &options).unwrap();
+        mdp.reward_calls.store(0, Ordering::Relaxed);
+        let solution = solve(&mdp, &options, &mut NoObserver).unwrap();
+        assert_eq!(
+            mdp.reward_calls.load(Ordering::Relaxed),
+            layers_computed * states_actions,
+            "cache {cache} constant_from {constant_from:?}"
+        );
+        let cached_layers = match (cache, constant_from) {
+            (false, _) => 0,
+            (true, None) => 1,
+            (true, Some(_)) => 2,
+        };
+        assert_eq!(
+            estimate.reward_cache_bytes,
+            cached_layers * 8 * states_actions as u64
+        );
+        tables.push(
+            solution
+                .table
+                .values()
+                .iter()
+                .map(|v| v.to_bits())
+                .collect::<Vec<u32>>(),
+        );
+    }
+    assert!(tables.iter().all(|t| *t == tables[0]));
 }

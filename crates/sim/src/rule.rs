@@ -202,3 +202,45 @@ impl AdvisoryLogic for RuleLogic {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    fn head_on(r: f64, lateral: f64, h: f64) -> RelativeState {
+        RelativeState {
+            r_ft: r.hypot(lateral),
+            theta_rad: lateral.atan2(r),
+            psi_rad: PI,
+            v_own_fps: 200.0,
+            v_int_fps: 200.0,
+            h_ft: h,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn cpa_by_hand() {
+        // Head-on, 8000 ft ahead, 300 ft to the left, closing at 400 ft/s: CPA after 20 s with
+        // the lateral offset as miss distance.
+        let (t, miss) = horizontal_cpa(&head_on(8000.0, 300.0, 0.0));
+        assert!((t - 20.0).abs() < 1e-9 && (miss - 300.0).abs() < 1e-9, "{t} {miss}");
+    }
+
+    #[test]
+    fn alerts_away_from_the_threat_and_respects_the_mask() {
+        let h = RuleLogic::new(Dimension::Horizontal);
+        // Intruder slightly left: turn right (index 2, SR).
+        let belief = [(1.0, head_on(8000.0, 300.0, 0.0))];
+        assert_eq!(h.advise(&belief, 0, u64::MAX).unwrap(), 2);
+        // Right masked out: left.
+        assert_eq!(h.advise(&belief, 0, 0b011).unwrap(), 1);
+        // Too far (60 s to CPA) or too high (1000 ft): no alert.
+        assert_eq!(h.advise(&[(1.0, head_on(24_000.0, 300.0, 0.0))], 0, u64::MAX).unwrap(), 0);
+        assert_eq!(h.advise(&[(1.0, head_on(8000.0, 300.0, 1000.0))], 0, u64::MAX).unwrap(), 0);
+        // Vertical: intruder 200 ft above: descend (index 2).
+        let v = RuleLogic::new(Dimension::Vertical);
+        assert_eq!(v.advise(&[(1.0, head_on(8000.0, 0.0, 200.0))], 0, u64::MAX).unwrap(), 2);
+    }
+}

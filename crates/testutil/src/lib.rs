@@ -54,3 +54,5 @@ pub fn shared_path(relative: &str) -> Option<PathBuf> {
 pub fn encounter_model_dir() -> Option<PathBuf> {
     shared_path("data/encounter-models/mitll-em-model-manned-bayes")
 }
+
+pub mod chromium;

@@ -110,7 +110,7 @@ fn parse_intruder(text: &str) -> anyhow::Result<LogicSelection> {
     if text.trim().eq_ignore_ascii_case("unequipped") {
         return Ok(LogicSelection::NONE);
     }
-    Ok(text.parse::<LogicSelection>().context("--intruder")?)
+    text.parse::<LogicSelection>().context("--intruder")
 }
 
 /// The summary path beside a CSV: `dir/stem.summary.json`.

@@ -1,0 +1,180 @@
+//! `casx study --quick`: runs the real binary once, then checks its files, the paper's shape
+//! (tolerant of noise, but able to fail), that an interrupted run resumes without half-written
+//! files, and that `report.html` draws every figure in headless Chromium.
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const CASX: &str = env!("CARGO_BIN_EXE_casx");
+
+fn study(out: &Path) -> Command {
+    let mut cmd = Command::new(CASX);
+    cmd.current_dir(casx_testutil::repo_root())
+        .args(["study", "--quick", "--seed", "1", "--out"])
+        .arg(out);
+    cmd
+}
+
+/// `results.csv` keyed by (set, equipage, logics) -> column -> value.
+type Results = HashMap<(String, String, String), HashMap<String, String>>;
+
+fn read_results(path: &Path) -> Results {
+    let text = std::fs::read_to_string(path).expect("results.csv");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    for column in [
+        "set", "equipage", "logics", "encounters", "p_nmac", "risk_ratio", "ci_low", "ci_high", "alert_rate",
+    ] {
+        assert!(header.contains(&column), "results.csv lacks column {column}: {header:?}");
+    }
+    lines
+        .map(|line| {
+            let cells: HashMap<String, String> =
+                header.iter().map(|h| h.to_string()).zip(line.split(',').map(String::from)).collect();
+            ((cells["set"].clone(), cells["equipage"].clone(), cells["logics"].clone()), cells)
+        })
+        .collect()
+}
+
+fn value(results: &Results, set: &str, equipage: &str, logics: &str, column: &str) -> f64 {
+    let row = results
+        .get(&(set.into(), equipage.into(), logics.into()))
+        .unwrap_or_else(|| panic!("no row {set} {equipage} {logics}"));
+    row[column]
+        .parse()
+        .unwrap_or_else(|_| panic!("{set} {equipage} {logics} {column} = `{}` is not a number", row[column]))
+}
+
+#[test]
+fn quick_study_reproduces_the_papers_shape_resumes_and_renders() {
+    if casx_testutil::encounter_model_dir().is_none() {
+        return;
+    }
+    let dir = tempfile::TempDir::new().unwrap();
+    let out = dir.path().join("study");
+
+    // Interrupt a first run once it has written some simulation results.
+    let mut child = study(&out).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    let started = Instant::now();
+    loop {
+        let runs = std::fs::read_dir(out.join("runs")).map(|d| d.count()).unwrap_or(0);
+        if runs >= 3 || started.elapsed() > Duration::from_secs(240) {
+            break;
+        }
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+
+    // The resumed run finishes the study.
+    let output = study(&out).output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "casx study failed: {stderr}");
+    assert!(stderr.contains("reusing"), "the resumed run reused nothing: {stderr}");
+
+    for file in [
+        "report.html",
+        "summary.json",
+        "results.csv",
+        "alerting_profile.csv",
+        "heading_histograms.csv",
+        "pilot_response.csv",
+        "study.json",
+    ] {
+        assert!(out.join(file).is_file(), "{file} missing");
+    }
+    // Nothing half-written anywhere: no temporary files, every run file complete.
+    for sub in ["", "tables", "sets", "runs", "figures"] {
+        for entry in std::fs::read_dir(out.join(sub)).unwrap() {
+            let name = entry.unwrap().file_name().to_string_lossy().to_string();
+            assert!(!name.starts_with(".tmp"), "temporary file {sub}/{name} left behind");
+        }
+    }
+    let results = read_results(&out.join("results.csv"));
+    assert_eq!(results.len(), 3 * 2 * 8, "one row per (set, equipage, logic set)");
+    for ((set, equipage, logics), row) in &results {
+        let n: u64 = row["encounters"].parse().unwrap();
+        let runs_file = out.join("runs").join(format!(
+            "{set}-{}-{}.csv",
+            if logics == "none" { "eu" } else { equipage.as_str() },
+            if logics == "none" { "none".to_string() } else { logics.split('+').map(|p| p.to_ascii_lowercase()).collect() }
+        ));
+        let rows = std::fs::read_to_string(&runs_file).unwrap().lines().count() as u64;
+        assert_eq!(rows, n + 1, "{} has {} rows for {n} encounters", runs_file.display(), rows - 1);
+    }
+
+    // The paper's shape (FORMULATION section 11), on both equipage cases where it says so.
+    let rr = |eq: &str, logics: &str| value(&results, "llcem", eq, logics, "risk_ratio");
+    let alert = |eq: &str, logics: &str| value(&results, "opsuit", eq, logics, "alert_rate");
+    for eq in ["eu", "ee"] {
+        let best_hv = rr(eq, "H").min(rr(eq, "V"));
+        assert!(rr(eq, "S") >= 3.0 * best_hv, "{eq}: speed-only risk ratio {} is not 3x the better of H and V ({best_hv})", rr(eq, "S"));
+        assert!(alert(eq, "S") >= 2.0 * alert(eq, "H"), "{eq}: speed-only alert rate {} is not 2x that of H ({})", alert(eq, "S"), alert(eq, "H"));
+        for blended in ["S+H", "S+V", "S+V+H"] {
+            assert!(rr(eq, blended) < rr(eq, "S"), "{eq}: {blended} risk ratio {} is not below speed alone ({})", rr(eq, blended), rr(eq, "S"));
+        }
+        let best_single = rr(eq, "S").min(best_hv);
+        assert!(
+            rr(eq, "S+V+H") <= best_single * 1.05 + 1e-4,
+            "{eq}: S+V+H risk ratio {} is worse than the best single logic ({best_single})",
+            rr(eq, "S+V+H")
+        );
+    }
+    // Hovering: the speed logic's NMACs concentrate near 0, 180 and 360 deg relative heading.
+    let histograms = std::fs::read_to_string(out.join("heading_histograms.csv")).unwrap();
+    let (mut near, mut total) = (0u64, 0u64);
+    for line in histograms.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        if cells[0] != "S" {
+            continue;
+        }
+        let start: f64 = cells[1].parse().unwrap();
+        let count: u64 = cells[3].parse().unwrap();
+        let center = start + 3.6;
+        let distance = [0.0, 180.0, 360.0].iter().map(|c| (center - c).abs()).fold(f64::INFINITY, f64::min);
+        total += count;
+        if distance <= 30.0 {
+            near += count;
+        }
+    }
+    // +-30 deg around 0, 180 and 360 covers a third of the circle.
+    assert!(total >= 10, "only {total} hovering speed-logic NMACs");
+    assert!(
+        near as f64 >= 0.5 * total as f64,
+        "hovering speed-logic NMACs do not concentrate near head-on/overtake: {near} of {total} within 30 deg"
+    );
+
+    // A rerun reuses everything and gives the same numbers.
+    let before = std::fs::read(out.join("results.csv")).unwrap();
+    let again = study(&out).output().unwrap();
+    assert!(again.status.success());
+    assert_eq!(before, std::fs::read(out.join("results.csv")).unwrap(), "a rerun changed results.csv");
+    assert!(!String::from_utf8_lossy(&again.stderr).contains("simulating"), "a rerun simulated again");
+
+    // The report opens in a real browser and draws every figure at its size.
+    let Some(browser) = casx_testutil::chromium::chromium() else {
+        return;
+    };
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let figures = html.matches("class=\"casx-figure\"").count();
+    assert!(figures >= 6, "only {figures} figures in the report");
+    let layouts = casx_testutil::chromium::measure_figures(&browser, &html, dir.path());
+    assert_eq!(layouts.len(), figures);
+    for m in &layouts {
+        assert!(
+            (m.width - m.expected_width).abs() < 0.5 && (m.height - m.expected_height).abs() < 0.5 && m.width >= 200.0,
+            "{}: laid out at {} x {}, expected {} x {}",
+            m.id,
+            m.width,
+            m.height,
+            m.expected_width,
+            m.expected_height
+        );
+        assert!(m.visible >= 10 && m.texts >= 3, "{}: {} shapes, {} texts", m.id, m.visible, m.texts);
+    }
+}
