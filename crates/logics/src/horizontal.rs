@@ -347,6 +347,11 @@ impl Transition for HorizontalMdp {
 }
 
 impl Reward for HorizontalMdp {
+    /// The NMAC term only counts at tau = 0: rewards are the same in every layer from 1 on.
+    fn reward_constant_from_layer(&self) -> Option<usize> {
+        Some(1)
+    }
+
     fn reward(&self, state: &[f64], action: usize, tau_index: usize) -> f64 {
         let prev = state[5].round() as usize;
         self.reward.reward(

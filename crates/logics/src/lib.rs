@@ -91,6 +91,14 @@ impl Transition for LogicMdp {
 }
 
 impl Reward for LogicMdp {
+    fn reward_constant_from_layer(&self) -> Option<usize> {
+        match self {
+            LogicMdp::Speed(m) => m.reward_constant_from_layer(),
+            LogicMdp::Horizontal(m) => m.reward_constant_from_layer(),
+            LogicMdp::Vertical(m) => m.reward_constant_from_layer(),
+        }
+    }
+
     fn reward(&self, state: &[f64], action: usize, tau_index: usize) -> f64 {
         match self {
             LogicMdp::Speed(m) => m.reward(state, action, tau_index),

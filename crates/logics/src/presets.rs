@@ -28,6 +28,11 @@ pub const PRESETS: &[Preset] = &[
         toml: include_str!("presets/speed-paper.toml"),
     },
     Preset {
+        name: "speed-quick",
+        summary: "speed logic on a coarser grid for `casx study --quick` (seconds)",
+        toml: include_str!("presets/speed-quick.toml"),
+    },
+    Preset {
         name: "speed-tiny",
         summary: "tiny speed logic for tests (seconds)",
         toml: include_str!("presets/speed-tiny.toml"),
@@ -43,6 +48,11 @@ pub const PRESETS: &[Preset] = &[
         toml: include_str!("presets/horizontal.toml"),
     },
     Preset {
+        name: "horizontal-quick",
+        summary: "horizontal logic on a coarser grid for `casx study --quick` (seconds)",
+        toml: include_str!("presets/horizontal-quick.toml"),
+    },
+    Preset {
         name: "horizontal-tiny",
         summary: "tiny horizontal logic for tests (seconds)",
         toml: include_str!("presets/horizontal-tiny.toml"),
@@ -56,6 +66,11 @@ pub const PRESETS: &[Preset] = &[
         name: "vertical",
         summary: "general vertical logic (dasc structure, round cut points)",
         toml: include_str!("presets/vertical.toml"),
+    },
+    Preset {
+        name: "vertical-quick",
+        summary: "vertical logic on a coarser grid for `casx study --quick` (seconds)",
+        toml: include_str!("presets/vertical-quick.toml"),
     },
     Preset {
         name: "vertical-tiny",

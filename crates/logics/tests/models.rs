@@ -248,3 +248,36 @@ fn speed_transitions_and_rewards_by_hand() {
     assert!(close(m.reward(&st(1.0), 3, 3), -2.5e-4, 1e-15));
     assert!(close(m.reward(&st(0.0), 3, 3), -1.5e-3, 1e-15));
 }
+
+#[test]
+fn xu_rewards_are_constant_from_layer_one() {
+    // The solver computes layer >= 1 rewards once when the MDP says so: check the promise.
+    let h = hcas();
+    let s = speed();
+    assert_eq!(h.reward_constant_from_layer(), Some(1));
+    assert_eq!(s.reward_constant_from_layer(), Some(1));
+    assert_eq!(
+        dasc().reward_constant_from_layer(),
+        None,
+        "the vertical reward depends on tau"
+    );
+    for &(r, theta, psi) in &[(300.0, 0.2, 3.0), (1500.0, -1.0, 0.5), (20000.0, 2.5, -2.0)] {
+        for prev in 0..4 {
+            for action in 0..4 {
+                let x = [r, theta, psi, 200.0, 150.0, prev as f64];
+                for tau in 2..10 {
+                    assert_eq!(h.reward(&x, action, 1), h.reward(&x, action, tau));
+                    assert_eq!(s.reward(&x, action, 1), s.reward(&x, action, tau));
+                }
+                assert_ne!(
+                    h.reward(
+                        &[r.min(400.0), theta, psi, 200.0, 150.0, prev as f64],
+                        action,
+                        0
+                    ),
+                    h.reward(&x, action, 1)
+                );
+            }
+        }
+    }
+}

@@ -2,8 +2,8 @@
 //! (FORMULATION sections 4 and 5: the normalisation constants stored in the HorizontalCAS and
 //! VerticalCAS network files).
 //!
-//! These solves take tens of seconds to minutes on a loaded 2-core machine, so they are ignored
-//! by default. Run them with
+//! `hcas-v6` solves in a few seconds and always runs; `vcas-dasc` takes about a minute on 2
+//! cores, so it is ignored by default. Run it with
 //! `cargo test -p casx-logics --release --test reference_tables -- --ignored`.
 
 use casx_logics::presets::preset_config;
@@ -18,7 +18,6 @@ fn stats(name: &str) -> (f64, f64) {
 }
 
 #[test]
-#[ignore = "solves the full HorizontalCAS v6 MDP (about 5 s on 2 idle cores)"]
 fn hcas_v6_matches_the_published_mean_and_range() {
     let (mean, range) = stats("hcas-v6");
     // Published: mean -0.242819, range 17.479225 (f32 transition weights).

@@ -225,7 +225,10 @@ mod tests {
         // Head-on, 8000 ft ahead, 300 ft to the left, closing at 400 ft/s: CPA after 20 s with
         // the lateral offset as miss distance.
         let (t, miss) = horizontal_cpa(&head_on(8000.0, 300.0, 0.0));
-        assert!((t - 20.0).abs() < 1e-9 && (miss - 300.0).abs() < 1e-9, "{t} {miss}");
+        assert!(
+            (t - 20.0).abs() < 1e-9 && (miss - 300.0).abs() < 1e-9,
+            "{t} {miss}"
+        );
     }
 
     #[test]
@@ -237,10 +240,22 @@ mod tests {
         // Right masked out: left.
         assert_eq!(h.advise(&belief, 0, 0b011).unwrap(), 1);
         // Too far (60 s to CPA) or too high (1000 ft): no alert.
-        assert_eq!(h.advise(&[(1.0, head_on(24_000.0, 300.0, 0.0))], 0, u64::MAX).unwrap(), 0);
-        assert_eq!(h.advise(&[(1.0, head_on(8000.0, 300.0, 1000.0))], 0, u64::MAX).unwrap(), 0);
+        assert_eq!(
+            h.advise(&[(1.0, head_on(24_000.0, 300.0, 0.0))], 0, u64::MAX)
+                .unwrap(),
+            0
+        );
+        assert_eq!(
+            h.advise(&[(1.0, head_on(8000.0, 300.0, 1000.0))], 0, u64::MAX)
+                .unwrap(),
+            0
+        );
         // Vertical: intruder 200 ft above: descend (index 2).
         let v = RuleLogic::new(Dimension::Vertical);
-        assert_eq!(v.advise(&[(1.0, head_on(8000.0, 0.0, 200.0))], 0, u64::MAX).unwrap(), 2);
+        assert_eq!(
+            v.advise(&[(1.0, head_on(8000.0, 0.0, 200.0))], 0, u64::MAX)
+                .unwrap(),
+            2
+        );
     }
 }

@@ -90,7 +90,7 @@ impl StudyPlan {
     pub fn new(options: &StudyOptions) -> anyhow::Result<Self> {
         let (tables, n_llcem, n_opsuit, n_hovering, resamples, cell) = if options.quick {
             (
-                ["speed-tiny", "horizontal-tiny", "vertical-tiny"],
+                ["speed-quick", "horizontal-quick", "vertical-quick"],
                 2_000,
                 2_000,
                 1_000,
