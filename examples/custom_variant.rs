@@ -5,8 +5,10 @@
 //! - [`SuasVerticalMdp`] implements `casx::mdp::model::{StateSpace, ActionSpace, Transition,
 //!   Reward}`: its own state grid (relative altitude, ownship and intruder vertical rates,
 //!   previous advisory), its own five advisories sized for a small UAS (500 and 1000 ft/min
-//!   climbs and descents), sigma-point dynamics and a reward with an NMAC penalty and alert
-//!   costs;
+//!   climbs and descents), sigma-point dynamics (unscented three-point accelerations of both
+//!   aircraft, a g/4 response to an advisory) and a reward with an NMAC penalty (weighted by the
+//!   chance of a true NMAC given the reported separation, from `casx::sim::altimetry`) and alert
+//!   costs (per second, new alert, reversal, strengthening);
 //! - it is solved with `casx::mdp::solver::solve` into a `QTable`;
 //! - [`SuasVerticalLogic`] wraps the table as a `casx::sim::AdvisoryLogic` (QMDP through
 //!   `casx::mdp::policy::QmdpPolicy`, with tau computed from the horizontal geometry);
@@ -435,8 +437,14 @@ impl AdvisoryLogic for SuasVerticalLogic {
 /// One flight's figures.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FlightFigures {
-    /// P(NMAC) under the simulator's analytic altimetry model.
+    /// P(NMAC) under the simulator's analytic altimetry model, at its DEGAS-style TCA (the
+    /// record's figure).
     pub p_nmac: f64,
+    /// The same altimetry model evaluated at the closest horizontal approach instead. (When the
+    /// vertical separation grows through the 500 ft circle, the simulator's TCA is the instant of
+    /// entry, where the horizontal separation is exactly 500 ft and its P(NMAC) is 0; this figure
+    /// does not depend on that boundary.)
+    pub p_nmac_at_cpa: f64,
     /// Minimum horizontal separation (ft).
     pub min_hsep_ft: f64,
     /// Vertical separation at the closest approach (ft).
@@ -467,6 +475,10 @@ pub struct SetFigures {
     pub p_nmac_unequipped: f64,
     /// Mean P(NMAC) equipped.
     pub p_nmac_equipped: f64,
+    /// Mean P(NMAC) at the closest approach, unequipped.
+    pub p_nmac_at_cpa_unequipped: f64,
+    /// Mean P(NMAC) at the closest approach, equipped.
+    pub p_nmac_at_cpa_equipped: f64,
     /// Fraction of encounters in which the equipped ownship alerted.
     pub alert_rate: f64,
 }
@@ -575,8 +587,17 @@ fn fly(
         SEED,
     )?;
     let r = &run.record;
+    let cpa = &run.separation.at_cpa;
+    let own_equipped = logics.selection().any();
     Ok(FlightFigures {
         p_nmac: r.p_nmac,
+        p_nmac_at_cpa: casx::sim::altimetry::p_nmac(
+            cpa.dx_ft.hypot(cpa.dy_ft),
+            cpa.dh_ft,
+            cpa.mean_altitude_ft,
+            own_equipped,
+            false,
+        ),
         min_hsep_ft: r.min_hsep_ft,
         vsep_at_cpa_ft: run.separation.at_cpa.dh_ft.abs(),
         alerted: r.alerted,
@@ -668,11 +689,14 @@ pub fn run() -> Result<Figures, Box<dyn Error>> {
     let set_generator = head_on(&[("hmd_ft", "-400..400"), ("vmd_ft", "-150..150")])?;
     let n = 40;
     let (mut p_un, mut p_eq, mut alerts) = (0.0, 0.0, 0usize);
+    let (mut cpa_un, mut cpa_eq) = (0.0, 0.0);
     for index in 0..n {
         let e = set_generator.generate(SEED, index, &mut stats);
         let c = compare("set", &e, &logic, &config)?;
         p_un += c.unequipped.p_nmac;
         p_eq += c.equipped.p_nmac;
+        cpa_un += c.unequipped.p_nmac_at_cpa;
+        cpa_eq += c.equipped.p_nmac_at_cpa;
         alerts += usize::from(c.equipped.alerted);
     }
     let n = n as usize;
@@ -688,6 +712,8 @@ pub fn run() -> Result<Figures, Box<dyn Error>> {
             encounters: n,
             p_nmac_unequipped: p_un / n as f64,
             p_nmac_equipped: p_eq / n as f64,
+            p_nmac_at_cpa_unequipped: cpa_un / n as f64,
+            p_nmac_at_cpa_equipped: cpa_eq / n as f64,
             alert_rate: alerts as f64 / n as f64,
         },
     })
@@ -700,8 +726,8 @@ fn describe(f: &FlightFigures) -> String {
         None => "no alert".to_string(),
     };
     format!(
-        "P(NMAC) {:.4}, min horizontal sep {:.0} ft, vertical sep at CPA {:.0} ft, {alert}",
-        f.p_nmac, f.min_hsep_ft, f.vsep_at_cpa_ft
+        "P(NMAC) {:.4} (at CPA {:.4}), min horizontal sep {:.0} ft, vertical sep at CPA {:.0} ft, {alert}",
+        f.p_nmac, f.p_nmac_at_cpa, f.min_hsep_ft, f.vsep_at_cpa_ft
     )
 }
 
@@ -731,8 +757,13 @@ fn main() -> Result<(), Box<dyn Error>> {
     }
     let s = &f.set;
     println!(
-        "{} head-ons (hmd -400..400 ft, vmd -150..150 ft): mean P(NMAC) unequipped {:.4}, equipped {:.4}, alert rate {:.2}",
-        s.encounters, s.p_nmac_unequipped, s.p_nmac_equipped, s.alert_rate
+        "{} head-ons (hmd -400..400 ft, vmd -150..150 ft): mean P(NMAC) unequipped {:.4}, equipped {:.4}; at CPA unequipped {:.4}, equipped {:.4}; alert rate {:.2}",
+        s.encounters,
+        s.p_nmac_unequipped,
+        s.p_nmac_equipped,
+        s.p_nmac_at_cpa_unequipped,
+        s.p_nmac_at_cpa_equipped,
+        s.alert_rate
     );
     Ok(())
 }

@@ -68,10 +68,20 @@ fn mdp_grid_actions_and_known_transition() {
 fn reward_known_answers() {
     let mdp = SuasVerticalMdp::new().unwrap();
     let c = mdp.costs;
-    // NMAC only at tau = 0 and |h| < 100.
-    assert_eq!(mdp.reward(&[50.0, 0.0, 0.0, 0.0], 0, 0), -c.nmac);
-    assert_eq!(mdp.reward(&[50.0, 0.0, 0.0, 0.0], 0, 3), 0.0);
-    assert_eq!(mdp.reward(&[150.0, 0.0, 0.0, 0.0], 0, 0), 0.0);
+    // The NMAC penalty counts only at tau = 0, weighted by the chance of a true |h| < 100 ft
+    // given the reported h (altimetry errors at 5000 ft, ownship equipped, intruder not).
+    let coc = |h: f64, tau: usize| mdp.reward(&[h, 0.0, 0.0, 0.0], 0, tau);
+    let p = |h: f64| casx::sim::altimetry::p_nmac(0.0, h, 5000.0, true, false);
+    for h in [-300.0, -50.0, 0.0, 50.0, 150.0, 300.0] {
+        assert_eq!(coc(h, 0), -c.nmac * p(h), "h = {h}");
+        assert_eq!(coc(h, 3), 0.0, "h = {h}");
+    }
+    // The probability falls with the reported separation and is symmetric in its sign; a
+    // reported co-altitude is an NMAC more often than not, 1000 ft almost never.
+    assert!(p(0.0) > 0.5 && p(0.0) <= 1.0, "{}", p(0.0));
+    assert!(p(0.0) > p(50.0) && p(50.0) > p(150.0) && p(150.0) > p(300.0));
+    assert_eq!(p(150.0), p(-150.0));
+    assert!(p(1000.0) < 1e-3, "{}", p(1000.0));
     // New CL500 after COC: per-second alert cost + new-alert cost.
     let r = mdp.reward(&[500.0, 0.0, 0.0, 0.0], 1, 5);
     assert!((r + c.alert_per_s + c.new_alert).abs() < 1e-15, "{r}");
@@ -150,6 +160,12 @@ fn flying_the_logic_reduces_head_on_risk() {
         h.equipped.p_nmac,
         h.unequipped.p_nmac
     );
+    // Also at the closest approach (independent of where the simulator puts its TCA).
+    assert!(h.unequipped.p_nmac_at_cpa > 0.5, "{h:?}");
+    assert!(
+        h.equipped.p_nmac_at_cpa < 0.5 * h.unequipped.p_nmac_at_cpa,
+        "{h:?}"
+    );
     // 1500 ft of vertical separation: no alert, no risk either way.
     let n = &f.non_threat;
     assert!(!n.equipped.alerted, "{n:?}");
@@ -161,5 +177,9 @@ fn flying_the_logic_reduces_head_on_risk() {
     let s = &f.set;
     assert!(s.p_nmac_unequipped > 0.1, "{s:?}");
     assert!(s.p_nmac_equipped < 0.5 * s.p_nmac_unequipped, "{s:?}");
+    assert!(
+        s.p_nmac_at_cpa_equipped < 0.5 * s.p_nmac_at_cpa_unequipped,
+        "{s:?}"
+    );
     assert!(s.alert_rate > 0.5, "{s:?}");
 }

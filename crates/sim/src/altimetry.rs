@@ -142,6 +142,18 @@ pub fn p_nmac(
     if hmd_ft >= NMAC_HORIZONTAL_FT {
         return 0.0;
     }
+    p_vertical_nmac(vmd_ft, mean_altitude_ft, own_equipped, intruder_equipped)
+}
+
+/// The vertical factor of [`p_nmac`]: the probability that the true vertical separation is under
+/// 100 ft given the reported `vmd_ft`, averaged over the lambda combinations of the layer of
+/// `mean_altitude_ft`. It is P(NMAC) at a TCA known to be inside the 500 ft disc.
+pub fn p_vertical_nmac(
+    vmd_ft: f64,
+    mean_altitude_ft: f64,
+    own_equipped: bool,
+    intruder_equipped: bool,
+) -> f64 {
     let layer = layer_for_altitude(mean_altitude_ft);
     let mut p = 0.0;
     for (la, pa) in lambda_mixture(layer, own_equipped) {
@@ -174,6 +186,16 @@ pub fn sample_bias<R: Rng + ?Sized>(rng: &mut R, layer: &AltimetryLayer, equippe
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn vertical_factor_is_p_nmac_inside_the_disc() {
+        for v in [0.0, 50.0, 174.0, 400.0] {
+            let inside = p_nmac(499.0, v, 8000.0, true, false);
+            assert_eq!(inside, p_vertical_nmac(v, 8000.0, true, false));
+            assert!(inside > 0.0);
+            assert_eq!(p_nmac(500.0, v, 8000.0, true, false), 0.0);
+        }
+    }
     use rand::SeedableRng;
 
     /// Numerical integral of the density of FORMULATION section 10 (Simpson, fine grid).

@@ -487,6 +487,14 @@ fn p_nmac_of(
     int_equipped: bool,
 ) -> f64 {
     match mode {
+        // A TCA inside the 500 ft disc may sit exactly on its edge (entry or exit): it counts as
+        // inside, or every vertical escape through the disc edge would score P(NMAC) = 0.
+        AltimetryMode::Analytic if s.tca_inside_disc => altimetry::p_vertical_nmac(
+            s.at_tca.dh_ft,
+            s.at_tca.mean_altitude_ft,
+            own_equipped,
+            int_equipped,
+        ),
         AltimetryMode::Analytic => {
             let tca = &s.at_tca;
             altimetry::p_nmac(

@@ -114,6 +114,11 @@ pub struct SeparationSummary {
     /// The relative geometry at DEGAS's TCA: the CPA, or, if the horizontal separation ever fell
     /// under 500 ft, the instant of minimum vertical separation while it was under 500 ft.
     pub at_tca: RelativeSample,
+    /// Whether `at_tca` lies in the phase where the horizontal separation was under 500 ft. Its
+    /// horizontal separation can then be exactly 500 ft (the instant of entry into, or exit from,
+    /// the disc when the vertical separation is smallest there), which is the limit of NMAC
+    /// instants and must count as inside.
+    pub tca_inside_disc: bool,
 }
 
 /// Accumulates the separation figures of a trajectory pair, one sample at a time.
@@ -230,6 +235,7 @@ impl SeparationMonitor {
             min_vsep_ft: self.min_vsep_ft,
             at_cpa,
             at_tca,
+            tca_inside_disc: self.cylinder.is_some(),
         }
     }
 }
@@ -284,6 +290,19 @@ mod tests {
         assert_eq!(s.min_vsep_ft, 0.0);
         // DEGAS TCA: min |dh| while hsep < 500, at s = 0.25: dh = 100 - 500 = -400.
         assert!((s.at_tca.dh_ft + 400.0).abs() < 1e-9);
+        // That instant is the entry into the disc (hsep exactly 500 ft), and it counts as inside.
+        assert!((s.at_tca.hsep() - 500.0).abs() < 1e-9);
+        assert!(s.tca_inside_disc);
+    }
+
+    #[test]
+    fn a_miss_outside_the_disc_has_its_tca_at_cpa() {
+        let mut m = SeparationMonitor::new();
+        m.push(sample(0.0, 800.0, 600.0, 0.0));
+        m.push(sample(1.0, -800.0, 600.0, 0.0));
+        let s = m.summary();
+        assert!(!s.tca_inside_disc && !s.nmac);
+        assert!((s.at_tca.hsep() - 600.0).abs() < 1e-9);
     }
 
     proptest! {
