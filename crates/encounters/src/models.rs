@@ -95,13 +95,21 @@ pub struct ModelLocator {
 }
 
 impl ModelLocator {
-    /// The standard locator: `explicit_dir` (`--model-dir`), then `$CASX_MODEL_DIR`, then
-    /// `../shared/...` relative to the current directory and to each ancestor of the executable,
-    /// then the cache (`$XDG_CACHE_HOME/casx/models` or `~/.cache/casx/models`).
+    /// The standard locator: `explicit_dir` (`--model-dir`) alone when given (no other place is
+    /// searched and nothing is downloaded); otherwise `$CASX_MODEL_DIR`, then `../shared/...`
+    /// relative to the current directory and to each ancestor of the executable, then the cache
+    /// (`$XDG_CACHE_HOME/casx/models` or `~/.cache/casx/models`), then a download.
     pub fn standard(explicit_dir: Option<&Path>) -> Self {
         let mut search_dirs = Vec::new();
         if let Some(d) = explicit_dir {
-            search_dirs.push(d.to_path_buf());
+            // A directory the user named is authoritative: a missing file there is an error
+            // (most likely a wrong path), not a reason to look elsewhere or to download.
+            return Self {
+                search_dirs: vec![d.to_path_buf()],
+                cache_dir: d.to_path_buf(),
+                base_url: DEFAULT_MODEL_BASE_URL.to_string(),
+                allow_download: false,
+            };
         }
         if let Some(d) = std::env::var_os("CASX_MODEL_DIR").filter(|d| !d.is_empty()) {
             search_dirs.push(PathBuf::from(d));
@@ -174,7 +182,9 @@ impl ModelLocator {
             ));
         };
         if !self.allow_download {
-            return Err(not_found("downloads are disabled (CASX_OFFLINE=1)".into()));
+            return Err(not_found(
+                "downloads are disabled (CASX_OFFLINE=1, or --model-dir named the only place to look)".into(),
+            ));
         }
         let bytes =
             download(&url).map_err(|reason| not_found(format!("the download failed: {reason}")))?;
