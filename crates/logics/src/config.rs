@@ -81,6 +81,17 @@ pub enum Response {
     NewAdvisory,
 }
 
+impl Response {
+    /// The advisory flown during a step from a state whose previous advisory is `prev` when
+    /// `action` is chosen.
+    pub fn flown(self, prev: usize, action: usize) -> usize {
+        match self {
+            Response::PreviousAdvisory => prev,
+            Response::NewAdvisory => action,
+        }
+    }
+}
+
 /// Time step, tau layers, warm start and discount of the backward induction.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

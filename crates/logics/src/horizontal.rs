@@ -303,10 +303,7 @@ impl HorizontalMdp {
     }
 
     fn flown(&self, prev: usize, action: usize) -> usize {
-        match self.config.dynamics.response {
-            Response::PreviousAdvisory => prev,
-            Response::NewAdvisory => action,
-        }
+        self.config.dynamics.response.flown(prev, action)
     }
 }
 

@@ -317,10 +317,7 @@ impl SpeedMdp {
     }
 
     fn flown(&self, prev: usize, action: usize) -> usize {
-        match self.config.dynamics.response {
-            Response::PreviousAdvisory => prev,
-            Response::NewAdvisory => action,
-        }
+        self.config.dynamics.response.flown(prev, action)
     }
 }
 

@@ -98,7 +98,7 @@ impl GenerationObserver for BarObserver {
     }
 }
 
-fn report_source(source: &ModelSource) {
+pub(crate) fn report_source(source: &ModelSource) {
     if let ModelSource::Downloaded { path, url } = source {
         eprintln!(
             "downloaded {url}, verified its SHA-256 and stored it at {}",
@@ -133,22 +133,32 @@ fn build_generator(args: &GenerateArgs) -> anyhow::Result<Box<dyn EncounterGener
         bail!("--param is only accepted by the geometry sets (headon, overtake, crossing)");
     }
     let locator = ModelLocator::standard(args.model_dir.as_deref());
-    match args.model.as_str() {
+    model_generator(&args.model, &locator, report_source)
+}
+
+/// The generator of a model-based set (`llcem`, `llcem-close`, `opsuit`, `hovering`, `daa:FILE`);
+/// `on_source` hears where each model file came from (found or downloaded).
+pub(crate) fn model_generator(
+    model: &str,
+    locator: &ModelLocator,
+    on_source: fn(&ModelSource),
+) -> anyhow::Result<Box<dyn EncounterGenerator>> {
+    match model {
         "llcem" | "llcem-close" => {
-            let (model, source) = load_llcem(&locator)?;
-            report_source(&source);
-            if args.model == "llcem" {
-                Ok(Box::new(LlcemGenerator::new(model)))
+            let (llcem, source) = load_llcem(locator)?;
+            on_source(&source);
+            if model == "llcem" {
+                Ok(Box::new(LlcemGenerator::new(llcem)))
             } else {
                 Ok(Box::new(LlcemGenerator::close(
-                    model,
+                    llcem,
                     CloseProposal::default(),
                 )?))
             }
         }
         "opsuit" => {
-            let (generator, sources) = load_opsuit(&locator)?;
-            sources.iter().for_each(report_source);
+            let (generator, sources) = load_opsuit(locator)?;
+            sources.iter().for_each(on_source);
             Ok(Box::new(generator))
         }
         "hovering" => Ok(Box::new(HoveringGenerator::default())),

@@ -14,7 +14,7 @@ pub struct StudyArgs {
     /// Output directory (created; rerunning with the same options resumes it).
     #[arg(long, value_name = "DIR", default_value = "casx-study")]
     pub out: PathBuf,
-    /// The quick variant: smaller tables and sets (about 3 minutes on 2 cores).
+    /// The quick variant: smaller tables and sets (about 1 minute on 2 cores).
     #[arg(long)]
     pub quick: bool,
     /// LLCEM encounters (importance-sampled `llcem-close`).

@@ -24,8 +24,7 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use casx_encounters::{
-    CloseProposal, EncounterGenerator, GenerationObserver, HoveringGenerator, LlcemGenerator,
-    ModelLocator, SetHeader, SetReader, SetWriter, generate_range, load_llcem, load_opsuit,
+    GenerationObserver, ModelLocator, SetHeader, SetReader, SetWriter, generate_range,
 };
 use casx_sim::{
     EncounterRecord, Equipage, LogicSelection, LogicSet, RecordWriter, RunObserver, SimConfig,
@@ -311,20 +310,6 @@ impl casx_mdp::solver::SolveObserver for SolveProgress<'_> {
     }
 }
 
-/// The generator of a set model.
-fn generator(model: &str, locator: &ModelLocator) -> anyhow::Result<Box<dyn EncounterGenerator>> {
-    Ok(match model {
-        "llcem" => Box::new(LlcemGenerator::new(load_llcem(locator)?.0)),
-        "llcem-close" => Box::new(LlcemGenerator::close(
-            load_llcem(locator)?.0,
-            CloseProposal::default(),
-        )?),
-        "opsuit" => Box::new(load_opsuit(locator)?.0),
-        "hovering" => Box::new(HoveringGenerator::default()),
-        other => bail!("unknown set model `{other}`"),
-    })
-}
-
 /// Generates (or reuses) a set; returns its path.
 fn ensure_set(
     layout: &Layout,
@@ -352,7 +337,11 @@ fn ensure_set(
         );
     }
     observer.step(&format!("generating {n} {name} encounters ({model})"));
-    let generator = generator(model, locator)?;
+    let generator = crate::cmd::encounters::model_generator(
+        model,
+        locator,
+        crate::cmd::encounters::report_source,
+    )?;
     let header = SetHeader::new(generator.describe(), seed, 0, n);
     let mut writer = SetWriter::create(&path, &header)?;
     generate_range(
