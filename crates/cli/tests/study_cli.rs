@@ -212,7 +212,8 @@ fn quick_study_resumes_and_renders() {
 /// Ignored: with the current logics it does not hold yet. On `casx study --quick --seed 1` the
 /// speed-only OpSuit alert rate is about 1.1x that of H (the paper: about 4x) because the
 /// horizontal and vertical logics alert far more often than the paper's (their online tau has no
-/// miss-distance gate), and the speed-only LLCEM risk ratio is above 1. Run it with
+/// miss-distance gate), the speed-only LLCEM risk ratio is above 1, and the hovering speed-logic
+/// NMACs are not concentrated near 0, 180 and 360 deg (about 22% within 30 deg). Run it with
 /// `cargo test --release -p casx-cli --test study_cli -- --ignored`.
 #[test]
 #[ignore = "the paper's alert-rate shape does not hold yet (see the doc comment)"]
