@@ -95,19 +95,10 @@ impl RuleLogic {
     }
 }
 
-/// Straight-line horizontal CPA of a relative state: (time to CPA s, miss distance ft).
+/// Straight-line horizontal CPA of a relative state: (time to CPA s, miss distance ft); the
+/// logics crate's CPA (the one the HorizontalCAS reward uses).
 pub fn horizontal_cpa(s: &RelativeState) -> (f64, f64) {
-    let (px, py) = (s.r_ft * s.theta_rad.cos(), s.r_ft * s.theta_rad.sin());
-    let (vx, vy) = (
-        s.v_int_fps * s.psi_rad.cos() - s.v_own_fps,
-        s.v_int_fps * s.psi_rad.sin(),
-    );
-    let v2 = vx * vx + vy * vy;
-    if v2 == 0.0 {
-        return (0.0, s.r_ft);
-    }
-    let t = (-(px * vx + py * vy) / v2).max(0.0);
-    (t, (px + vx * t).hypot(py + vy * t))
+    casx_logics::straight_line_cpa(s.r_ft, s.theta_rad, s.psi_rad, s.v_own_fps, s.v_int_fps)
 }
 
 impl AdvisoryLogic for RuleLogic {
