@@ -241,3 +241,82 @@ fn daidalus_import() {
     // H1.daa has one intruder: one encounter whatever --n asks.
     assert_eq!(json["summary"]["count"], 1);
 }
+
+#[test]
+fn uncorrelated_pairs_generate_and_export() {
+    let Some(models) = model_dir() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let generate = |threads: &str, out: &str| {
+        casx(
+            dir.path(),
+            &[
+                "encounters",
+                "generate",
+                "--model",
+                "uncor",
+                "--n",
+                "120",
+                "--seed",
+                "3",
+                "--out",
+                out,
+                "--threads",
+                threads,
+                "--model-dir",
+                &models,
+            ],
+        )
+    };
+    let out = generate("2", "pairs.casxe");
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("wrote 120 uncor encounters"), "{stderr}");
+    // Pairing rejects candidates (VMD bins, flux-proportional headings, too close at the start).
+    let rejected: u64 = stderr
+        .rsplit("candidates rejected: ")
+        .next()
+        .and_then(|t| t.trim_end().trim_end_matches(')').parse().ok())
+        .unwrap_or_else(|| panic!("no rejection count in {stderr}"));
+    assert!(rejected > 0, "{stderr}");
+    // Reproducible whatever the thread count.
+    assert!(generate("1", "pairs1.casxe").status.success());
+    assert_eq!(
+        std::fs::read(dir.path().join("pairs.casxe")).unwrap(),
+        std::fs::read(dir.path().join("pairs1.casxe")).unwrap()
+    );
+    let out = casx(
+        dir.path(),
+        &["encounters", "export", "pairs.casxe", "--csv", "pairs.csv"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.path().join("pairs.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (weight, hmd, vmd) = (col("weight"), col("hmd_ft"), col("vmd_ft"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',')
+                .map(|c| c.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    assert_eq!(rows.len(), 120);
+    for r in &rows {
+        // Importance weights are positive; HMD inside the proposal's support and VMD inside
+        // the outer VMD bin edges (FORMULATION 9.3).
+        assert!(
+            r[weight] > 0.0 && r[hmd] <= 18240.0 + 1.0 && r[vmd] <= 1500.0 + 1.0,
+            "{r:?}"
+        );
+    }
+    // The weights are not all equal (it is an importance-sampled set).
+    assert!(
+        rows.iter()
+            .any(|r| (r[weight] - rows[0][weight]).abs() > 1e-9)
+    );
+}

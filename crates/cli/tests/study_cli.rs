@@ -1,6 +1,6 @@
 //! `casx study --quick`: runs the real binary, checks its files, that an interrupted run resumes
-//! without half-written files, that `report.html` draws every figure in headless Chromium, and
-//! (an ignored test, see below) the paper's shape.
+//! without half-written files, that its numbers have the paper's shape, that `report.html` draws
+//! every figure in headless Chromium, and (an ignored test, see below) the hovering histogram.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -176,6 +176,9 @@ fn quick_study_resumes_and_renders() {
         "a rerun simulated again"
     );
 
+    // The paper's shape on the quick study's own numbers.
+    check_papers_shape(&read_results(&out.join("results.csv")));
+
     // The report opens in a real browser and draws every figure at its size.
     let Some(browser) = casx_testutil::chromium::chromium() else {
         return;
@@ -207,32 +210,14 @@ fn quick_study_resumes_and_renders() {
     }
 }
 
-/// The paper's shape (FORMULATION section 11), tolerant of noise but able to fail.
-///
-/// Ignored: with the current logics it does not hold yet. On `casx study --quick --seed 1` the
-/// speed-only OpSuit alert rate is about 1.1x that of H (the paper: about 4x) because the
-/// horizontal and vertical logics alert far more often than the paper's (their online tau has no
-/// miss-distance gate), the speed-only LLCEM risk ratio is above 1, and the hovering speed-logic
-/// NMACs are not concentrated near 0, 180 and 360 deg (about 22% within 30 deg). Run it with
-/// `cargo test --release -p casx-cli --test study_cli -- --ignored`.
-#[test]
-#[ignore = "the paper's alert-rate shape does not hold yet (see the doc comment)"]
-fn quick_study_shows_the_papers_shape() {
-    if casx_testutil::encounter_model_dir().is_none() {
-        return;
-    }
-    let dir = tempfile::TempDir::new().unwrap();
-    let out = dir.path().join("study");
-    let output = study(&out).output().unwrap();
-    assert!(
-        output.status.success(),
-        "casx study failed: {}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let results = read_results(&out.join("results.csv"));
-    // The paper's shape (FORMULATION section 11), on both equipage cases where it says so.
-    let rr = |eq: &str, logics: &str| value(&results, "llcem", eq, logics, "risk_ratio");
-    let alert = |eq: &str, logics: &str| value(&results, "opsuit", eq, logics, "alert_rate");
+/// The paper's shape (FORMULATION section 11) on the LLCEM risk ratios and OpSuit alert rates,
+/// tolerant of noise but able to fail: the speed-only risk ratio is at least 3x the better of H
+/// and V, the speed-only alert rate at least 2x that of H, every blend with speed is safer than
+/// speed alone, and S+V+H is no worse than the best single logic, equipped against unequipped
+/// and against equipped intruders.
+fn check_papers_shape(results: &Results) {
+    let rr = |eq: &str, logics: &str| value(results, "llcem", eq, logics, "risk_ratio");
+    let alert = |eq: &str, logics: &str| value(results, "opsuit", eq, logics, "alert_rate");
     for eq in ["eu", "ee"] {
         let best_hv = rr(eq, "H").min(rr(eq, "V"));
         assert!(
@@ -261,6 +246,31 @@ fn quick_study_shows_the_papers_shape() {
             rr(eq, "S+V+H")
         );
     }
+}
+
+/// The paper's hovering histogram: the speed logic's NMACs pile up near 0, 180 and 360 deg
+/// relative heading (head-on and overtake along the ownship's north axis, which a speed change
+/// cannot resolve).
+///
+/// Ignored: it does not hold yet. On `casx study --quick --seed 1` 4 of the speed logic's 19
+/// hovering NMACs lie within 30 deg of those headings (a uniform spread gives a third). Most of
+/// its hovering NMACs are induced: it alerts in 94% of Hovering encounters and moves the ownship
+/// 2000-3000 ft north, into intruders that would have passed 600-1000 ft away (see issue 6).
+/// Run it with `cargo test --release -p casx-cli --test study_cli -- --ignored`.
+#[test]
+#[ignore = "the hovering heading concentration does not hold yet (see the doc comment)"]
+fn quick_study_hovering_speed_nmacs_concentrate_head_on_and_overtake() {
+    if casx_testutil::encounter_model_dir().is_none() {
+        return;
+    }
+    let dir = tempfile::TempDir::new().unwrap();
+    let out = dir.path().join("study");
+    let output = study(&out).output().unwrap();
+    assert!(
+        output.status.success(),
+        "casx study failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
     // Hovering: the speed logic's NMACs concentrate near 0, 180 and 360 deg relative heading.
     let histograms = std::fs::read_to_string(out.join("heading_histograms.csv")).unwrap();
     let (mut near, mut total) = (0u64, 0u64);

@@ -12,6 +12,8 @@
 //! - [`OpSuitGenerator`], [`HoveringGenerator`], [`GeometryGenerator`] (head-on, overtake,
 //!   crossing) and [`DaidalusGenerator`] (NASA DAIDALUS `.daa`/`.xyz` import): the paper's other
 //!   sets; [`pairing`] has the exact elliptic-integral mean relative speed.
+//! - [`UncorrelatedPairs`] (`uncor`, `uncor-rotorcraft`): MIT LL's importance-sampling pairing of
+//!   two uncorrelated tracks (9.3), built from the [`pairing`] steps.
 //! - [`ModelLocator`]: finds the model files, or downloads them (SHA-256 pinned) into the cache.
 //!
 //! Every track is constructed by flying its commands with the dynamics crate's integrator
@@ -32,6 +34,7 @@ pub mod pairing;
 mod rng;
 mod sets;
 pub mod track;
+mod uncorrelated;
 pub mod units;
 
 pub use bayes::{BayesNetModel, BinProposal, DbnSample, SampleStats};
@@ -61,6 +64,10 @@ pub use rng::{splitmix64, stream_rng, tags};
 pub use sets::{
     HOVERING_VARIABLE_NAMES, HoveringGenerator, IntruderBehaviour, OPSUIT_VARIABLE_NAMES,
     OpSuitGenerator, ROTORCRAFT_SET_STEPS, ROTORCRAFT_SET_TCA_S, UncorrelatedTrackModel,
+};
+pub use uncorrelated::{
+    FIXED_WING_ALTITUDE_LAYERS_FT, PairedTrackSource, PairingConfig, UNCOR_FIXED_WING_MODEL_FILE,
+    UNCOR_VARIABLE_NAMES, UncorPreset, UncorrelatedPairs, place_pair,
 };
 
 /// The rotorcraft uncorrelated model OpSuit's ownship tracks come from.

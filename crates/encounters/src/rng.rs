@@ -23,6 +23,13 @@ pub mod tags {
     pub const INTRUDER_TRACK: u64 = 0x494E_5452_5553_4552; // "INTRUSER"
     /// Pairing and geometry draws.
     pub const GEOMETRY: u64 = 0x4745_4F4D_4554_5259; // "GEOMETRY"
+    /// Ownship track of an `uncor` pair (distinct from OpSuit's, so sets of different models
+    /// with one seed are independent).
+    pub const UNCOR_OWN_TRACK: u64 = 0x554E_434F_524F_574E; // "UNCOROWN"
+    /// Intruder track of an `uncor` pair.
+    pub const UNCOR_INTRUDER_TRACK: u64 = 0x554E_434F_5249_4E54; // "UNCORINT"
+    /// The pairing draws of an `uncor` pair: altitude layers, VMD rejection, heading, HMD.
+    pub const UNCOR_PAIRING: u64 = 0x554E_434F_5250_4149; // "UNCORPAI"
 }
 
 /// The ChaCha8 stream of item `index` under `master_seed` and `tag`.

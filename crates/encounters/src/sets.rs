@@ -27,7 +27,7 @@ pub const ROTORCRAFT_SET_TCA_S: usize = 40;
 /// Moves `intruder` rigidly so that at `tca` it has heading `own_heading + rel_heading` and sits
 /// at `hmd` from the ownship's TCA position, perpendicular to the relative velocity (on the side
 /// `side` = +1 left / -1 right of it), `dh` above the ownship. Returns the moved track.
-fn place_intruder(
+pub(crate) fn place_intruder(
     own: &EncounterTrack,
     mut intruder: EncounterTrack,
     tca: usize,

@@ -140,6 +140,61 @@ impl SolveConfig {
     }
 }
 
+/// How the online logic turns a belief into an alert, beyond the table (optional `[online]`
+/// section; the defaults add nothing and are omitted from the canonical TOML, so the reference
+/// presets keep their hashes). Both are ACAS X-style online settings: they change when the logic
+/// alerts, not what the table says.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OnlineConfig {
+    /// Vertical logics: a belief sample is a threat only when the straight-line horizontal miss
+    /// distance of its relative motion is at most this (ft), a horizontal miss-distance filter
+    /// like TCAS II's. Without it the vertical logic's tau (time to horizontal closest approach)
+    /// treats a pass miles abeam like a head-on collision course.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hmd_gate_ft: Option<f64>,
+    /// A first alert (previous advisory COC) is issued only when the best advisory's Q value
+    /// exceeds COC's by more than this; 0 (the default) is the plain argmax. It is the online
+    /// cost of initiating an alert; continuing or changing an advisory is unaffected.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub alert_threshold: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+impl OnlineConfig {
+    /// `true` when the section adds nothing (the table's argmax, no filter).
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    pub(crate) fn validate(&self, v: &Validator, allow_hmd_gate: bool) -> Result<()> {
+        if let Some(gate) = self.hmd_gate_ft {
+            if !allow_hmd_gate {
+                return Err(v.err(
+                    "online.hmd_gate_ft",
+                    "only vertical logics take a horizontal miss-distance gate".into(),
+                ));
+            }
+            if !(gate.is_finite() && gate > 0.0) {
+                return Err(v.err(
+                    "online.hmd_gate_ft",
+                    format!("must be a finite number > 0 (ft), got {gate}"),
+                ));
+            }
+        }
+        if !(self.alert_threshold.is_finite() && self.alert_threshold >= 0.0) {
+            return Err(v.err(
+                "online.alert_threshold",
+                format!("must be a finite number >= 0, got {}", self.alert_threshold),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// The ACAS Xu / HorizontalCAS reward structure (FORMULATION section 4), used by the horizontal
 /// and speed logics. Higher is better; every cost is subtracted.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -169,6 +224,17 @@ pub struct XuRewardConfig {
     pub coc_dcpa_scale_ft: f64,
     /// tCPA scale of the COC cost (s).
     pub coc_tcpa_scale_s: f64,
+    /// Evaluate the NMAC term at the smallest range of straight-line relative motion over the
+    /// coming time step instead of at the state's own range. With a long step (the speed logic's
+    /// 10 s) a pass through the NMAC disc between two steps is otherwise almost unpenalised, and
+    /// the logic can "avoid" a collision by timing the pass between samples. HorizontalCAS
+    /// evaluates it at the state (`false`, the default, omitted from the canonical TOML).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub nmac_over_step: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 impl XuRewardConfig {
@@ -411,6 +477,17 @@ impl LogicConfig {
             LogicConfig::Speed(c) => c.validate(&v),
             LogicConfig::Horizontal(c) => c.validate(&v),
             LogicConfig::Vertical(c) => c.validate(&v),
+        }?;
+        self.online()
+            .validate(&v, self.kind() == LogicKind::Vertical)
+    }
+
+    /// The online settings.
+    pub fn online(&self) -> &OnlineConfig {
+        match self {
+            LogicConfig::Speed(c) => &c.online,
+            LogicConfig::Horizontal(c) => &c.online,
+            LogicConfig::Vertical(c) => &c.online,
         }
     }
 

@@ -7,7 +7,9 @@ use casx_mdp::grid::{Axis, RectilinearGrid};
 use casx_mdp::model::{ActionSpace, MAX_AXES, Reward, StateSpace, SuccessorSample, Transition};
 use serde::{Deserialize, Serialize};
 
-use crate::config::{LogicKind, Response, Sense, SolveConfig, Validator, XuRewardConfig};
+use crate::config::{
+    LogicKind, OnlineConfig, Response, Sense, SolveConfig, Validator, XuRewardConfig,
+};
 use crate::cuts::CutPoints;
 use crate::error::Result;
 use crate::xu::XuReward;
@@ -125,6 +127,9 @@ pub struct HorizontalConfig {
     pub actions: Vec<TurnAction>,
     /// Reward.
     pub reward: XuRewardConfig,
+    /// Online settings (optional `[online]` section).
+    #[serde(default, skip_serializing_if = "OnlineConfig::is_default")]
+    pub online: OnlineConfig,
 }
 
 impl HorizontalConfig {
@@ -258,6 +263,7 @@ impl HorizontalMdp {
             config.actions.iter().map(|a| a.sense).collect(),
             config.actions.iter().map(|a| a.strength).collect(),
             config.actions.iter().map(|a| a.strong).collect(),
+            config.solve.time_step_s,
         )
         .with_cache(&cuts);
         let names = config.actions.iter().map(|a| a.name.clone()).collect();

@@ -19,7 +19,7 @@ pub mod speed;
 pub mod vertical;
 mod xu;
 
-pub use config::{LogicConfig, LogicKind, Response, Sense};
+pub use config::{LogicConfig, LogicKind, OnlineConfig, Response, Sense};
 pub use error::{LogicsError, Result};
 pub use horizontal::HorizontalMdp;
 pub use online::{Advisory, AdvisoryCommand, Dimension, OnlineLogic, RelativeState};

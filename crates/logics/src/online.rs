@@ -11,6 +11,12 @@
 //!   closest approach, `(r - 500 ft) / range closure rate` (0 inside 500 ft), *no threat* when
 //!   the range is not decreasing.
 //! - A tau beyond the last layer is *no threat* too.
+//! - A vertical logic with `online.hmd_gate_ft` treats a sample whose straight-line horizontal
+//!   miss distance exceeds the gate as *no threat* (outside 500 ft).
+//!
+//! # Alerting
+//! With `online.alert_threshold` a first alert (previous advisory COC) needs the best advisory
+//! to beat COC by more than the threshold; otherwise the advisory is COC.
 //!
 //! # Belief and QMDP
 //! `Q(b, a) = sum_i w_i Q(s_i, a) / sum_i w_i` over the samples that are threats (every
@@ -29,7 +35,7 @@ use casx_mdp::grid::{Interpolants, RectilinearGrid};
 use casx_mdp::model::MAX_AXES;
 use casx_mdp::table::QTable;
 
-use crate::config::{LogicConfig, LogicKind, Sense};
+use crate::config::{LogicConfig, LogicKind, OnlineConfig, Sense};
 use crate::error::{LogicsError, Result};
 use crate::horizontal::{HORIZONTAL_AXES, deg_to_rad};
 use crate::speed::SpeedMode;
@@ -186,6 +192,8 @@ pub struct OnlineLogic {
     tau_grid: RectilinearGrid,
     advisories: Vec<Advisory>,
     tau_max: f64,
+    /// Online settings: the configuration's, unless overridden by [`OnlineLogic::with_online`].
+    online: OnlineConfig,
     /// Speed grid maxima (speed and horizontal logics) for the overflow rule.
     v_own_max: f64,
     v_int_max: f64,
@@ -250,6 +258,7 @@ impl OnlineLogic {
             _ => (f64::INFINITY, f64::INFINITY),
         };
         Ok(Self {
+            online: config.online().clone(),
             config,
             table,
             tau_grid,
@@ -295,11 +304,43 @@ impl OnlineLogic {
         self.tau_max
     }
 
+    /// Replace the online settings of the table's configuration (they do not change the solve),
+    /// for example to try another alert threshold without solving again.
+    pub fn with_online(mut self, online: OnlineConfig) -> Result<Self> {
+        let v = crate::config::Validator {
+            source_name: format!("online settings of logic `{}`", self.config.name()),
+        };
+        online.validate(&v, self.dimension() == Dimension::Vertical)?;
+        self.online = online;
+        Ok(self)
+    }
+
+    /// The online settings in use.
+    pub fn online(&self) -> &OnlineConfig {
+        &self.online
+    }
+
     /// The logic's tau for this state (see the module docs); `None` is no threat (diverging, or
     /// beyond the last layer).
     pub fn tau_s(&self, s: &RelativeState) -> Option<f64> {
         let tau = match self.dimension() {
-            Dimension::Vertical => s.horizontal_tau_s(),
+            Dimension::Vertical => {
+                if let Some(gate) = self.online.hmd_gate_ft
+                    && s.r_ft > HORIZONTAL_NMAC_FT
+                {
+                    let (_, dcpa) = crate::straight_line_cpa(
+                        s.r_ft,
+                        s.theta_rad,
+                        s.psi_rad,
+                        s.v_own_fps,
+                        s.v_int_fps,
+                    );
+                    if dcpa > gate {
+                        return None;
+                    }
+                }
+                s.horizontal_tau_s()
+            }
             Dimension::Speed | Dimension::Horizontal => s.vertical_tau_s(),
         }?;
         (tau <= self.tau_max).then_some(tau)
@@ -411,7 +452,11 @@ impl OnlineLogic {
         if threat < 0.5 {
             return Ok(0);
         }
-        Ok(best_action(q, mask))
+        let best = best_action(q, mask);
+        if prev == 0 && best != 0 && q[best] - q[0] <= self.online.alert_threshold {
+            return Ok(0);
+        }
+        Ok(best)
     }
 
     /// The mask an aircraft uses once the other aircraft has alerted with an advisory of sense

@@ -11,7 +11,9 @@ use casx_mdp::grid::RectilinearGrid;
 use casx_mdp::model::{ActionSpace, MAX_AXES, Reward, StateSpace, SuccessorSample, Transition};
 use serde::{Deserialize, Serialize};
 
-use crate::config::{LogicKind, Response, Sense, SolveConfig, Validator, XuRewardConfig};
+use crate::config::{
+    LogicKind, OnlineConfig, Response, Sense, SolveConfig, Validator, XuRewardConfig,
+};
 use crate::error::Result;
 use crate::horizontal::{HorizontalGrid, deg_to_rad, horizontal_grid, wrap_once};
 use crate::xu::XuReward;
@@ -79,6 +81,20 @@ pub struct SpeedDynamics {
     pub own_speed_min_fps: f64,
     /// The ownship speed never exceeds this (ft/s).
     pub own_speed_max_fps: f64,
+    /// Pilot delay before a first advisory (from COC) takes effect (s): in the step that issues
+    /// it the acceleration acts only over the last `time_step_s - delay` seconds. 0 (the
+    /// default) is an immediate response. The simulator's pilot takes 5 s; a logic that assumes
+    /// less plans manoeuvres (decelerating to let a crossing intruder pass ahead) that the real
+    /// response is too late to complete.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub initial_delay_s: f64,
+    /// The same for a change of advisory (the simulator's pilot: 3 s).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub subsequent_delay_s: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// A speed logic configuration (`kind = "speed"`).
@@ -103,6 +119,9 @@ pub struct SpeedConfig {
     pub actions: Vec<SpeedAction>,
     /// Reward.
     pub reward: XuRewardConfig,
+    /// Online settings (optional `[online]` section).
+    #[serde(default, skip_serializing_if = "OnlineConfig::is_default")]
+    pub online: OnlineConfig,
 }
 
 impl SpeedConfig {
@@ -179,6 +198,26 @@ impl SpeedConfig {
         if !d.g_fps2.is_finite() || d.g_fps2 <= 0.0 {
             return Err(v.err("dynamics.g_fps2", "must be positive".into()));
         }
+        for (key, delay) in [
+            ("initial_delay_s", d.initial_delay_s),
+            ("subsequent_delay_s", d.subsequent_delay_s),
+        ] {
+            if !(delay >= 0.0 && delay < self.solve.time_step_s) {
+                return Err(v.err(
+                    &format!("dynamics.{key}"),
+                    format!(
+                        "must be in [0, time_step_s = {}) s, got {delay}",
+                        self.solve.time_step_s
+                    ),
+                ));
+            }
+            if delay > 0.0 && d.response != Response::NewAdvisory {
+                return Err(v.err(
+                    &format!("dynamics.{key}"),
+                    "a response delay needs response = \"new-advisory\" (\"previous-advisory\" already lags a whole step)".into(),
+                ));
+            }
+        }
         if !(d.own_speed_min_fps >= 0.0 && d.own_speed_min_fps <= d.own_speed_max_fps) {
             return Err(v.err(
                 "dynamics.own_speed_min_fps",
@@ -229,6 +268,10 @@ pub struct SpeedMdp {
     names: Vec<String>,
     /// Per flown advisory: its sigma points, including its deterministic speed change.
     samples: Vec<Vec<NoiseSample>>,
+    /// The same in the step that issues a first advisory (after the initial delay) ...
+    first_samples: Vec<Vec<NoiseSample>>,
+    /// ... and a changed one (after the subsequent delay).
+    change_samples: Vec<Vec<NoiseSample>>,
     reward: XuReward,
 }
 
@@ -243,37 +286,44 @@ impl SpeedMdp {
         let grid = horizontal_grid(cuts.clone(), config.actions.len())?;
         let dt = config.solve.time_step_s;
         let n = &config.noise;
-        // Every standard deviation is per step (the heading changes linearly over the step).
-        let samples = config
-            .actions
-            .iter()
-            .map(|a| {
-                let own_speed_sd = if a.mode == SpeedMode::Coc {
-                    n.own_speed_sd_fps
-                } else {
-                    0.0
-                };
-                let sd = [
-                    own_speed_sd,
-                    deg_to_rad(n.own_heading_sd_deg),
-                    n.int_speed_sd_fps,
-                    deg_to_rad(n.int_heading_sd_deg),
-                ];
-                let dv = a.accel_g * config.dynamics.g_fps2 * dt;
-                cross_sigma_points(sd, n.center_weight)
-                    .into_iter()
-                    .map(|(p, mut x)| {
-                        x[0] += dv;
-                        (p, x)
-                    })
-                    .collect()
-            })
-            .collect();
+        // Every standard deviation is per step (the heading changes linearly over the step). An
+        // advisory's speed change acts over the part of the step after the pilot's delay.
+        let samples_after = |delay: f64| -> Vec<Vec<NoiseSample>> {
+            config
+                .actions
+                .iter()
+                .map(|a| {
+                    let own_speed_sd = if a.mode == SpeedMode::Coc {
+                        n.own_speed_sd_fps
+                    } else {
+                        0.0
+                    };
+                    let sd = [
+                        own_speed_sd,
+                        deg_to_rad(n.own_heading_sd_deg),
+                        n.int_speed_sd_fps,
+                        deg_to_rad(n.int_heading_sd_deg),
+                    ];
+                    let dv = a.accel_g * config.dynamics.g_fps2 * (dt - delay);
+                    cross_sigma_points(sd, n.center_weight)
+                        .into_iter()
+                        .map(|(p, mut x)| {
+                            x[0] += dv;
+                            (p, x)
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        let samples = samples_after(0.0);
+        let first_samples = samples_after(config.dynamics.initial_delay_s);
+        let change_samples = samples_after(config.dynamics.subsequent_delay_s);
         let reward = XuReward::new(
             config.reward.clone(),
             config.actions.iter().map(|a| a.sense).collect(),
             config.actions.iter().map(|a| a.strength).collect(),
             config.actions.iter().map(|a| a.strong).collect(),
+            config.solve.time_step_s,
         )
         .with_cache(&cuts);
         let names = config.actions.iter().map(|a| a.name.clone()).collect();
@@ -282,6 +332,8 @@ impl SpeedMdp {
             grid,
             names,
             samples,
+            first_samples,
+            change_samples,
             reward,
         })
     }
@@ -295,16 +347,27 @@ impl SpeedMdp {
     /// intruder to >= 0) while headings change linearly by `dh_own`, `dh_int`; each aircraft flies
     /// the resulting arc (chord of length `s sinc(dh / 2)` in direction `heading + dh / 2`, `s` the
     /// distance flown). Returns (r, theta, psi, v_own, v_int) in the new ownship frame.
-    pub fn step(
+    pub fn step(&self, state: [f64; 5], noise: [f64; 4]) -> [f64; 5] {
+        self.step_after(state, noise, 0.0)
+    }
+
+    /// [`SpeedMdp::step`] with the ownship's speed change starting `delay_s` into the step
+    /// (constant speed before it).
+    pub fn step_after(
         &self,
         [r, t, p, v0, v1]: [f64; 5],
         [dv_own, dh_own, dv_int, dh_int]: [f64; 4],
+        delay_s: f64,
     ) -> [f64; 5] {
         let dt = self.config.solve.time_step_s;
         let d = &self.config.dynamics;
         let v0_next = (v0 + dv_own).clamp(d.own_speed_min_fps, d.own_speed_max_fps);
         let v1_next = (v1 + dv_int).max(0.0);
-        let s0 = 0.5 * (v0 + v0_next) * dt;
+        let s0 = if delay_s == 0.0 {
+            0.5 * (v0 + v0_next) * dt
+        } else {
+            v0 * dt + 0.5 * (v0_next - v0) * (dt - delay_s)
+        };
         let s1 = 0.5 * (v1 + v1_next) * dt;
         let c0 = s0 * sinc(0.5 * dh_own);
         let c1 = s1 * sinc(0.5 * dh_int);
@@ -337,8 +400,16 @@ impl Transition for SpeedMdp {
     fn successors(&self, state: &[f64], action: usize, out: &mut Vec<SuccessorSample>) {
         let s = [state[0], state[1], state[2], state[3], state[4]];
         let prev = state[5].round() as usize;
-        for &(weight, noise) in &self.samples[self.flown(prev, action)] {
-            let next = self.step(s, noise);
+        let flown = self.flown(prev, action);
+        let d = &self.config.dynamics;
+        let accelerates = self.config.actions[flown].mode == SpeedMode::Accelerate;
+        let (samples, delay) = match (accelerates && action != prev, prev) {
+            (true, 0) => (&self.first_samples[flown], d.initial_delay_s),
+            (true, _) => (&self.change_samples[flown], d.subsequent_delay_s),
+            (false, _) => (&self.samples[flown], 0.0),
+        };
+        for &(weight, noise) in samples {
+            let next = self.step_after(s, noise, delay);
             let mut point = [0.0; MAX_AXES];
             point[..5].copy_from_slice(&next);
             point[5] = action as f64;

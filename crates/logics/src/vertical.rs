@@ -6,7 +6,7 @@ use casx_mdp::grid::{Axis, RectilinearGrid};
 use casx_mdp::model::{ActionSpace, MAX_AXES, Reward, StateSpace, SuccessorSample, Transition};
 use serde::{Deserialize, Serialize};
 
-use crate::config::{LogicKind, Response, Sense, SolveConfig, Validator};
+use crate::config::{LogicKind, OnlineConfig, Response, Sense, SolveConfig, Validator};
 use crate::cuts::CutPoints;
 use crate::error::Result;
 
@@ -159,6 +159,9 @@ pub struct VerticalConfig {
     pub actions: Vec<VerticalAction>,
     /// Reward.
     pub reward: VerticalRewardConfig,
+    /// Online settings (optional `[online]` section).
+    #[serde(default, skip_serializing_if = "OnlineConfig::is_default")]
+    pub online: OnlineConfig,
 }
 
 impl VerticalConfig {

@@ -11,6 +11,8 @@ pub(crate) struct XuReward {
     pub(crate) senses: Vec<Sense>,
     pub(crate) strengths: Vec<u32>,
     pub(crate) strong: Vec<bool>,
+    /// The MDP's time step (s): the interval of the NMAC term when `nmac_over_step` is set.
+    pub(crate) time_step_s: f64,
     pub(crate) cache: Option<StateTerms>,
 }
 
@@ -68,18 +70,32 @@ pub fn straight_line_cpa(r: f64, theta: f64, psi: f64, v_own: f64, v_int: f64) -
     (tcpa, dcpa)
 }
 
+/// The smallest range of straight-line relative motion from the state `[r, theta, psi, v_own,
+/// v_int]` over the next `dt` seconds (ft).
+pub fn min_range_over([r, theta, psi, v_own, v_int]: [f64; 5], dt: f64) -> f64 {
+    let (tcpa, dcpa) = straight_line_cpa(r, theta, psi, v_own, v_int);
+    if tcpa <= dt {
+        return dcpa;
+    }
+    let (px, py) = (r * theta.cos(), r * theta.sin());
+    let (vx, vy) = (v_int * psi.cos() - v_own, v_int * psi.sin());
+    (px + vx * dt).hypot(py + vy * dt)
+}
+
 impl XuReward {
     pub(crate) fn new(
         config: XuRewardConfig,
         senses: Vec<Sense>,
         strengths: Vec<u32>,
         strong: Vec<bool>,
+        time_step_s: f64,
     ) -> Self {
         Self {
             config,
             senses,
             strengths,
             strong,
+            time_step_s,
             cache: None,
         }
     }
@@ -97,7 +113,7 @@ impl XuReward {
         let (mut nmac, mut coc) = (Vec::with_capacity(len), Vec::with_capacity(len));
         for i in 0..len {
             let x: [f64; 5] = std::array::from_fn(|d| cuts[d][(i / strides[d]) % cuts[d].len()]);
-            nmac.push(self.nmac_term(x[0]));
+            nmac.push(self.nmac_term(x));
             coc.push(self.coc_term(x));
         }
         self.cache = Some(StateTerms {
@@ -109,8 +125,13 @@ impl XuReward {
         self
     }
 
-    fn nmac_term(&self, r: f64) -> f64 {
+    fn nmac_term(&self, x: [f64; 5]) -> f64 {
         let c = &self.config;
+        let r = if c.nmac_over_step {
+            min_range_over(x, self.time_step_s)
+        } else {
+            x[0]
+        };
         if r <= c.nmac_range_ft {
             c.nmac_cost
         } else {
@@ -144,7 +165,7 @@ impl XuReward {
         if tau_is_zero {
             rew -= match cached {
                 Some((cache, i)) => cache.nmac[i],
-                None => self.nmac_term(x[0]),
+                None => self.nmac_term(x),
             };
         }
         let factor = if prev != 0 { c.alerting_factor } else { 1.0 };
@@ -190,8 +211,12 @@ mod tests {
             h.actions.iter().map(|a| a.sense).collect(),
             h.actions.iter().map(|a| a.strength).collect(),
             h.actions.iter().map(|a| a.strong).collect(),
+            10.0,
         );
+        let mut over_step = direct.clone();
+        over_step.config.nmac_over_step = true;
         let cached = direct.clone().with_cache(&cuts);
+        let cached_over_step = over_step.clone().with_cache(&cuts);
         for (i, &r) in cuts[0].iter().enumerate() {
             for &theta in &cuts[1] {
                 for &psi in cuts[2].iter().skip(i % 3).step_by(3) {
@@ -201,6 +226,9 @@ mod tests {
                     {
                         let a = direct.reward(x, prev, action, tau0);
                         let b = cached.reward(x, prev, action, tau0);
+                        assert_eq!(a.to_bits(), b.to_bits(), "{x:?} {prev} {action}");
+                        let a = over_step.reward(x, prev, action, tau0);
+                        let b = cached_over_step.reward(x, prev, action, tau0);
                         assert_eq!(a.to_bits(), b.to_bits(), "{x:?} {prev} {action}");
                     }
                 }
@@ -221,5 +249,41 @@ mod tests {
         assert_eq!((t, d), (0.0, 1000.0));
         // Same velocity: no relative motion.
         assert_eq!(straight_line_cpa(700.0, 1.0, 0.0, 80.0, 80.0), (0.0, 700.0));
+    }
+
+    #[test]
+    fn min_range_over_a_step() {
+        use std::f64::consts::PI;
+        // Head-on at 3000 ft closing 400 ft/s: the pass (range 0) is at 7.5 s, inside a 10 s
+        // step but after a 5 s one (range 1000 ft then).
+        let x = [3000.0, 0.0, PI, 200.0, 200.0];
+        assert!(min_range_over(x, 10.0).abs() < 1e-9);
+        assert!((min_range_over(x, 5.0) - 1000.0).abs() < 1e-9);
+        // Offset by 600 ft abeam: the minimum is the 600 ft miss distance.
+        let r = 3000.0f64.hypot(600.0);
+        let x = [r, (600.0f64).atan2(3000.0), PI, 200.0, 200.0];
+        assert!((min_range_over(x, 10.0) - 600.0).abs() < 1e-9);
+        // Diverging: the current range.
+        assert_eq!(min_range_over([900.0, PI, 0.0, 100.0, 50.0], 10.0), 900.0);
+        // The reward sees the pass only with `nmac_over_step`.
+        let config = crate::presets::preset_config("speed-tiny").unwrap();
+        let crate::LogicConfig::Speed(s) = config else {
+            unreachable!()
+        };
+        let mut reward = XuReward::new(
+            s.reward.clone(),
+            vec![Sense::None],
+            vec![0],
+            vec![false],
+            10.0,
+        );
+        reward.config.nmac_over_step = false;
+        let at_state = reward.reward([3000.0, 0.0, PI, 200.0, 200.0], 0, 0, true);
+        reward.config.nmac_over_step = true;
+        let over_step = reward.reward([3000.0, 0.0, PI, 200.0, 200.0], 0, 0, true);
+        assert!(
+            at_state > -0.02 && over_step <= -1.0,
+            "{at_state} {over_step}"
+        );
     }
 }

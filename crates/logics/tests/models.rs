@@ -195,31 +195,43 @@ fn dasc_rewards_by_hand() {
 #[test]
 fn speed_transitions_and_rewards_by_hand() {
     let m = speed();
-    let dv = 0.0625 * 32.174 * 10.0;
-    // Head-on 5000 ft, both 100 ft/s, new advisory SA (index 2): the speed response is
-    // deterministic, so 3 noisy variables (own heading, intruder speed, intruder heading) give
-    // 6 sigma points of weight 1/6 at +-sqrt(3) sd.
-    let out = samples(&m, &[5000.0, 0.0, PI, 100.0, 100.0, 0.0], 2);
-    assert_eq!(out.len(), 6);
-    for s in &out {
-        assert!(close(s.weight, 1.0 / 6.0, 1e-15));
-        assert!(close(s.point[3], 100.0 + dv, 1e-12));
-        assert_eq!(s.point[5], 2.0);
-    }
-    // The intruder-speed point +sqrt(3) 3.64: both fly straight; distances are the mean speeds
-    // times 10 s: r' = 5000 - 10 (100 + dv/2) - 10 (100 + sqrt(3) 3.64 / 2).
+    let accel = 0.0625 * 32.174;
+    let dv = accel * 10.0;
     let dv1 = 3.0f64.sqrt() * 3.64;
-    let s = out
-        .iter()
-        .find(|s| close(s.point[4], 100.0 + dv1, 1e-9))
-        .expect("intruder speed point");
-    let expected_r = 5000.0 - 10.0 * (100.0 + dv / 2.0) - 10.0 * (100.0 + dv1 / 2.0);
-    assert!(
-        close(s.point[0], expected_r, 1e-9),
-        "{} vs {expected_r}",
-        s.point[0]
-    );
-    assert!(close(s.point[1], 0.0, 1e-9) && close(s.point[2].abs(), PI, 1e-9));
+    // Head-on 5000 ft, both 100 ft/s, advisory SA (index 2): the speed response is
+    // deterministic, so 3 noisy variables (own heading, intruder speed, intruder heading) give
+    // 6 sigma points of weight 1/6 at +-sqrt(3) sd. The pilot delay (5 s for a first advisory,
+    // 3 s for a change, none when the advisory continues) shortens the acceleration in the step
+    // that issues it: the ownship flies 100 ft/s for the delay, then accelerates for the rest.
+    for (prev, delay) in [(2.0, 0.0), (0.0, 5.0), (1.0, 3.0)] {
+        let out = samples(&m, &[5000.0, 0.0, PI, 100.0, 100.0, prev], 2);
+        assert_eq!(out.len(), 6);
+        let dv_step = accel * (10.0 - delay);
+        for s in &out {
+            assert!(close(s.weight, 1.0 / 6.0, 1e-15));
+            assert!(close(s.point[3], 100.0 + dv_step, 1e-12), "prev {prev}");
+            assert_eq!(s.point[5], 2.0);
+        }
+        // The intruder-speed point +sqrt(3) 3.64: both fly straight; the ownship flies
+        // 1000 ft + dv_step (10 - delay) / 2, the intruder 10 (100 + dv1 / 2).
+        let s = out
+            .iter()
+            .find(|s| close(s.point[4], 100.0 + dv1, 1e-9))
+            .expect("intruder speed point");
+        let own = 1000.0 + 0.5 * dv_step * (10.0 - delay);
+        let expected_r = 5000.0 - own - 10.0 * (100.0 + dv1 / 2.0);
+        assert!(
+            close(s.point[0], expected_r, 1e-9),
+            "prev {prev}: {} vs {expected_r}",
+            s.point[0]
+        );
+        assert!(close(s.point[1], 0.0, 1e-9) && close(s.point[2].abs(), PI, 1e-9));
+    }
+    assert!(close(
+        5000.0 - 1000.0 - 0.5 * dv * 10.0 - 10.0 * (100.0 + dv1 / 2.0),
+        5000.0 - 10.0 * (100.0 + dv / 2.0) - 10.0 * (100.0 + dv1 / 2.0),
+        1e-9
+    ));
     // COC: 4 noisy variables, 8 points of 1/8, own speed +-2 * 1.64.
     let out = samples(&m, &[5000.0, 0.0, PI, 100.0, 100.0, 0.0], 0);
     assert_eq!(out.len(), 8);
@@ -228,16 +240,25 @@ fn speed_transitions_and_rewards_by_hand() {
         speeds.iter().any(|v| close(*v, 103.28, 1e-9))
             && speeds.iter().any(|v| close(*v, 96.72, 1e-9))
     );
-    // SD at the bottom of the envelope (50 ft/s) stays at 50: the ownship flies 500 ft.
-    let out = samples(&m, &[5000.0, 0.0, PI, 50.0, 0.0, 0.0], 1);
+    // SD at the bottom of the envelope (0 ft/s, hovering) stays at 0: the ownship does not move.
+    // SD from 10 ft/s (a first advisory: 5 s at 10 ft/s, then -2.01 ft/s^2 until it stops at 0)
+    // is clamped at 0 after the step; its distance uses the clamped speed change.
+    let out = samples(&m, &[5000.0, 0.0, PI, 0.0, 0.0, 0.0], 1);
     let straight = out
         .iter()
         .find(|s| s.point[4] > 0.0)
         .expect("intruder speed point");
-    assert_eq!(straight.point[3], 50.0);
+    assert_eq!(straight.point[3], 0.0);
+    assert!(close(straight.point[0], 5000.0 - 10.0 * dv1 / 2.0, 1e-9));
+    let out = samples(&m, &[5000.0, 0.0, PI, 10.0, 0.0, 0.0], 1);
+    let straight = out
+        .iter()
+        .find(|s| s.point[4] > 0.0)
+        .expect("intruder speed point");
+    assert_eq!(straight.point[3], 0.0);
     assert!(close(
         straight.point[0],
-        5000.0 - 500.0 - 10.0 * dv1 / 2.0,
+        5000.0 - (100.0 - 0.5 * 10.0 * 5.0) - 10.0 * dv1 / 2.0,
         1e-9
     ));
     assert!(!m.action_changes_only_discrete_axes());

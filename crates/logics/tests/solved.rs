@@ -297,3 +297,88 @@ fn online_logic_can_be_shared_between_threads() {
     fn shared<T: Send + Sync>() {}
     shared::<OnlineLogic>();
 }
+
+/// A co-altitude, level encounter 10 s (straight line) before closest approach with the intruder
+/// passing `hmd` abeam, both at 200 ft/s head-on.
+fn head_on_passing_abeam(hmd: f64) -> RelativeState {
+    let along: f64 = 400.0 * 10.0;
+    RelativeState {
+        r_ft: along.hypot(hmd),
+        theta_rad: hmd.atan2(along),
+        psi_rad: PI,
+        v_own_fps: 200.0,
+        v_int_fps: 200.0,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn vertical_hmd_gate_filters_passes_abeam() {
+    let plain = solved("vertical-tiny");
+    let gated = solved("vertical-tiny")
+        .with_online(casx_logics::OnlineConfig {
+            hmd_gate_ft: Some(2000.0),
+            ..Default::default()
+        })
+        .unwrap();
+    let near = head_on_passing_abeam(1000.0);
+    let abeam = head_on_passing_abeam(3000.0);
+    // Without the gate the vertical logic cannot tell the two apart: both alert.
+    assert_ne!(advise(&plain, near, 0), 0);
+    assert_ne!(advise(&plain, abeam, 0), 0);
+    // With it, the pass 3000 ft abeam is no threat and the one 1000 ft abeam still alerts.
+    assert_eq!(gated.tau_s(&abeam), None);
+    assert!(gated.tau_s(&near).is_some());
+    assert_eq!(advise(&gated, abeam, 0), 0);
+    assert_ne!(advise(&gated, near, 0), 0);
+    // Inside 500 ft the gate does not apply (tau 0).
+    let inside = RelativeState {
+        r_ft: 400.0,
+        theta_rad: PI / 2.0,
+        psi_rad: 0.0,
+        ..head_on_passing_abeam(0.0)
+    };
+    assert_eq!(gated.tau_s(&inside), Some(0.0));
+    // Horizontal logics refuse a miss-distance gate.
+    let refused = solved("horizontal-tiny").with_online(casx_logics::OnlineConfig {
+        hmd_gate_ft: Some(2000.0),
+        ..Default::default()
+    });
+    assert!(
+        refused
+            .unwrap_err()
+            .to_string()
+            .contains("online.hmd_gate_ft")
+    );
+}
+
+#[test]
+fn alert_threshold_delays_only_first_alerts() {
+    let l = horizontal();
+    let s = co_altitude(4000.0, 0.1, -PI + 0.1, 200.0, 200.0);
+    let q0 = q(l, s, 0);
+    let best = (1..q0.len())
+        .max_by(|&a, &b| q0[a].total_cmp(&q0[b]))
+        .unwrap();
+    let gain = q0[best] - q0[0];
+    assert!(gain > 0.0 && advise(l, s, 0) == best, "gain {gain}");
+    let with = |threshold: f64| {
+        solved("horizontal-tiny")
+            .with_online(casx_logics::OnlineConfig {
+                alert_threshold: threshold,
+                ..Default::default()
+            })
+            .unwrap()
+    };
+    // Just below the gain the alert stands; just above it, COC.
+    assert_eq!(advise(&with(gain * 0.99), s, 0), best);
+    let strict = with(gain * 1.01);
+    assert_eq!(advise(&strict, s, 0), 0);
+    // An advisory already active is continued whatever the threshold (prev != COC).
+    let q1 = q(&strict, s, best);
+    let cont = (0..q1.len())
+        .max_by(|&a, &b| q1[a].total_cmp(&q1[b]).then(b.cmp(&a)))
+        .unwrap();
+    assert_eq!(advise(&strict, s, best), cont);
+    assert_ne!(cont, 0);
+}

@@ -1,6 +1,8 @@
 //! Criterion benches of the figures `casx bench` reports: multilinear interpolation on 15^k f32
-//! grids (k = 3, 5, 6; random points strictly inside the grid, one lookup per iteration) and one
-//! backup sweep of the 5-D, 9-successor `casx_mdp::bench::BackupBenchMdp`.
+//! grids (k = 3, 5, 6; random points strictly inside the grid, one lookup per iteration), the 6-D
+//! lookup on a 5^6 grid that stays in cache (its arithmetic alone), the memory floor under the
+//! 15^6 lookup (one thread's independent loads of random cache lines), and one backup sweep of
+//! the 5-D, 9-successor `casx_mdp::bench::BackupBenchMdp`.
 //!
 //! Run with `cargo bench -p casx-mdp`.
 #![allow(missing_docs)]
@@ -31,6 +33,45 @@ fn interpolation(c: &mut Criterion) {
             b.iter(|| grid.interpolate_batch(black_box(&values), &points, &mut out))
         });
     }
+    let lookups = 4096;
+    let (grid, values, points) = interp_workload(6, 5, lookups, 42).expect("workload");
+    group.throughput(Throughput::Elements(lookups as u64));
+    group.bench_function("6d_in_cache_5pts", |b| {
+        b.iter(|| {
+            let mut sum = 0.0;
+            for p in points.chunks_exact(6) {
+                sum += grid.interpolate(black_box(&values), p);
+            }
+            sum
+        })
+    });
+    group.finish();
+}
+
+/// One thread's independent loads of random 64-byte lines of the 15^6 f32 values (45 MB): times
+/// 32 lines, the least a random 15^6 lookup can cost.
+fn random_cache_lines(c: &mut Criterion) {
+    let (_, values, _) = interp_workload(6, 15, 1, 42).expect("workload");
+    let per_line = 16;
+    let lines = values.len() / per_line;
+    let loads = 4096u64;
+    let mut group = c.benchmark_group("memory_floor_15pts_6d");
+    group.throughput(Throughput::Elements(loads));
+    let mut state = 1u64;
+    group.bench_function("random_cache_line", |b| {
+        b.iter(|| {
+            let values = black_box(&values);
+            let mut sum = 0.0f32;
+            for _ in 0..loads {
+                state = state
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                let line = (((state >> 32) * lines as u64) >> 32) as usize;
+                sum += values[line * per_line];
+            }
+            sum
+        })
+    });
     group.finish();
 }
 
@@ -57,5 +98,5 @@ fn backup(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, interpolation, backup);
+criterion_group!(benches, interpolation, random_cache_lines, backup);
 criterion_main!(benches);

@@ -3,7 +3,12 @@
 //!
 //! - Interpolation: a `k`-D grid of 15 evenly spaced cut points per axis holding f32 values,
 //!   random points strictly inside the grid (so every lookup has `2^k` corners), one thread;
-//!   nanoseconds per lookup, median over repeats.
+//!   nanoseconds per lookup, median over repeats. The 6-D lookup is also timed on a 5^6 grid
+//!   that stays in cache (the arithmetic alone).
+//! - Memory floor: independent loads of random 64-byte cache lines of the 15^6 values (one
+//!   thread), and the number of distinct lines one 6-D lookup reads. Their product is the least
+//!   time a lookup can take on the machine whatever the order of its loads: a random 6-D lookup
+//!   on a table far beyond cache is bound by how many cache misses one core sustains per second.
 //! - Backup: one layer of a synthetic 5-D MDP (`r`-like, `theta`-like and `psi`-like axes moved
 //!   off the grid by each sample, two speed-like axes that stay on their cut points, as in
 //!   HorizontalCAS), 3 actions, 9 weighted successor samples per (state, action), rows per
@@ -37,6 +42,29 @@ pub struct InterpFigure {
     pub repeats: usize,
 }
 
+/// The memory floor under a lookup on a table far beyond cache (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MemoryFloorFigure {
+    /// Size of the values read, in bytes.
+    pub bytes: usize,
+    /// `true` when the values were in a mapping advised to use transparent huge pages (Linux).
+    pub huge_pages: bool,
+    /// Median nanoseconds per independent load of a random 64-byte cache line (same clock as
+    /// [`InterpFigure::median_ns`]).
+    pub median_ns_per_line: f64,
+    /// Mean number of distinct 64-byte cache lines one lookup reads (its corners), over the
+    /// benchmark's points.
+    pub lines_per_lookup: f64,
+    /// `lines_per_lookup * median_ns_per_line`: what the lookup's loads cost at the core's
+    /// random-line throughput. Reordering, grouping or prefetching the loads does not go much
+    /// below it; only reading fewer lines does.
+    pub floor_ns: f64,
+    /// Loads per repeat.
+    pub loads: usize,
+    /// Repeats.
+    pub repeats: usize,
+}
+
 /// Figures of the backup benchmark.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BackupFigure {
@@ -65,12 +93,19 @@ pub struct BenchReport {
     pub interp_3d: InterpFigure,
     /// 5-D interpolation.
     pub interp_5d: InterpFigure,
-    /// 6-D interpolation (target: at most 150 ns).
+    /// 6-D interpolation (target: at most 150 ns) through [`RectilinearGrid::interpolate`], one
+    /// call per point: the fastest public API on random points (the batch API is the same loop).
     pub interp_6d: InterpFigure,
     /// 6-D interpolation through the batch API.
     pub interp_6d_batch: InterpFigure,
     /// 6-D interpolation with the values on transparent huge pages.
     pub interp_6d_huge_pages: InterpFigure,
+    /// 6-D interpolation on a 5^6 grid (61 KB, stays in cache): the lookup's arithmetic alone.
+    pub interp_6d_in_cache: InterpFigure,
+    /// Memory floor under the 6-D lookup, values in a `Vec` (4 KiB pages).
+    pub memory_floor_6d: MemoryFloorFigure,
+    /// Memory floor under the 6-D lookup, values on transparent huge pages.
+    pub memory_floor_6d_huge_pages: MemoryFloorFigure,
     /// Backup throughput.
     pub backup: BackupFigure,
 }
@@ -261,6 +296,113 @@ pub fn interp_ns(
     })
 }
 
+/// Bytes per cache line assumed by the memory floor (x86-64 and most ARM cores).
+const CACHE_LINE_BYTES: usize = 64;
+
+/// The memory floor under a `dims`-D lookup on the [`interp_workload`] grid (see the module docs):
+/// `loads` independent random cache-line loads per repeat, and the distinct lines of the
+/// workload's first `min(lookups, 10_000)` lookups.
+pub fn memory_floor(
+    dims: usize,
+    points_per_axis: usize,
+    lookups: usize,
+    loads: usize,
+    repeats: usize,
+    huge_pages: bool,
+) -> Result<MemoryFloorFigure, MdpError> {
+    let (grid, vec_values, points) =
+        interp_workload(dims, points_per_axis, lookups, 0x5EED ^ dims as u64)?;
+    let huge = if huge_pages {
+        huge_page_copy(&vec_values)
+    } else {
+        None
+    };
+    let values: &[f32] = match &huge {
+        Some((map, start)) => bytemuck::cast_slice(&map[*start..*start + 4 * vec_values.len()]),
+        None => &vec_values,
+    };
+    let lines_per_lookup = distinct_lines_per_lookup(&grid, values, &points, 10_000);
+    let per_line = CACHE_LINE_BYTES / size_of::<f32>();
+    let lines = values.len() / per_line;
+    // Warm-up pass: fault the pages in.
+    black_box(values.iter().step_by(per_line).sum::<f32>());
+    let mut ns_per_line = Vec::with_capacity(repeats);
+    for repeat in 0..repeats.max(1) {
+        let t = Stopwatch::start();
+        black_box(random_line_loads(
+            black_box(values),
+            lines,
+            per_line,
+            loads,
+            repeat as u64,
+        ));
+        let (cpu, _) = t.stop();
+        ns_per_line.push(cpu * 1e9 / loads as f64);
+    }
+    let median_ns_per_line = median(&mut ns_per_line);
+    Ok(MemoryFloorFigure {
+        bytes: size_of_val(values),
+        huge_pages: huge.is_some(),
+        median_ns_per_line,
+        lines_per_lookup,
+        floor_ns: lines_per_lookup * median_ns_per_line,
+        loads,
+        repeats: repeats.max(1),
+    })
+}
+
+/// Sum of `loads` values, one at the start of each of `loads` random cache lines: the loads are
+/// independent (the addresses come from an LCG, not from the loaded values), so the core keeps
+/// as many misses in flight as it can.
+fn random_line_loads(
+    values: &[f32],
+    lines: usize,
+    per_line: usize,
+    loads: usize,
+    seed: u64,
+) -> f32 {
+    let mut state = seed;
+    let mut sum = 0.0f32;
+    for _ in 0..loads {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        let line = (((state >> 32) * lines as u64) >> 32) as usize;
+        sum += values[line * per_line];
+    }
+    sum
+}
+
+/// Mean number of distinct cache lines (by address) holding the corners of the first
+/// `max_lookups` lookups of `points`.
+fn distinct_lines_per_lookup(
+    grid: &RectilinearGrid,
+    values: &[f32],
+    points: &[f64],
+    max_lookups: usize,
+) -> f64 {
+    let start = values.as_ptr() as usize;
+    let mut interpolants = crate::grid::Interpolants::new();
+    let mut lines = Vec::with_capacity(crate::grid::MAX_CORNERS);
+    let mut total = 0usize;
+    let mut count = 0usize;
+    for point in points.chunks_exact(grid.dims()).take(max_lookups) {
+        grid.interpolants(point, &mut interpolants);
+        lines.clear();
+        lines.extend(
+            interpolants
+                .indices()
+                .iter()
+                .map(|&i| (start + i * size_of::<f32>()) / CACHE_LINE_BYTES),
+        );
+        lines.sort_unstable();
+        lines.dedup();
+        total += lines.len();
+        count += 1;
+    }
+    total as f64 / count.max(1) as f64
+}
+
 /// `values` copied into an anonymous mapping advised to use transparent huge pages, and the
 /// 2 MiB-aligned byte offset where the copy starts.
 #[cfg(target_os = "linux")]
@@ -409,6 +551,10 @@ pub fn run(quick: bool) -> Result<BenchReport, MdpError> {
     let interp_6d = interp_ns(6, 15, lookups, repeats, InterpMode::Single)?;
     let interp_6d_batch = interp_ns(6, 15, lookups, repeats, InterpMode::Batch)?;
     let interp_6d_huge_pages = interp_ns(6, 15, lookups, repeats, InterpMode::SingleHugePages)?;
+    let interp_6d_in_cache = interp_ns(6, 5, lookups, repeats, InterpMode::Single)?;
+    let loads = 10 * lookups;
+    let memory_floor_6d = memory_floor(6, 15, lookups, loads, repeats, false)?;
+    let memory_floor_6d_huge_pages = memory_floor(6, 15, lookups, loads, repeats, true)?;
     let backup = if quick {
         backup_updates_per_s(12, 21, 21, 3)?
     } else {
@@ -420,6 +566,63 @@ pub fn run(quick: bool) -> Result<BenchReport, MdpError> {
         interp_6d,
         interp_6d_batch,
         interp_6d_huge_pages,
+        interp_6d_in_cache,
+        memory_floor_6d,
+        memory_floor_6d_huge_pages,
         backup,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Random points strictly inside a grid with 15 cut points on the first two axes and 2 on the
+    /// other four: each 2 x 2 block of corners on the first two axes spans 17 consecutive f32
+    /// (68 bytes, so exactly 2 cache lines wherever it starts), and the 16 blocks are at least
+    /// 225 values (900 bytes) apart, so a lookup reads exactly 32 distinct lines.
+    #[test]
+    fn a_6d_lookup_reads_32_cache_lines() {
+        let axes = (0..6)
+            .map(|d| {
+                let n = if d < 2 { 15 } else { 2 };
+                Axis::continuous(format!("x{d}"), (0..n).map(f64::from).collect::<Vec<_>>())
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .unwrap();
+        let grid = RectilinearGrid::new(axes).unwrap();
+        let values = vec![0.0f32; grid.len()];
+        let mut rng = SplitMix64(7);
+        let points: Vec<f64> = (0..500 * 6)
+            .map(|k| {
+                let hi = if k % 6 < 2 { 14.0 } else { 1.0 };
+                hi * (0.001 + 0.998 * rng.next_f64())
+            })
+            .collect();
+        let lines = distinct_lines_per_lookup(&grid, &values, &points, usize::MAX);
+        assert_eq!(lines, 32.0);
+        // One point: a grid with a single cell on one axis and a point on a cut point reads one
+        // corner there, so fewer lines.
+        let on_cut = [1.0, 1.0, 0.5, 0.5, 0.5, 0.5];
+        assert_eq!(
+            distinct_lines_per_lookup(&grid, &values, &on_cut, usize::MAX),
+            16.0
+        );
+    }
+
+    #[test]
+    fn memory_floor_is_lines_times_line_cost() {
+        let figure = memory_floor(3, 15, 1000, 20_000, 3, false).unwrap();
+        assert_eq!(figure.bytes, 15 * 15 * 15 * 4);
+        assert!(!figure.huge_pages);
+        assert!(figure.median_ns_per_line > 0.0);
+        // 3-D: 2 x 2 blocks on the first two axes (2 lines each, as above) at two positions on
+        // the third axis, 900 bytes apart.
+        assert_eq!(figure.lines_per_lookup, 4.0);
+        assert_eq!(
+            figure.floor_ns,
+            figure.lines_per_lookup * figure.median_ns_per_line
+        );
+        assert_eq!((figure.loads, figure.repeats), (20_000, 3));
+    }
 }

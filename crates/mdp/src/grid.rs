@@ -740,8 +740,11 @@ impl RectilinearGrid {
             values.len(),
             self.len
         );
-        // One lookup after another: grouping lookups to overlap their cache misses was measured
-        // and did not help (the lookup is bound by TLB and DRAM latency, see docs/decisions).
+        // One lookup after another. Grouping 2, 4 or 8 lookups (all cells, then all loads, then
+        // all contractions) was measured and did not help: a random lookup on a table beyond
+        // cache already keeps as many misses in flight as the core sustains (its 32 cache lines
+        // cost what 32 independent random-line loads cost, the `casx bench` memory floor), and
+        // grouping only adds copies. See docs/decisions/mdp.md, "6-D lookup cost".
         for (point, slot) in points.chunks_exact(dims).zip(out.iter_mut()) {
             *slot = self.interpolate(values, point);
         }

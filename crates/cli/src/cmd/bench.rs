@@ -30,6 +30,11 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             "interp_6d_ns": report.interp_6d.median_ns,
             "interp_6d_batch_ns": report.interp_6d_batch.median_ns,
             "interp_6d_huge_pages_ns": report.interp_6d_huge_pages.median_ns,
+            "interp_6d_in_cache_ns": report.interp_6d_in_cache.median_ns,
+            "memory_floor_6d_ns": report.memory_floor_6d.floor_ns,
+            "memory_floor_6d_huge_pages_ns": report.memory_floor_6d_huge_pages.floor_ns,
+            "random_line_ns": report.memory_floor_6d.median_ns_per_line,
+            "interp_6d_lines_per_lookup": report.memory_floor_6d.lines_per_lookup,
             "interp_3d_wall_ns": report.interp_3d.median_wall_ns,
             "interp_5d_wall_ns": report.interp_5d.median_wall_ns,
             "interp_6d_wall_ns": report.interp_6d.median_wall_ns,
@@ -62,6 +67,16 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     println!(
         "  6-D batch {:>5.1} ns  ({:.1} ns wall)",
         report.interp_6d_batch.median_ns, report.interp_6d_batch.median_wall_ns
+    );
+    let floor = &report.memory_floor_6d;
+    println!(
+        "  6-D on a 5^6 grid that fits in cache {:.1} ns; memory floor of a 15^6 lookup {:.1} ns \
+         ({:.2} random cache lines x {:.1} ns; {:.1} ns on huge pages)",
+        report.interp_6d_in_cache.median_ns,
+        floor.floor_ns,
+        floor.lines_per_lookup,
+        floor.median_ns_per_line,
+        report.memory_floor_6d_huge_pages.floor_ns
     );
     println!(
         "backup: 5-D grid of {} states, {} actions, {} successors, {:.1} corners per row after merging",

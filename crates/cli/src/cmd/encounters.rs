@@ -28,8 +28,10 @@ pub enum EncountersCommand {
 /// Arguments of `casx encounters generate`.
 #[derive(Debug, Args)]
 pub struct GenerateArgs {
-    /// The set: llcem, llcem-close, opsuit, hovering, headon, overtake, crossing, or daa:FILE (one
-    /// encounter per traffic aircraft of a DAIDALUS scenario; --n caps the count).
+    /// The set: llcem, llcem-close, opsuit, hovering, uncor (two fixed-wing tracks of the
+    /// uncorrelated model paired by MIT LL's importance sampling), uncor-rotorcraft, headon,
+    /// overtake, crossing, or daa:FILE (one encounter per traffic aircraft of a DAIDALUS
+    /// scenario; --n caps the count).
     #[arg(long)]
     pub model: String,
     /// Number of encounters.
@@ -162,11 +164,21 @@ pub(crate) fn model_generator(
             Ok(Box::new(generator))
         }
         "hovering" => Ok(Box::new(HoveringGenerator::default())),
+        "uncor" | "uncor-rotorcraft" => {
+            let preset = if model == "uncor" {
+                casx_encounters::UncorPreset::FixedWing
+            } else {
+                casx_encounters::UncorPreset::Rotorcraft
+            };
+            let (generator, sources) = casx_encounters::UncorrelatedPairs::load(locator, preset)?;
+            sources.iter().for_each(on_source);
+            Ok(Box::new(generator))
+        }
         other if other.starts_with("daa:") => Ok(Box::new(DaidalusGenerator::from_file(
             Path::new(&other[4..]),
         )?)),
         other => bail!(
-            "--model `{other}`: expected one of llcem, llcem-close, opsuit, hovering, headon, overtake, crossing, daa:FILE"
+            "--model `{other}`: expected one of llcem, llcem-close, opsuit, hovering, uncor, uncor-rotorcraft, headon, overtake, crossing, daa:FILE"
         ),
     }
 }
@@ -205,11 +217,12 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let path = writer.finish()?;
     eprintln!(
-        "wrote {count} {} encounters to {} (all-zero count columns met: {}, speeds held at the envelope: {})",
+        "wrote {count} {} encounters to {} (all-zero count columns met: {}, speeds held at the envelope: {}, candidates rejected: {})",
         header.model,
         path.display(),
         stats.all_zero_columns,
-        stats.speed_clamps
+        stats.speed_clamps,
+        stats.rejections
     );
     Ok(())
 }
