@@ -158,6 +158,15 @@ pub struct OnlineConfig {
     /// cost of initiating an alert; continuing or changing an advisory is unaffected.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub alert_threshold: f64,
+    /// Speed and horizontal logics: interpolate in intruder speed between geometrically similar
+    /// encounters. A speed between two positive cut points `lo < v < hi` is looked up as the
+    /// blend (weights of linear interpolation) of the encounter scaled to `v = lo` and to
+    /// `v = hi`, each with the range and the ownship speed divided by the same factor `v / node`
+    /// (times and angles unchanged), instead of blending two different encounters at the same
+    /// range and ownship speed. With the speed logic's 79 ft/s spacing the plain blend mixes
+    /// encounters whose closest approaches are twice as far apart in time.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub similar_intruder_speeds: bool,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -170,9 +179,9 @@ impl OnlineConfig {
         *self == Self::default()
     }
 
-    pub(crate) fn validate(&self, v: &Validator, allow_hmd_gate: bool) -> Result<()> {
+    pub(crate) fn validate(&self, v: &Validator, vertical: bool) -> Result<()> {
         if let Some(gate) = self.hmd_gate_ft {
-            if !allow_hmd_gate {
+            if !vertical {
                 return Err(v.err(
                     "online.hmd_gate_ft",
                     "only vertical logics take a horizontal miss-distance gate".into(),
@@ -184,6 +193,12 @@ impl OnlineConfig {
                     format!("must be a finite number > 0 (ft), got {gate}"),
                 ));
             }
+        }
+        if self.similar_intruder_speeds && vertical {
+            return Err(v.err(
+                "online.similar_intruder_speeds",
+                "vertical logics have no intruder-speed axis".into(),
+            ));
         }
         if !(self.alert_threshold.is_finite() && self.alert_threshold >= 0.0) {
             return Err(v.err(

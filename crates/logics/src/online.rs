@@ -14,6 +14,11 @@
 //! - A vertical logic with `online.hmd_gate_ft` treats a sample whose straight-line horizontal
 //!   miss distance exceeds the gate as *no threat* (outside 500 ft).
 //!
+//! # Intruder speed between cut points
+//! With `online.similar_intruder_speeds` (speed and horizontal logics) an intruder speed between
+//! two positive cut points blends the Q values of the encounter scaled to each of them (range and
+//! ownship speed scaled by the same factor, so times and angles are those of the encounter).
+//!
 //! # Alerting
 //! With `online.alert_threshold` a first alert (previous advisory COC) needs the best advisory
 //! to beat COC by more than the threshold; otherwise the advisory is COC.
@@ -419,15 +424,51 @@ impl OnlineLogic {
             let Some(tau) = self.tau_s(s) else { continue };
             threat += w;
             let n = self.table_coordinates(s, prev, tau, &mut coords);
-            self.q_at(&coords[..n], sample_q);
-            for (q, sq) in out.iter_mut().zip(sample_q.iter()) {
-                *q += w * sq;
+            match self.similar_nodes(&coords[..n]) {
+                Some(nodes) => {
+                    for (node, node_weight) in nodes {
+                        let mut scaled = coords;
+                        let k = coords[4] / node;
+                        scaled[0] /= k;
+                        scaled[3] /= k;
+                        scaled[4] = node;
+                        self.q_at(&scaled[..n], sample_q);
+                        for (q, sq) in out.iter_mut().zip(sample_q.iter()) {
+                            *q += w * node_weight * sq;
+                        }
+                    }
+                }
+                None => {
+                    self.q_at(&coords[..n], sample_q);
+                    for (q, sq) in out.iter_mut().zip(sample_q.iter()) {
+                        *q += w * sq;
+                    }
+                }
             }
         }
         if threat > 0.0 {
             out.iter_mut().for_each(|q| *q /= threat);
         }
         Ok(if total > 0.0 { threat / total } else { 0.0 })
+    }
+
+    /// With `online.similar_intruder_speeds`, the two positive intruder-speed cut points that
+    /// bracket the coordinates' intruder speed (axis 4), with their interpolation weights; `None`
+    /// when the option is off, for vertical logics, on a cut point, below the first positive cut
+    /// point or beyond the last (plain interpolation there).
+    fn similar_nodes(&self, coords: &[f64]) -> Option<[(f64, f64); 2]> {
+        if !self.online.similar_intruder_speeds || self.dimension() == Dimension::Vertical {
+            return None;
+        }
+        let cuts = self.table.state_grid().axes()[4].cuts()?;
+        let v = coords[4];
+        let hi = cuts.partition_point(|&c| c <= v);
+        if hi == 0 || hi >= cuts.len() || cuts[hi - 1] <= 0.0 || cuts[hi - 1] == v {
+            return None;
+        }
+        let (lo_v, hi_v) = (cuts[hi - 1], cuts[hi]);
+        let w_hi = (v - lo_v) / (hi_v - lo_v);
+        Some([(lo_v, 1.0 - w_hi), (hi_v, w_hi)])
     }
 
     /// The advisory for a belief: COC when the samples that are no threat carry at least half of

@@ -382,3 +382,65 @@ fn alert_threshold_delays_only_first_alerts() {
     assert_eq!(advise(&strict, s, best), cont);
     assert_ne!(cont, 0);
 }
+
+#[test]
+fn similar_intruder_speeds_blend_scaled_encounters() {
+    let plain = solved("speed-tiny");
+    let similar = solved("speed-tiny")
+        .with_online(casx_logics::OnlineConfig {
+            similar_intruder_speeds: true,
+            ..Default::default()
+        })
+        .unwrap();
+    let cuts = plain.table().state_grid().axes()[4]
+        .cuts()
+        .unwrap()
+        .to_vec();
+    let (lo, hi) = cuts
+        .windows(2)
+        .map(|w| (w[0], w[1]))
+        .find(|&(lo, _)| lo > 0.0)
+        .expect("two positive intruder-speed cut points");
+    let v = lo + 0.25 * (hi - lo);
+    let base = RelativeState {
+        r_ft: 6000.0,
+        theta_rad: 0.4,
+        psi_rad: -2.0,
+        v_own_fps: 120.0,
+        v_int_fps: v,
+        ..Default::default()
+    };
+    // The blend of the two scaled encounters, by hand: 0.75 of the one scaled to `lo` and 0.25
+    // of the one scaled to `hi` (range and ownship speed divided by v / node).
+    let scaled = |node: f64| {
+        let k = v / node;
+        q(
+            &plain,
+            RelativeState {
+                r_ft: base.r_ft / k,
+                v_own_fps: base.v_own_fps / k,
+                v_int_fps: node,
+                ..base
+            },
+            0,
+        )
+    };
+    let (q_lo, q_hi) = (scaled(lo), scaled(hi));
+    let blended = q(&similar, base, 0);
+    for a in 0..blended.len() {
+        let expected = 0.75 * q_lo[a] + 0.25 * q_hi[a];
+        assert!(
+            (blended[a] - expected).abs() < 1e-9,
+            "action {a}: {} vs {expected}",
+            blended[a]
+        );
+    }
+    // On a cut point, and below the first positive one, it is the plain lookup.
+    for v_int in [lo, 0.5 * cuts[1].min(lo)] {
+        let s = RelativeState {
+            v_int_fps: v_int,
+            ..base
+        };
+        assert_eq!(q(&similar, s, 0), q(&plain, s, 0), "v_int {v_int}");
+    }
+}

@@ -149,10 +149,29 @@ pub struct Layout {
 }
 
 impl Layout {
+    /// Create the directories, and delete the temporary files (`.tmp*`) an interrupted run left
+    /// behind: every output is written to a temporary name and renamed when complete, and a
+    /// killed process cannot remove its own. (Two studies writing into one directory at the same
+    /// time are not supported.)
     fn create(root: &Path) -> anyhow::Result<Self> {
         for sub in ["", "tables", "sets", "runs", "figures"] {
             let dir = root.join(sub);
             std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+            for entry in
+                std::fs::read_dir(&dir).with_context(|| format!("reading {}", dir.display()))?
+            {
+                let entry = entry.with_context(|| format!("reading {}", dir.display()))?;
+                let stale = entry.file_name().to_string_lossy().starts_with(".tmp")
+                    && entry.file_type().is_ok_and(|t| t.is_file());
+                if stale {
+                    std::fs::remove_file(entry.path()).with_context(|| {
+                        format!(
+                            "removing the stale temporary file {}",
+                            entry.path().display()
+                        )
+                    })?;
+                }
+            }
         }
         Ok(Self {
             root: root.to_path_buf(),
