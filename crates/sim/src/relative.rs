@@ -23,21 +23,21 @@ impl Kinematics {
     }
 }
 
-/// The relative state of `intruder` seen from `own`. A hovering ownship (zero velocity) keeps
-/// heading `own_heading_fallback_rad`; likewise the intruder's.
+/// The relative state of `intruder` seen from `own`, in the frame of the ownship's heading
+/// `own_heading_rad`. The ownship knows its heading from its own attitude sensors; the direction
+/// of its (tracked) velocity would be noise when it hovers or flies slowly (2-4 ft/s of velocity
+/// noise on a hovering rotorcraft turn the frame at random, and with it every bearing). The
+/// intruder's heading is the direction of its velocity; a stationary intruder keeps
+/// `intruder_heading_fallback_rad`.
 pub fn relative_state(
     own: &Kinematics,
     intruder: &Kinematics,
-    own_heading_fallback_rad: f64,
+    own_heading_rad: f64,
     intruder_heading_fallback_rad: f64,
 ) -> RelativeState {
     let v_own = own.vx_fps.hypot(own.vy_fps);
     let v_int = intruder.vx_fps.hypot(intruder.vy_fps);
-    let own_heading = if v_own > 0.0 {
-        own.vy_fps.atan2(own.vx_fps)
-    } else {
-        own_heading_fallback_rad
-    };
+    let own_heading = own_heading_rad;
     let int_heading = if v_int > 0.0 {
         intruder.vy_fps.atan2(intruder.vx_fps)
     } else {
@@ -104,5 +104,32 @@ mod tests {
             &state(5000.0, 0.0, 0.0, 200.0, PI),
         );
         assert!(rel.theta_rad.abs() < 1e-12 && (rel.psi_rad.abs() - PI).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_hovering_ownship_keeps_its_heading_frame() {
+        // Hovering heading north with 3.6 ft/s of velocity noise pointing south-east: the frame is
+        // the heading, so an intruder 5000 ft east is on the right (-90 deg), heading west is
+        // +90 deg relative, whatever the noise.
+        let own = Kinematics {
+            x_ft: 0.0,
+            y_ft: 0.0,
+            h_ft: 1000.0,
+            vx_fps: 3.0,
+            vy_fps: -2.0,
+            vh_fps: 0.0,
+        };
+        let intruder = Kinematics {
+            x_ft: 5000.0,
+            y_ft: 0.0,
+            h_ft: 1000.0,
+            vx_fps: -200.0,
+            vy_fps: 0.0,
+            vh_fps: 0.0,
+        };
+        let rel = relative_state(&own, &intruder, FRAC_PI_2, PI);
+        assert!((rel.theta_rad + FRAC_PI_2).abs() < 1e-12, "{rel:?}");
+        assert!((rel.psi_rad - FRAC_PI_2).abs() < 1e-12, "{rel:?}");
+        assert!((rel.v_own_fps - 13f64.sqrt()).abs() < 1e-12);
     }
 }
