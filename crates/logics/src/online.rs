@@ -10,7 +10,9 @@
 //! - Vertical tables: `(h, own rate, intruder rate, prev, tau)` with tau the time to horizontal
 //!   closest approach, `(r - 500 ft) / range closure rate` (0 inside 500 ft), *no threat* when
 //!   the range is not decreasing.
-//! - A tau beyond the last layer is *no threat* too.
+//! - A tau beyond the last layer is *no threat* too, and so is a speed or horizontal sample whose
+//!   range (after the overflow scaling) lies beyond the last range cut point: clamping would copy
+//!   the edge's values out to any distance (a speed logic alerted on traffic 12 NM away).
 //! - A vertical logic with `online.hmd_gate_ft` treats a sample whose straight-line horizontal
 //!   miss distance exceeds the gate as *no threat* (outside 500 ft).
 //!
@@ -202,6 +204,8 @@ pub struct OnlineLogic {
     /// Speed grid maxima (speed and horizontal logics) for the overflow rule.
     v_own_max: f64,
     v_int_max: f64,
+    /// The last range cut point (speed and horizontal logics): farther samples are no threat.
+    r_max: f64,
 }
 
 impl OnlineLogic {
@@ -256,6 +260,10 @@ impl OnlineLogic {
         })?;
         let advisories = advisories_of(&config);
         let tau_max = *table.tau_values().last().unwrap_or(&0.0);
+        let r_max = match table.state_grid().axes() {
+            axes if config.kind() != LogicKind::Vertical => axis_max(&axes[0]),
+            _ => f64::INFINITY,
+        };
         let (v_own_max, v_int_max) = match table.state_grid().axes() {
             axes if config.kind() != LogicKind::Vertical => {
                 (axis_max(&axes[3]), axis_max(&axes[4]))
@@ -271,6 +279,7 @@ impl OnlineLogic {
             tau_max,
             v_own_max,
             v_int_max,
+            r_max,
         })
     }
 
@@ -422,8 +431,11 @@ impl OnlineLogic {
         for (w, s) in belief {
             total += w;
             let Some(tau) = self.tau_s(s) else { continue };
-            threat += w;
             let n = self.table_coordinates(s, prev, tau, &mut coords);
+            if self.dimension() != Dimension::Vertical && coords[0] > self.r_max {
+                continue;
+            }
+            threat += w;
             match self.similar_nodes(&coords[..n]) {
                 Some(nodes) => {
                     for (node, node_weight) in nodes {

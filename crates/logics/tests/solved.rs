@@ -444,3 +444,29 @@ fn similar_intruder_speeds_blend_scaled_encounters() {
         assert_eq!(q(&similar, s, 0), q(&plain, s, 0), "v_int {v_int}");
     }
 }
+
+#[test]
+fn beyond_the_last_range_cut_point_is_no_threat() {
+    let l = speed();
+    let mut q = vec![0.0; l.n_actions()];
+    let r_max = *l.table().state_grid().axes()[0]
+        .cuts()
+        .unwrap()
+        .last()
+        .unwrap();
+    // Co-altitude head-on inside and beyond the grid's last range (no speed overflow).
+    let inside = co_altitude(r_max - 100.0, 0.0, PI, 150.0, 150.0);
+    let beyond = co_altitude(r_max + 100.0, 0.0, PI, 150.0, 150.0);
+    assert_eq!(l.q_values(&[(1.0, inside)], 0, &mut q).unwrap(), 1.0);
+    assert_eq!(l.q_values(&[(1.0, beyond)], 0, &mut q).unwrap(), 0.0);
+    assert_eq!(advise(l, beyond, 0), 0);
+    // With overflow scaling the scaled range counts: at twice the grid's top speed a range
+    // of 1.9 r_max scales to 0.95 r_max, inside.
+    let v_max = *l.table().state_grid().axes()[3]
+        .cuts()
+        .unwrap()
+        .last()
+        .unwrap();
+    let fast = co_altitude(1.9 * r_max, 0.0, PI, 2.0 * v_max, 100.0);
+    assert_eq!(l.q_values(&[(1.0, fast)], 0, &mut q).unwrap(), 1.0);
+}
