@@ -252,10 +252,12 @@ fn check_papers_shape(results: &Results) {
 /// relative heading (head-on and overtake along the ownship's north axis, which a speed change
 /// cannot resolve).
 ///
-/// Ignored: it does not hold yet. On `casx study --quick --seed 1` 4 of the speed logic's 19
-/// hovering NMACs lie within 30 deg of those headings (a uniform spread gives a third). Most of
-/// its hovering NMACs are induced: it alerts in 94% of Hovering encounters and moves the ownship
-/// 2000-3000 ft north, into intruders that would have passed 600-1000 ft away (see issue 6).
+/// Ignored: it does not hold yet. On `casx study --quick --seed 1` 3 of the speed logic's 16
+/// hovering NMACs lie within 30 deg of those headings (a uniform spread gives a third). The
+/// physics is there in the resolution rates (default study: the speed logic resolves 57% of the
+/// nominal NMACs within 30 deg of the axis and 82% of the others), but half of its hovering NMACs
+/// are induced, at every heading: it alerts in 80-90% of Hovering encounters and moves the
+/// ownship 2000-3000 ft north, into intruders that would have passed 500-1000 ft away (issue 6).
 /// Run it with `cargo test --release -p casx-cli --test study_cli -- --ignored`.
 #[test]
 #[ignore = "the hovering heading concentration does not hold yet (see the doc comment)"]
