@@ -436,25 +436,23 @@ impl OnlineLogic {
                 continue;
             }
             threat += w;
-            match self.similar_nodes(&coords[..n]) {
-                Some(nodes) => {
-                    for (node, node_weight) in nodes {
-                        let mut scaled = coords;
-                        let k = coords[4] / node;
-                        scaled[0] /= k;
-                        scaled[3] /= k;
-                        scaled[4] = node;
-                        self.q_at(&scaled[..n], sample_q);
-                        for (q, sq) in out.iter_mut().zip(sample_q.iter()) {
-                            *q += w * node_weight * sq;
-                        }
-                    }
+            // One lookup, or two of the encounter scaled to the neighbouring intruder-speed cut
+            // points (see the module docs).
+            let (nodes, lookups) = match self.similar_nodes(&coords[..n]) {
+                Some(nodes) => (nodes, 2),
+                None => ([(coords[4], 1.0); 2], 1),
+            };
+            for &(node, node_weight) in &nodes[..lookups] {
+                let mut at = coords;
+                if lookups == 2 {
+                    let k = coords[4] / node;
+                    at[0] /= k;
+                    at[3] /= k;
+                    at[4] = node;
                 }
-                None => {
-                    self.q_at(&coords[..n], sample_q);
-                    for (q, sq) in out.iter_mut().zip(sample_q.iter()) {
-                        *q += w * sq;
-                    }
+                self.q_at(&at[..n], sample_q);
+                for (q, sq) in out.iter_mut().zip(sample_q.iter()) {
+                    *q += w * node_weight * sq;
                 }
             }
         }
