@@ -234,6 +234,20 @@ impl HmdProposal {
     /// `0 < max_hmd_ft <=` the outer edge.
     pub fn new(edges_ft: Vec<f64>, proportions: Vec<f64>, max_hmd_ft: f64) -> Result<Self> {
         check_bins("HMD", &edges_ft, &proportions)?;
+        // The proposal must cover its uniform target: a bin of proportion 0 below max_hmd_ft
+        // would give that part of the target zero weight and bias every weighted statistic.
+        if let Some(i) =
+            (0..proportions.len()).find(|&i| proportions[i] <= 0.0 && edges_ft[i] < max_hmd_ft)
+        {
+            return Err(invalid(
+                "HMD bin proportions",
+                &proportions,
+                &format!(
+                    "proportions > 0 for every bin inside the target (bin {i}, from {} ft, has 0)",
+                    edges_ft[i]
+                ),
+            ));
+        }
         let outer = edges_ft[edges_ft.len() - 1];
         if edges_ft[0] != 0.0 {
             return Err(invalid(
@@ -386,6 +400,10 @@ mod tests {
         .unwrap();
         assert_eq!(cut.edges_ft(), &[0.0, 500.0, 1000.0]);
         assert!((cut.density(700.0) - 0.5 * 0.4 / 1.4 / 500.0).abs() < 1e-18);
+        assert!(
+            HmdProposal::new(LL_HMD_EDGES_FT.to_vec(), vec![1.0, 0.0, 0.5], 18_240.0).is_err(),
+            "a zero-mass bin inside the target is refused"
+        );
         assert!(
             HmdProposal::new(
                 LL_HMD_EDGES_FT.to_vec(),

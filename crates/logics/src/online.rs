@@ -19,7 +19,8 @@
 //! # Intruder speed between cut points
 //! With `online.similar_intruder_speeds` (speed and horizontal logics) an intruder speed between
 //! two positive cut points blends the Q values of the encounter scaled to each of them (range and
-//! ownship speed scaled by the same factor, so times and angles are those of the encounter).
+//! ownship speed scaled by the same factor, so times and angles are those of the encounter), as
+//! long as both scaled encounters stay inside the grid and beyond three NMAC radii.
 //!
 //! # Alerting
 //! With `online.alert_threshold` a first alert (previous advisory COC) needs the best advisory
@@ -206,6 +207,8 @@ pub struct OnlineLogic {
     v_int_max: f64,
     /// The last range cut point (speed and horizontal logics): farther samples are no threat.
     r_max: f64,
+    /// Below this range (three NMAC radii) intruder speeds are interpolated plainly.
+    similar_min_range_ft: f64,
 }
 
 impl OnlineLogic {
@@ -264,6 +267,11 @@ impl OnlineLogic {
             axes if config.kind() != LogicKind::Vertical => axis_max(&axes[0]),
             _ => f64::INFINITY,
         };
+        let similar_min_range_ft = match &config {
+            LogicConfig::Speed(c) => 3.0 * c.reward.nmac_range_ft,
+            LogicConfig::Horizontal(c) => 3.0 * c.reward.nmac_range_ft,
+            LogicConfig::Vertical(_) => f64::INFINITY,
+        };
         let (v_own_max, v_int_max) = match table.state_grid().axes() {
             axes if config.kind() != LogicKind::Vertical => {
                 (axis_max(&axes[3]), axis_max(&axes[4]))
@@ -280,6 +288,7 @@ impl OnlineLogic {
             v_own_max,
             v_int_max,
             r_max,
+            similar_min_range_ft,
         })
     }
 
@@ -477,6 +486,23 @@ impl OnlineLogic {
             return None;
         }
         let (lo_v, hi_v) = (cuts[hi - 1], cuts[hi]);
+        // The scaled encounters must stay inside the grid (clamping would break the similarity)
+        // and away from the NMAC radius, which does not scale: within three radii the scaled
+        // geometries are not similar (700 ft scaled to 369 ft would be read as an NMAC).
+        let axes = self.table.state_grid().axes();
+        let (r_min, v_own_min) = (axis_min(&axes[0]), axis_min(&axes[3]));
+        for node in [lo_v, hi_v] {
+            let k = v / node;
+            let (r, v_own) = (coords[0] / k, coords[3] / k);
+            if r > self.r_max
+                || r < r_min
+                || r.min(coords[0]) < self.similar_min_range_ft
+                || v_own > self.v_own_max
+                || (v_own < v_own_min && coords[3] >= v_own_min)
+            {
+                return None;
+            }
+        }
         let w_hi = (v - lo_v) / (hi_v - lo_v);
         Some([(lo_v, 1.0 - w_hi), (hi_v, w_hi)])
     }
@@ -569,6 +595,12 @@ pub fn best_action(q: &[f64], mask: Option<&[bool]>) -> usize {
         }
     }
     best.unwrap_or(0)
+}
+
+fn axis_min(axis: &casx_mdp::grid::Axis) -> f64 {
+    axis.cuts()
+        .and_then(|c| c.first().copied())
+        .unwrap_or(f64::NEG_INFINITY)
 }
 
 fn axis_max(axis: &casx_mdp::grid::Axis) -> f64 {

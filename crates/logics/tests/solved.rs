@@ -470,3 +470,45 @@ fn beyond_the_last_range_cut_point_is_no_threat() {
     let fast = co_altitude(1.9 * r_max, 0.0, PI, 2.0 * v_max, 100.0);
     assert_eq!(l.q_values(&[(1.0, fast)], 0, &mut q).unwrap(), 1.0);
 }
+
+#[test]
+fn similar_intruder_speeds_fall_back_where_the_scaled_encounters_are_not_similar() {
+    let plain = solved("speed-tiny");
+    let similar = solved("speed-tiny")
+        .with_online(casx_logics::OnlineConfig {
+            similar_intruder_speeds: true,
+            ..Default::default()
+        })
+        .unwrap();
+    let axes = plain.table().state_grid().axes();
+    let r_max = *axes[0].cuts().unwrap().last().unwrap();
+    let v_own_max = *axes[3].cuts().unwrap().last().unwrap();
+    let base = RelativeState {
+        r_ft: 6000.0,
+        theta_rad: 0.4,
+        psi_rad: -2.0,
+        v_own_fps: 120.0,
+        v_int_fps: 150.0,
+        ..Default::default()
+    };
+    // Where it applies, it differs from the plain lookup...
+    assert_ne!(q(&similar, base, 0), q(&plain, base, 0));
+    // ...but not near the NMAC radius (the 500 ft radius does not scale), nor where a scaled
+    // range or ownship speed would leave the grid.
+    for s in [
+        RelativeState {
+            r_ft: 1400.0,
+            ..base
+        },
+        RelativeState {
+            r_ft: 0.9 * r_max,
+            ..base
+        },
+        RelativeState {
+            v_own_fps: 0.9 * v_own_max,
+            ..base
+        },
+    ] {
+        assert_eq!(q(&similar, s, 0), q(&plain, s, 0), "{s:?}");
+    }
+}

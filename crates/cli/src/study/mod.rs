@@ -149,21 +149,32 @@ pub struct Layout {
 }
 
 impl Layout {
-    /// Create the directories, and delete the temporary files (`.tmp*`) an interrupted run left
-    /// behind: every output is written to a temporary name and renamed when complete, and a
-    /// killed process cannot remove its own. (Two studies writing into one directory at the same
-    /// time are not supported.)
     fn create(root: &Path) -> anyhow::Result<Self> {
         for sub in ["", "tables", "sets", "runs", "figures"] {
             let dir = root.join(sub);
             std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        Ok(Self {
+            root: root.to_path_buf(),
+        })
+    }
+    /// Delete the temporary files an interrupted run left behind: every output is written to a
+    /// temporary name (`.tmp` and 6 characters, the `tempfile` pattern) and renamed when
+    /// complete, and a killed process cannot remove its own. Called only once the directory is
+    /// known to hold this study (after the manifest check), and only in the study's own
+    /// directories. Two studies writing into one directory at the same time are not supported.
+    fn remove_stale_temporaries(&self) -> anyhow::Result<()> {
+        for sub in ["", "tables", "sets", "runs", "figures"] {
+            let dir = self.root.join(sub);
             for entry in
                 std::fs::read_dir(&dir).with_context(|| format!("reading {}", dir.display()))?
             {
                 let entry = entry.with_context(|| format!("reading {}", dir.display()))?;
-                let stale = entry.file_name().to_string_lossy().starts_with(".tmp")
-                    && entry.file_type().is_ok_and(|t| t.is_file());
-                if stale {
+                let name = entry.file_name().to_string_lossy().into_owned();
+                let temporary = name.len() == 10
+                    && name.starts_with(".tmp")
+                    && name[4..].chars().all(|c| c.is_ascii_alphanumeric());
+                if temporary && entry.file_type().is_ok_and(|t| t.is_file()) {
                     std::fs::remove_file(entry.path()).with_context(|| {
                         format!(
                             "removing the stale temporary file {}",
@@ -173,10 +184,9 @@ impl Layout {
                 }
             }
         }
-        Ok(Self {
-            root: root.to_path_buf(),
-        })
+        Ok(())
     }
+
     fn tables(&self) -> PathBuf {
         self.root.join("tables")
     }
@@ -485,6 +495,7 @@ pub fn run(options: &StudyOptions, observer: &dyn StudyObserver) -> anyhow::Resu
     let plan = StudyPlan::new(options)?;
     let layout = Layout::create(&options.out)?;
     check_manifest(&layout, &plan)?;
+    layout.remove_stale_temporaries()?;
 
     let table_paths = plan
         .tables
@@ -566,4 +577,30 @@ pub fn run(options: &StudyOptions, observer: &dyn StudyObserver) -> anyhow::Resu
         wall_s,
         report,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Layout;
+
+    #[test]
+    fn only_temporary_files_of_the_tempfile_pattern_are_removed() {
+        let dir = tempfile::tempdir().unwrap();
+        let layout = Layout::create(dir.path()).unwrap();
+        let runs = dir.path().join("runs");
+        for name in [".tmpAb3xY9", ".tmpnotes.txt", "llcem-eu-s.csv", ".tmp12345"] {
+            std::fs::write(runs.join(name), b"x").unwrap();
+        }
+        std::fs::create_dir(runs.join(".tmpDir001")).unwrap();
+        layout.remove_stale_temporaries().unwrap();
+        let mut left: Vec<String> = std::fs::read_dir(&runs)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        left.sort();
+        assert_eq!(
+            left,
+            [".tmp12345", ".tmpDir001", ".tmpnotes.txt", "llcem-eu-s.csv"]
+        );
+    }
 }
