@@ -202,13 +202,47 @@ pub struct OnlineLogic {
     tau_max: f64,
     /// Online settings: the configuration's, unless overridden by [`OnlineLogic::with_online`].
     online: OnlineConfig,
-    /// Speed grid maxima (speed and horizontal logics) for the overflow rule.
-    v_own_max: f64,
-    v_int_max: f64,
-    /// The last range cut point (speed and horizontal logics): farther samples are no threat.
-    r_max: f64,
+    /// Grid bounds of the speed and horizontal logics (unbounded for vertical logics).
+    bounds: HorizontalBounds,
     /// Below this range (three NMAC radii) intruder speeds are interpolated plainly.
     similar_min_range_ft: f64,
+}
+
+/// The extent of a speed or horizontal table's continuous axes that the online rules use: the
+/// speed maxima (overflow scaling), the last range (no threat beyond it) and the lower edges
+/// (the similar-speed blend stays inside the grid). Computed once when the table is loaded.
+#[derive(Debug, Clone, Copy)]
+struct HorizontalBounds {
+    r_min: f64,
+    r_max: f64,
+    v_own_min: f64,
+    v_own_max: f64,
+    v_int_max: f64,
+}
+
+impl HorizontalBounds {
+    const UNBOUNDED: Self = Self {
+        r_min: f64::NEG_INFINITY,
+        r_max: f64::INFINITY,
+        v_own_min: f64::NEG_INFINITY,
+        v_own_max: f64::INFINITY,
+        v_int_max: f64::INFINITY,
+    };
+
+    fn of(axes: &[casx_mdp::grid::Axis]) -> Self {
+        let edge = |axis: &casx_mdp::grid::Axis, last: bool| {
+            axis.cuts()
+                .and_then(|c| if last { c.last() } else { c.first() }.copied())
+        };
+        let u = Self::UNBOUNDED;
+        Self {
+            r_min: edge(&axes[0], false).unwrap_or(u.r_min),
+            r_max: edge(&axes[0], true).unwrap_or(u.r_max),
+            v_own_min: edge(&axes[3], false).unwrap_or(u.v_own_min),
+            v_own_max: edge(&axes[3], true).unwrap_or(u.v_own_max),
+            v_int_max: edge(&axes[4], true).unwrap_or(u.v_int_max),
+        }
+    }
 }
 
 impl OnlineLogic {
@@ -263,20 +297,14 @@ impl OnlineLogic {
         })?;
         let advisories = advisories_of(&config);
         let tau_max = *table.tau_values().last().unwrap_or(&0.0);
-        let r_max = match table.state_grid().axes() {
-            axes if config.kind() != LogicKind::Vertical => axis_max(&axes[0]),
-            _ => f64::INFINITY,
+        let bounds = match config.kind() {
+            LogicKind::Vertical => HorizontalBounds::UNBOUNDED,
+            _ => HorizontalBounds::of(table.state_grid().axes()),
         };
         let similar_min_range_ft = match &config {
             LogicConfig::Speed(c) => 3.0 * c.reward.nmac_range_ft,
             LogicConfig::Horizontal(c) => 3.0 * c.reward.nmac_range_ft,
             LogicConfig::Vertical(_) => f64::INFINITY,
-        };
-        let (v_own_max, v_int_max) = match table.state_grid().axes() {
-            axes if config.kind() != LogicKind::Vertical => {
-                (axis_max(&axes[3]), axis_max(&axes[4]))
-            }
-            _ => (f64::INFINITY, f64::INFINITY),
         };
         Ok(Self {
             online: config.online().clone(),
@@ -285,9 +313,7 @@ impl OnlineLogic {
             tau_grid,
             advisories,
             tau_max,
-            v_own_max,
-            v_int_max,
-            r_max,
+            bounds,
             similar_min_range_ft,
         })
     }
@@ -390,8 +416,8 @@ impl OnlineLogic {
                 5
             }
             Dimension::Speed | Dimension::Horizontal => {
-                let k = (s.v_own_fps / self.v_own_max)
-                    .max(s.v_int_fps / self.v_int_max)
+                let k = (s.v_own_fps / self.bounds.v_own_max)
+                    .max(s.v_int_fps / self.bounds.v_int_max)
                     .max(1.0);
                 out[..7].copy_from_slice(&[
                     s.r_ft / k,
@@ -441,7 +467,7 @@ impl OnlineLogic {
             total += w;
             let Some(tau) = self.tau_s(s) else { continue };
             let n = self.table_coordinates(s, prev, tau, &mut coords);
-            if self.dimension() != Dimension::Vertical && coords[0] > self.r_max {
+            if self.dimension() != Dimension::Vertical && coords[0] > self.bounds.r_max {
                 continue;
             }
             threat += w;
@@ -489,16 +515,15 @@ impl OnlineLogic {
         // The scaled encounters must stay inside the grid (clamping would break the similarity)
         // and away from the NMAC radius, which does not scale: within three radii the scaled
         // geometries are not similar (700 ft scaled to 369 ft would be read as an NMAC).
-        let axes = self.table.state_grid().axes();
-        let (r_min, v_own_min) = (axis_min(&axes[0]), axis_min(&axes[3]));
+        let b = &self.bounds;
         for node in [lo_v, hi_v] {
             let k = v / node;
             let (r, v_own) = (coords[0] / k, coords[3] / k);
-            if r > self.r_max
-                || r < r_min
+            if r > b.r_max
+                || r < b.r_min
                 || r.min(coords[0]) < self.similar_min_range_ft
-                || v_own > self.v_own_max
-                || (v_own < v_own_min && coords[3] >= v_own_min)
+                || v_own > b.v_own_max
+                || (v_own < b.v_own_min && coords[3] >= b.v_own_min)
             {
                 return None;
             }
@@ -595,18 +620,6 @@ pub fn best_action(q: &[f64], mask: Option<&[bool]>) -> usize {
         }
     }
     best.unwrap_or(0)
-}
-
-fn axis_min(axis: &casx_mdp::grid::Axis) -> f64 {
-    axis.cuts()
-        .and_then(|c| c.first().copied())
-        .unwrap_or(f64::NEG_INFINITY)
-}
-
-fn axis_max(axis: &casx_mdp::grid::Axis) -> f64 {
-    axis.cuts()
-        .and_then(|c| c.last().copied())
-        .unwrap_or(f64::INFINITY)
 }
 
 /// Axis names of a logic kind's table state grid.
