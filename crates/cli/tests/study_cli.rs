@@ -178,6 +178,7 @@ fn quick_study_resumes_and_renders() {
 
     // The paper's shape on the quick study's own numbers.
     check_papers_shape(&read_results(&out.join("results.csv")));
+    check_hovering_concentration(&out.join("heading_histograms.csv"));
 
     // The report opens in a real browser and draws every figure at its size.
     let Some(browser) = casx_testutil::chromium::chromium() else {
@@ -250,53 +251,56 @@ fn check_papers_shape(results: &Results) {
 
 /// The paper's hovering histogram: the speed logic's NMACs pile up near 0, 180 and 360 deg
 /// relative heading (head-on and overtake along the ownship's north axis, which a speed change
-/// cannot resolve).
+/// cannot resolve), and the horizontal logic's are more uniform.
 ///
-/// Ignored: it does not hold yet. On `casx study --quick --seed 1` 3 of the speed logic's 16
-/// hovering NMACs lie within 30 deg of those headings (a uniform spread gives a third). The
-/// physics is there in the resolution rates (default study: the speed logic resolves 57% of the
-/// nominal NMACs within 30 deg of the axis and 82% of the others), but half of its hovering NMACs
-/// are induced, at every heading: it alerts in 80-90% of Hovering encounters and moves the
-/// ownship 2000-3000 ft north, into intruders that would have passed 500-1000 ft away (issue 6).
-/// Run it with `cargo test --release -p casx-cli --test study_cli -- --ignored`.
-#[test]
-#[ignore = "the hovering heading concentration does not hold yet (see the doc comment)"]
-fn quick_study_hovering_speed_nmacs_concentrate_head_on_and_overtake() {
-    if casx_testutil::encounter_model_dir().is_none() {
-        return;
-    }
-    let dir = tempfile::TempDir::new().unwrap();
-    let out = dir.path().join("study");
-    let output = study(&out).output().unwrap();
+/// Measured as the NMAC count per degree within 30 deg of those headings over the count per degree
+/// in the crossing bands 60..120 and 240..300 deg (1 for a uniform spread). `casx study --quick
+/// --seed 1`: about 3 for the speed logic, 1.6 for the horizontal logic (the paper's bins: 135-833
+/// per 7.2 deg for speed, 201-381 for horizontal). The check asks 2 for speed and more than H.
+fn check_hovering_concentration(histograms_csv: &Path) {
+    let text = std::fs::read_to_string(histograms_csv).unwrap();
+    let concentration = |logics: &str| {
+        // (NMACs, degrees) near the axis and in the crossing bands.
+        let (mut axis, mut crossing) = ((0u64, 0.0f64), (0u64, 0.0f64));
+        for line in text.lines().skip(1) {
+            let cells: Vec<&str> = line.split(',').collect();
+            if cells[0] != logics {
+                continue;
+            }
+            let start: f64 = cells[1].parse().unwrap();
+            let end: f64 = cells[2].parse().unwrap();
+            let count: u64 = cells[3].parse().unwrap();
+            let center = 0.5 * (start + end);
+            let to_axis = [0.0, 180.0, 360.0]
+                .iter()
+                .map(|c| (center - c).abs())
+                .fold(f64::INFINITY, f64::min);
+            let to_crossing = (center - 90.0).abs().min((center - 270.0).abs());
+            let region = if to_axis <= 30.0 {
+                &mut axis
+            } else if to_crossing <= 30.0 {
+                &mut crossing
+            } else {
+                continue;
+            };
+            region.0 += count;
+            region.1 += end - start;
+        }
+        assert!(
+            axis.0 + crossing.0 >= 20,
+            "only {} hovering {logics} NMACs near the axis and crossing headings",
+            axis.0 + crossing.0
+        );
+        (axis.0 as f64 / axis.1) / (crossing.0.max(1) as f64 / crossing.1)
+    };
+    let speed = concentration("S");
+    let horizontal = concentration("H");
     assert!(
-        output.status.success(),
-        "casx study failed: {}",
-        String::from_utf8_lossy(&output.stderr)
+        speed >= 2.0,
+        "hovering speed-logic NMACs do not concentrate near head-on/overtake: {speed:.2} times the crossing density"
     );
-    // Hovering: the speed logic's NMACs concentrate near 0, 180 and 360 deg relative heading.
-    let histograms = std::fs::read_to_string(out.join("heading_histograms.csv")).unwrap();
-    let (mut near, mut total) = (0u64, 0u64);
-    for line in histograms.lines().skip(1) {
-        let cells: Vec<&str> = line.split(',').collect();
-        if cells[0] != "S" {
-            continue;
-        }
-        let start: f64 = cells[1].parse().unwrap();
-        let count: u64 = cells[3].parse().unwrap();
-        let center = start + 3.6;
-        let distance = [0.0, 180.0, 360.0]
-            .iter()
-            .map(|c| (center - c).abs())
-            .fold(f64::INFINITY, f64::min);
-        total += count;
-        if distance <= 30.0 {
-            near += count;
-        }
-    }
-    // +-30 deg around 0, 180 and 360 covers a third of the circle.
-    assert!(total >= 10, "only {total} hovering speed-logic NMACs");
     assert!(
-        near as f64 >= 0.5 * total as f64,
-        "hovering speed-logic NMACs do not concentrate near head-on/overtake: {near} of {total} within 30 deg"
+        speed > horizontal,
+        "hovering speed-logic NMACs ({speed:.2}) are no more concentrated than the horizontal logic's ({horizontal:.2})"
     );
 }

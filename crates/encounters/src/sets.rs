@@ -87,6 +87,12 @@ const BEHAVIOURS: [IntruderBehaviour; 4] = [
 /// the intruder's behaviour is uniform over the four kinds, its heading at CPA relative to the
 /// ownship uniform on 0..360 deg, hmd uniform on 0..`max_hmd_ft`, its altitude offset uniform on
 /// +-`max_vmd_ft`. Weights 1.
+///
+/// The defaults (500 ft, 100 ft) make every encounter an NMAC without avoidance: the paper's set
+/// "tests the ability to resolve NMACs", and its counts (16,414 speed-logic NMACs at risk ratio
+/// 0.209, 13,488 horizontal at 0.172) both imply about 78,500 nominal NMACs. Wider ranges add
+/// near misses whose induced NMACs, at every heading, hide the head-on/overtake pattern
+/// (`docs/decisions/encounters.md`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct HoveringGenerator {
     /// Ownship altitude (ft).
@@ -101,8 +107,8 @@ impl Default for HoveringGenerator {
     fn default() -> Self {
         Self {
             own_altitude_ft: 1000.0,
-            max_hmd_ft: 4000.0,
-            max_vmd_ft: 600.0,
+            max_hmd_ft: 500.0,
+            max_vmd_ft: 100.0,
         }
     }
 }

@@ -168,8 +168,8 @@ pub fn write_report(
         .collect();
     let mut blocks = vec![Block::Paragraph(
         "A hovering rotorcraft ownship (heading north) against fixed-wing intruders that loiter, transit, land or \
-         take off; equipped against unequipped. A horizontal advisory first needs the rotorcraft to reach 30 kt \
-         at 0.0625 g."
+         take off, each passing within 500 ft horizontally and 100 ft vertically (an NMAC without avoidance); \
+         equipped against unequipped. A horizontal advisory first needs the rotorcraft to reach 30 kt at 0.0625 g."
             .into(),
     )];
     if !bars.is_empty() {
