@@ -132,6 +132,49 @@ fn solve_a_preset_and_an_edited_file_then_query_the_policy() {
     );
     assert!(lines.next().is_none());
 
+    // The table's `[online]` settings apply: an alert threshold no Q gain reaches keeps a first
+    // alert at COC, but not a continued advisory; `--raw` is the table's own argmax. The online
+    // settings do not enter the table hash, so the edited logic's table is the same solve.
+    let with_threshold = casx_logics::presets::preset("horizontal-tiny")
+        .unwrap()
+        .toml
+        .to_string()
+        + "\n[online]\nalert_threshold = 1e9\n";
+    std::fs::write(dir.path().join("ht.toml"), with_threshold).unwrap();
+    let out = casx(
+        dir.path(),
+        &["solve", "--logic", "ht.toml", "--out", "ht.casxq"],
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let thresholded = casx_logics::OnlineLogic::open(&dir.path().join("ht.casxq")).unwrap();
+    assert_eq!(thresholded.table().logic_hash(), logic.table().logic_hash());
+    assert_eq!(thresholded.online().alert_threshold, 1e9);
+    let turn = head_on[7];
+    std::fs::write(
+        dir.path().join("tin.csv"),
+        format!(
+            "r_ft,theta_rad,psi_rad,v_own_fps,v_int_fps,tau_s,prev_adv\n4000,0.1,-3.04159,200,200,0,COC\n4000,0.1,-3.04159,200,200,0,{turn}\n"
+        ),
+    )
+    .unwrap();
+    let advisories = |extra: &[&str]| {
+        let mut args = vec![
+            "policy", "--table", "ht.casxq", "--states", "tin.csv", "--out", "tout.csv",
+        ];
+        args.extend_from_slice(extra);
+        let out = casx(dir.path(), &args);
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        std::fs::read_to_string(dir.path().join("tout.csv"))
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(7).unwrap().to_string())
+            .collect::<Vec<_>>()
+    };
+    let (online, raw) = (advisories(&[]), advisories(&["--raw"]));
+    assert_eq!((online[0].as_str(), raw[0].as_str()), ("COC", turn));
+    assert!(online[1] == raw[1] && raw[1] != "COC", "{online:?} {raw:?}");
+
     // Vertical policy columns.
     std::fs::write(
         dir.path().join("vin.csv"),

@@ -176,6 +176,25 @@ fn quick_study_resumes_and_renders() {
         "a rerun simulated again"
     );
 
+    // A study made with other logic settings (another casx's presets) is not resumed.
+    let manifest = std::fs::read_to_string(out.join("study.json")).unwrap();
+    let plan: serde_json::Value = serde_json::from_str(&manifest).unwrap();
+    let speed_hash = plan["logic_hashes"][0].as_str().unwrap().to_string();
+    assert_eq!(speed_hash.len(), 16, "{manifest}");
+    std::fs::write(
+        out.join("study.json"),
+        manifest.replace(&speed_hash, "0123456789abcdef"),
+    )
+    .unwrap();
+    let refused = study(&out).output().unwrap();
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&refused.stderr).contains("holds a study with other options"),
+        "{}",
+        String::from_utf8_lossy(&refused.stderr)
+    );
+    std::fs::write(out.join("study.json"), manifest).unwrap();
+
     // The paper's shape on the quick study's own numbers.
     check_papers_shape(&read_results(&out.join("results.csv")));
     check_hovering_concentration(&out.join("heading_histograms.csv"));
@@ -214,8 +233,8 @@ fn quick_study_resumes_and_renders() {
 /// The paper's shape (FORMULATION section 11) on the LLCEM risk ratios and OpSuit alert rates,
 /// tolerant of noise but able to fail: the speed-only risk ratio is at least 3x the better of H
 /// and V, the speed-only alert rate at least 2x that of H, every blend with speed is safer than
-/// speed alone, and S+V+H is no worse than the best single logic, equipped against unequipped
-/// and against equipped intruders.
+/// speed alone, and S+V+H is no worse than the best single logic (within its confidence
+/// interval), equipped against unequipped and against equipped intruders.
 fn check_papers_shape(results: &Results) {
     let rr = |eq: &str, logics: &str| value(results, "llcem", eq, logics, "risk_ratio");
     let alert = |eq: &str, logics: &str| value(results, "opsuit", eq, logics, "alert_rate");
@@ -240,10 +259,19 @@ fn check_papers_shape(results: &Results) {
                 rr(eq, "S")
             );
         }
-        let best_single = rr(eq, "S").min(best_hv);
+        // "No worse" within the best single logic's sampling noise: at most its 95% upper
+        // bound (the quick EE risk ratios are near 1e-3 from a few weighted NMACs), and never
+        // more than 5% + 1e-4 above it when that bound is tighter.
+        let best = ["S", "H", "V"]
+            .into_iter()
+            .min_by(|a, b| rr(eq, a).total_cmp(&rr(eq, b)))
+            .unwrap();
+        let best_single = rr(eq, best);
+        let upper = value(results, "llcem", eq, best, "ci_high");
+        let allowed = upper.max(best_single * 1.05 + 1e-4);
         assert!(
-            rr(eq, "S+V+H") <= best_single * 1.05 + 1e-4,
-            "{eq}: S+V+H risk ratio {} is worse than the best single logic ({best_single})",
+            rr(eq, "S+V+H") <= allowed,
+            "{eq}: S+V+H risk ratio {} is worse than the best single logic ({best} {best_single}, CI upper {upper})",
             rr(eq, "S+V+H")
         );
     }

@@ -28,6 +28,13 @@ use crate::pairing::{
 use crate::rng::{stream_rng, tags};
 use crate::sets::{UncorrelatedTrackModel, place_intruder};
 use crate::track::fly_until;
+
+/// Draws after which a generator gives up on one encounter (a track above 50 ft, or a kept
+/// pair): only a configuration that keeps about one draw in a million gets there.
+const MAX_DRAWS: u32 = 1_000_000;
+/// Candidate pairs [`UncorrelatedPairs::new`] draws before it decides that a configuration keeps
+/// nothing.
+const PILOT_DRAWS: u32 = 2_000;
 use crate::units::FT_PER_NM;
 
 /// The fixed-wing uncorrelated model `uncor` pairs by default (VFR 1200-code, v2.1).
@@ -130,18 +137,38 @@ impl PairedTrackSource {
     /// A track of `steps` seconds (starting at the origin heading east): the model's track, its
     /// altitude redrawn in the configured layer; a track that then goes below 50 ft is redrawn
     /// (counted in `stats.rejections`, as the model's own low tracks are).
+    ///
+    /// # Panics
+    /// After 1,000,000 (`MAX_DRAWS`) redraws (a layer configuration no track fits).
     pub fn sample<R: Rng + ?Sized>(
         &self,
         rng: &mut R,
         steps: usize,
         stats: &mut SampleStats,
     ) -> EncounterTrack {
-        loop {
+        self.try_sample(rng, steps, stats, MAX_DRAWS)
+            .unwrap_or_else(|| {
+                panic!(
+                    "{}: no track stayed above {MIN_TRACK_ALTITUDE_FT} ft in {MAX_DRAWS} draws with the altitude layers {:?}",
+                    self.file_name, self.altitude_layers_ft
+                )
+            })
+    }
+
+    /// [`Self::sample`] with at most `max_draws` draws; `None` when every one went below 50 ft.
+    pub fn try_sample<R: Rng + ?Sized>(
+        &self,
+        rng: &mut R,
+        steps: usize,
+        stats: &mut SampleStats,
+        max_draws: u32,
+    ) -> Option<EncounterTrack> {
+        for _ in 0..max_draws {
             let mut track = self.tracks.sample(rng, steps, stats);
             let (Some(layers), Some(model_layers)) =
                 (&self.altitude_layers_ft, &self.model_layers_ft)
             else {
-                return track;
+                return Some(track);
             };
             let h0 = track.initial.h_ft;
             let bin = model_layers
@@ -162,8 +189,9 @@ impl PairedTrackSource {
                 continue;
             }
             track.initial.h_ft = h;
-            return track;
+            return Some(track);
         }
+        None
     }
 
     fn layers_json(&self) -> serde_json::Value {
@@ -287,14 +315,32 @@ impl UncorrelatedPairs {
                 });
             }
         }
-        Ok(Self {
+        let pairs = Self {
             name: name.into(),
             own,
             intruder,
             config,
             vmd,
             hmd,
-        })
+        };
+        // Pilot draws: a configuration that keeps no pair would make generation loop for ever.
+        let mut draws = PairDraws::new(0, 0);
+        let mut rejections = Rejections::default();
+        let mut stats = SampleStats::default();
+        let kept = (0..PILOT_DRAWS).any(|_| {
+            pairs
+                .attempt(&mut draws, 0, &mut stats, PILOT_DRAWS, &mut rejections)
+                .is_some()
+        });
+        if !kept {
+            return Err(EncounterError::InvalidParameter {
+                name: format!("pairing configuration of {}", pairs.name),
+                value: format!("kept none of {PILOT_DRAWS} candidate pairs ({rejections})"),
+                expected: "VMD bins, altitude layers and start separations that keep some pairs"
+                    .into(),
+            });
+        }
+        Ok(pairs)
     }
 
     /// Locates (or downloads) the preset's model file and builds its generator with
@@ -426,63 +472,134 @@ impl EncounterGenerator for UncorrelatedPairs {
         }
     }
 
+    /// # Panics
+    /// After 1,000,000 (`MAX_DRAWS`) rejected pairs. [`UncorrelatedPairs::new`] refuses a configuration
+    /// that keeps none of 2,000 (`PILOT_DRAWS`) pairs, so this takes a configuration that keeps fewer
+    /// than about one pair in a million.
     fn generate(&self, master_seed: u64, index: u64, stats: &mut SampleStats) -> Encounter {
-        let c = &self.config;
-        let mut own_rng = stream_rng(master_seed, index, tags::UNCOR_OWN_TRACK);
-        let mut intruder_rng = stream_rng(master_seed, index, tags::UNCOR_INTRUDER_TRACK);
-        let mut rng = stream_rng(master_seed, index, tags::UNCOR_PAIRING);
-        let mut pair_draws = 0u32;
-        loop {
-            pair_draws += 1;
-            // Every rejection below restarts from two new tracks: redrawing only part of the pair
-            // would bias the tracks toward those that pass easily.
-            let own = self.own.sample(&mut own_rng, c.steps, stats);
-            let intruder = self.intruder.sample(&mut intruder_rng, c.steps, stats);
-            let o = *fly_until(&own, c.tca_s).last().expect("initial state");
-            let i = *fly_until(&intruder, c.tca_s).last().expect("initial state");
-            let dh = i.h_ft - o.h_ft;
-            let Some(vmd_weight) = self.vmd.accept(dh, &mut rng) else {
-                stats.rejections += 1;
-                continue;
-            };
-            let (v1, v2) = (o.ground_speed_fps, i.ground_speed_fps);
-            let dh_rate = i.vertical_rate_fps - o.vertical_rate_fps;
-            let (rel_heading, heading_draws) = sample_flux_heading(&mut rng, v1, v2, dh_rate);
-            stats.rejections += u64::from(heading_draws - 1);
-            let hmd = self.hmd.sample(&mut rng);
-            let side = if hmd < 0.0 { -1.0 } else { 1.0 };
-            let intruder =
-                place_intruder(&own, intruder, c.tca_s, rel_heading, hmd.abs(), dh, side);
-            let (a, b) = (&own.initial, &intruder.initial);
-            let start_range = (b.x_ft - a.x_ft).hypot(b.y_ft - a.y_ft);
-            if (b.h_ft - a.h_ft).abs() < c.min_start_dh_ft && start_range < c.min_start_range_ft {
-                stats.rejections += 1;
-                continue;
+        let mut draws = PairDraws::new(master_seed, index);
+        let mut rejections = Rejections::default();
+        for _ in 0..MAX_DRAWS {
+            if let Some(e) = self.attempt(&mut draws, index, stats, MAX_DRAWS, &mut rejections) {
+                return e;
             }
-            let nominal = nominal_at(&own, &intruder, c.tca_s as f64);
-            let heading_integral = relative_speed_heading_integral(v1, v2, dh_rate);
-            let hmd_weight = self.hmd.weight(hmd);
-            return Encounter {
-                id: index,
-                weight: heading_integral * hmd_weight * vmd_weight,
-                own,
-                intruder,
-                nominal,
-                variables: vec![
-                    v1,
-                    v2,
-                    o.vertical_rate_fps,
-                    i.vertical_rate_fps,
-                    o.h_ft,
-                    dh,
-                    hmd,
-                    heading_integral,
-                    hmd_weight,
-                    vmd_weight,
-                    f64::from(pair_draws),
-                    f64::from(heading_draws),
-                ],
-            };
         }
+        panic!(
+            "{}: encounter {index} kept none of {MAX_DRAWS} candidate pairs ({rejections})",
+            self.name
+        )
+    }
+}
+
+/// The random streams of one encounter's pair draws.
+struct PairDraws {
+    own: rand_chacha::ChaCha8Rng,
+    intruder: rand_chacha::ChaCha8Rng,
+    pairing: rand_chacha::ChaCha8Rng,
+    count: u32,
+}
+
+impl PairDraws {
+    fn new(master_seed: u64, index: u64) -> Self {
+        Self {
+            own: stream_rng(master_seed, index, tags::UNCOR_OWN_TRACK),
+            intruder: stream_rng(master_seed, index, tags::UNCOR_INTRUDER_TRACK),
+            pairing: stream_rng(master_seed, index, tags::UNCOR_PAIRING),
+            count: 0,
+        }
+    }
+}
+
+/// Why candidate pairs were rejected (for the error of a configuration that keeps nothing).
+#[derive(Debug, Default)]
+struct Rejections {
+    low_tracks: u32,
+    vmd: u32,
+    start_too_close: u32,
+}
+
+impl std::fmt::Display for Rejections {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} without a track above {MIN_TRACK_ALTITUDE_FT} ft, {} rejected by the VMD bins, {} starting too close",
+            self.low_tracks, self.vmd, self.start_too_close
+        )
+    }
+}
+
+impl UncorrelatedPairs {
+    /// One candidate pair: `Some` when it is kept. Tracks are drawn with at most `track_draws`
+    /// draws each.
+    fn attempt(
+        &self,
+        draws: &mut PairDraws,
+        index: u64,
+        stats: &mut SampleStats,
+        track_draws: u32,
+        rejections: &mut Rejections,
+    ) -> Option<Encounter> {
+        let c = &self.config;
+        draws.count += 1;
+        let pair_draws = draws.count;
+        let rng = &mut draws.pairing;
+        // Every rejection below restarts from two new tracks: redrawing only part of the pair
+        // would bias the tracks toward those that pass easily.
+        let own = self
+            .own
+            .try_sample(&mut draws.own, c.steps, stats, track_draws);
+        let intruder = self
+            .intruder
+            .try_sample(&mut draws.intruder, c.steps, stats, track_draws);
+        let (Some(own), Some(intruder)) = (own, intruder) else {
+            rejections.low_tracks += 1;
+            return None;
+        };
+        let o = *fly_until(&own, c.tca_s).last().expect("initial state");
+        let i = *fly_until(&intruder, c.tca_s).last().expect("initial state");
+        let dh = i.h_ft - o.h_ft;
+        let Some(vmd_weight) = self.vmd.accept(dh, rng) else {
+            stats.rejections += 1;
+            rejections.vmd += 1;
+            return None;
+        };
+        let (v1, v2) = (o.ground_speed_fps, i.ground_speed_fps);
+        let dh_rate = i.vertical_rate_fps - o.vertical_rate_fps;
+        let (rel_heading, heading_draws) = sample_flux_heading(rng, v1, v2, dh_rate);
+        stats.rejections += u64::from(heading_draws - 1);
+        let hmd = self.hmd.sample(rng);
+        let side = if hmd < 0.0 { -1.0 } else { 1.0 };
+        let intruder = place_intruder(&own, intruder, c.tca_s, rel_heading, hmd.abs(), dh, side);
+        let (a, b) = (&own.initial, &intruder.initial);
+        let start_range = (b.x_ft - a.x_ft).hypot(b.y_ft - a.y_ft);
+        if (b.h_ft - a.h_ft).abs() < c.min_start_dh_ft && start_range < c.min_start_range_ft {
+            stats.rejections += 1;
+            rejections.start_too_close += 1;
+            return None;
+        }
+        let nominal = nominal_at(&own, &intruder, c.tca_s as f64);
+        let heading_integral = relative_speed_heading_integral(v1, v2, dh_rate);
+        let hmd_weight = self.hmd.weight(hmd);
+        Some(Encounter {
+            id: index,
+            weight: heading_integral * hmd_weight * vmd_weight,
+            own,
+            intruder,
+            nominal,
+            variables: vec![
+                v1,
+                v2,
+                o.vertical_rate_fps,
+                i.vertical_rate_fps,
+                o.h_ft,
+                dh,
+                hmd,
+                heading_integral,
+                hmd_weight,
+                vmd_weight,
+                f64::from(pair_draws),
+                f64::from(heading_draws),
+            ],
+        })
     }
 }

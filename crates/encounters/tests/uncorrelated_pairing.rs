@@ -569,3 +569,32 @@ fn rotorcraft_pairs_fly_the_rotorcraft_model() {
     // Layers that do not match the model's `L` are refused.
     assert!(PairedTrackSource::new(m, AircraftKind::Rotorcraft, Some(vec![0.0, 1.0])).is_err());
 }
+
+/// A configuration that keeps no pair is refused when the generator is built, with the reasons,
+/// instead of looping for ever in `generate`.
+#[test]
+fn a_configuration_that_keeps_nothing_is_refused() {
+    let Some(m) = model("uncor_1200code_v2p1.txt") else {
+        return;
+    };
+    let layers = Some(FIXED_WING_ALTITUDE_LAYERS_FT.to_vec());
+    let own = PairedTrackSource::new(m.clone(), AircraftKind::FixedWing, layers.clone()).unwrap();
+    let intruder = PairedTrackSource::new(m, AircraftKind::FixedWing, layers).unwrap();
+    // Every pair "starts too close".
+    let config = PairingConfig {
+        min_start_dh_ft: 1e12,
+        min_start_range_ft: 1e12,
+        ..short_config()
+    };
+    let err = UncorrelatedPairs::new("uncor", own.clone(), intruder.clone(), config)
+        .expect_err("a configuration that keeps nothing must be refused")
+        .to_string();
+    assert!(
+        err.contains("kept none of 2000 candidate pairs")
+            && err.contains("0 without a track above 50 ft")
+            && err.contains("starting too close"),
+        "{err}"
+    );
+    // The default keeps pairs.
+    assert!(UncorrelatedPairs::new("uncor", own, intruder, short_config()).is_ok());
+}

@@ -433,6 +433,17 @@ struct KindProbe {
 /// Prefix of the metadata string a casx logic writes into its Q table.
 pub const METADATA_HEADER: &str = "casx-logic-config v1\n";
 
+/// Revision of the MDP models this crate builds from a configuration (transitions, rewards).
+/// It enters [`LogicConfig::config_hash`], so that a change of the model code that changes the
+/// solved values (not only a configuration edit) names a new table: a cached table solved by an
+/// earlier revision is solved again rather than reused. Bump it with every such change and say
+/// why here.
+///
+/// - 1: the models up to 2026-12-13 (hashes of the canonical TOML alone).
+/// - 2: a changed speed advisory flies the previous advisory's acceleration during the
+///   subsequent delay, as the simulator's pilot does.
+pub const MODEL_REVISION: u32 = 2;
+
 impl LogicConfig {
     /// Parse and validate a configuration from TOML text; `source_name` (a file name or
     /// `preset NAME`) prefixes every error message.
@@ -506,6 +517,15 @@ impl LogicConfig {
         }
     }
 
+    /// The online settings, to edit.
+    pub fn online_mut(&mut self) -> &mut OnlineConfig {
+        match self {
+            LogicConfig::Speed(c) => &mut c.online,
+            LogicConfig::Horizontal(c) => &mut c.online,
+            LogicConfig::Vertical(c) => &mut c.online,
+        }
+    }
+
     /// The kind of logic.
     pub fn kind(&self) -> LogicKind {
         match self {
@@ -554,13 +574,27 @@ impl LogicConfig {
         result.expect("logic configurations always serialise to TOML")
     }
 
-    /// The configuration hash recorded in a table header: the first 8 bytes (little endian) of the
-    /// SHA-256 of the canonical serialisation.
+    /// The configuration hash recorded in a table header, which names the table a configuration
+    /// solves to: the first 8 bytes (little endian) of the SHA-256 of the [`MODEL_REVISION`] and
+    /// the canonical serialisation without the `[online]` section. Online settings do not change the solve, so changing one
+    /// reuses the table (the table's metadata still records the settings it was solved with).
     pub fn config_hash(&self) -> u64 {
-        let digest = Sha256::digest(self.canonical_toml().as_bytes());
-        let mut bytes = [0u8; 8];
-        bytes.copy_from_slice(&digest[..8]);
-        u64::from_le_bytes(bytes)
+        let mut solve_only = self.clone();
+        *solve_only.online_mut() = OnlineConfig::default();
+        hash_text(&format!(
+            "model revision {MODEL_REVISION}\n{}",
+            solve_only.canonical_toml()
+        ))
+    }
+
+    /// The hash of the whole configuration, `[online]` settings included, and of the
+    /// [`MODEL_REVISION`]: what a simulation with this logic depends on (the study records it to
+    /// refuse resuming with other settings).
+    pub fn full_hash(&self) -> u64 {
+        hash_text(&format!(
+            "model revision {MODEL_REVISION}\n{}",
+            self.canonical_toml()
+        ))
     }
 
     /// The metadata string stored in a table: [`METADATA_HEADER`] then the canonical TOML (which
@@ -582,9 +616,38 @@ impl LogicConfig {
     }
 }
 
+/// The first 8 bytes (little endian) of the SHA-256 of `text`.
+fn hash_text(text: &str) -> u64 {
+    let digest = Sha256::digest(text.as_bytes());
+    let mut bytes = [0u8; 8];
+    bytes.copy_from_slice(&digest[..8]);
+    u64::from_le_bytes(bytes)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn online_settings_change_the_full_hash_only() {
+        let base = crate::presets::preset_config("horizontal-tiny").unwrap();
+        assert!(base.online().is_default());
+        assert_eq!(base.config_hash(), base.full_hash());
+        // The model revision is part of both.
+        assert_ne!(base.config_hash(), hash_text(&base.canonical_toml()));
+        let mut edited = base.clone();
+        edited.online_mut().alert_threshold = 0.02;
+        assert_eq!(edited.config_hash(), base.config_hash());
+        assert_ne!(edited.full_hash(), base.full_hash());
+        // A solve setting changes both.
+        let mut solve = base.clone();
+        let LogicConfig::Horizontal(c) = &mut solve else {
+            panic!("horizontal-tiny is horizontal")
+        };
+        c.solve.discount = 0.99;
+        assert_ne!(solve.config_hash(), base.config_hash());
+        assert_ne!(solve.full_hash(), base.full_hash());
+    }
 
     #[test]
     fn kind_errors_name_the_key() {

@@ -265,9 +265,10 @@ impl OnlineLogic {
         };
         if config.config_hash() != table.logic_hash() {
             return Err(bad(format!(
-                "its logic hash {:#018x} does not match the hash {:#018x} of the configuration in its metadata",
+                "its logic hash {:#018x} does not match the hash {:#018x} of the configuration in its metadata (a table solved by another casx model revision than {}: solve it again)",
                 table.logic_hash(),
-                config.config_hash()
+                config.config_hash(),
+                crate::config::MODEL_REVISION
             )));
         }
         let mdp = crate::LogicMdp::new(&config)?;
@@ -462,39 +463,68 @@ impl OnlineLogic {
         let mut sample_q = [0.0f64; 64];
         let sample_q = &mut sample_q[..self.n_actions()];
         let (mut total, mut threat) = (0.0, 0.0);
-        let mut coords = [0.0; MAX_AXES];
         for (w, s) in belief {
             total += w;
             let Some(tau) = self.tau_s(s) else { continue };
-            let n = self.table_coordinates(s, prev, tau, &mut coords);
-            if self.dimension() != Dimension::Vertical && coords[0] > self.bounds.r_max {
+            if !self.state_q(s, prev, tau, sample_q) {
                 continue;
             }
             threat += w;
-            // One lookup, or two of the encounter scaled to the neighbouring intruder-speed cut
-            // points (see the module docs).
-            let (nodes, lookups) = match self.similar_nodes(&coords[..n]) {
-                Some(nodes) => (nodes, 2),
-                None => ([(coords[4], 1.0); 2], 1),
-            };
-            for &(node, node_weight) in &nodes[..lookups] {
-                let mut at = coords;
-                if lookups == 2 {
-                    let k = coords[4] / node;
-                    at[0] /= k;
-                    at[3] /= k;
-                    at[4] = node;
-                }
-                self.q_at(&at[..n], sample_q);
-                for (q, sq) in out.iter_mut().zip(sample_q.iter()) {
-                    *q += w * node_weight * sq;
-                }
+            for (q, sq) in out.iter_mut().zip(sample_q.iter()) {
+                *q += w * sq;
             }
         }
         if threat > 0.0 {
             out.iter_mut().for_each(|q| *q /= threat);
         }
         Ok(if total > 0.0 { threat / total } else { 0.0 })
+    }
+
+    /// Q values of one state at an explicit `tau_s`, looked up as [`Self::q_values`] looks up
+    /// each belief sample: overflow scaling, and the similar-speed blend when it is on. Returns
+    /// `false` (and leaves `out` unspecified) when the state is no threat: a tau beyond the last
+    /// layer, or a speed or horizontal range beyond the grid's last range cut.
+    pub fn state_q(&self, s: &RelativeState, prev: usize, tau_s: f64, out: &mut [f64]) -> bool {
+        if tau_s > self.tau_max {
+            return false;
+        }
+        let mut coords = [0.0; MAX_AXES];
+        let n = self.table_coordinates(s, prev, tau_s, &mut coords);
+        if self.dimension() != Dimension::Vertical && coords[0] > self.bounds.r_max {
+            return false;
+        }
+        // One lookup, or two of the encounter scaled to the neighbouring intruder-speed cut
+        // points (see the module docs).
+        let Some(nodes) = self.similar_nodes(&coords[..n]) else {
+            self.q_at(&coords[..n], out);
+            return true;
+        };
+        let mut node_q = [0.0f64; 64];
+        let node_q = &mut node_q[..self.n_actions()];
+        out.iter_mut().for_each(|q| *q = 0.0);
+        for (node, node_weight) in nodes {
+            let mut at = coords;
+            let k = coords[4] / node;
+            at[0] /= k;
+            at[3] /= k;
+            at[4] = node;
+            self.q_at(&at[..n], node_q);
+            for (q, nq) in out.iter_mut().zip(node_q.iter()) {
+                *q += node_weight * nq;
+            }
+        }
+        true
+    }
+
+    /// The advisory the Q values `q` give with previous advisory `prev`: the argmax among the
+    /// actions `mask` allows (all when `None`), ties to the lowest index, except that a first
+    /// alert (from COC) must beat COC by more than `online.alert_threshold`.
+    pub fn choose(&self, q: &[f64], prev: usize, mask: Option<&[bool]>) -> usize {
+        let best = best_action(q, mask);
+        if prev == 0 && best != 0 && q[best] - q[0] <= self.online.alert_threshold {
+            return 0;
+        }
+        best
     }
 
     /// With `online.similar_intruder_speeds`, the two positive intruder-speed cut points that
@@ -554,11 +584,7 @@ impl OnlineLogic {
         if threat < 0.5 {
             return Ok(0);
         }
-        let best = best_action(q, mask);
-        if prev == 0 && best != 0 && q[best] - q[0] <= self.online.alert_threshold {
-            return Ok(0);
-        }
-        Ok(best)
+        Ok(self.choose(q, prev, mask))
     }
 
     /// The mask an aircraft uses once the other aircraft has alerted with an advisory of sense

@@ -353,20 +353,35 @@ impl SpeedMdp {
 
     /// [`SpeedMdp::step`] with the ownship's speed change starting `delay_s` into the step
     /// (constant speed before it).
-    pub fn step_after(
+    pub fn step_after(&self, state: [f64; 5], noise: [f64; 4], delay_s: f64) -> [f64; 5] {
+        self.step_delayed(state, noise, delay_s, 0.0)
+    }
+
+    /// [`SpeedMdp::step_after`] with the speed changing by `delay_dv` (linearly) during the delay:
+    /// the previous advisory's acceleration, which the pilot keeps flying until it responds to a
+    /// changed one. `noise[0]` is the speed change over the rest of the step.
+    pub fn step_delayed(
         &self,
         [r, t, p, v0, v1]: [f64; 5],
         [dv_own, dh_own, dv_int, dh_int]: [f64; 4],
         delay_s: f64,
+        delay_dv: f64,
     ) -> [f64; 5] {
         let dt = self.config.solve.time_step_s;
         let d = &self.config.dynamics;
-        let v0_next = (v0 + dv_own).clamp(d.own_speed_min_fps, d.own_speed_max_fps);
+        let clamp = |v: f64| v.clamp(d.own_speed_min_fps, d.own_speed_max_fps);
+        let v0_mid = if delay_dv == 0.0 {
+            v0
+        } else {
+            clamp(v0 + delay_dv)
+        };
+        let v0_next = clamp(v0_mid + dv_own);
         let v1_next = (v1 + dv_int).max(0.0);
+        // Distance flown: trapezoids over the delay and over the rest of the step.
         let s0 = if delay_s == 0.0 {
             0.5 * (v0 + v0_next) * dt
         } else {
-            v0 * dt + 0.5 * (v0_next - v0) * (dt - delay_s)
+            0.5 * (v0 + v0_mid) * delay_s + 0.5 * (v0_mid + v0_next) * (dt - delay_s)
         };
         let s1 = 0.5 * (v1 + v1_next) * dt;
         let c0 = s0 * sinc(0.5 * dh_own);
@@ -402,14 +417,33 @@ impl Transition for SpeedMdp {
         let prev = state[5].round() as usize;
         let flown = self.flown(prev, action);
         let d = &self.config.dynamics;
-        let accelerates = self.config.actions[flown].mode == SpeedMode::Accelerate;
-        let (samples, delay) = match (accelerates && action != prev, prev) {
-            (true, 0) => (&self.first_samples[flown], d.initial_delay_s),
-            (true, _) => (&self.change_samples[flown], d.subsequent_delay_s),
-            (false, _) => (&self.samples[flown], 0.0),
+        let actions = &self.config.actions;
+        // A first advisory (from COC) that changes the speed acts after the initial delay (the
+        // aircraft keeps its speed until then); a changed advisory (not COC, which ends the
+        // response at once) after the subsequent delay, during which the pilot keeps flying the
+        // previous advisory's acceleration. Both need the new-advisory response (validated).
+        let (samples, delay, delay_dv) = if action == prev || actions[flown].mode == SpeedMode::Coc
+        {
+            (&self.samples[flown], 0.0, 0.0)
+        } else if prev == 0 {
+            if actions[flown].mode == SpeedMode::Accelerate {
+                (&self.first_samples[flown], d.initial_delay_s, 0.0)
+            } else {
+                (&self.samples[flown], 0.0, 0.0)
+            }
+        } else {
+            let previous_accel = match actions[prev].mode {
+                SpeedMode::Accelerate => actions[prev].accel_g * d.g_fps2,
+                _ => 0.0,
+            };
+            (
+                &self.change_samples[flown],
+                d.subsequent_delay_s,
+                previous_accel * d.subsequent_delay_s,
+            )
         };
         for &(weight, noise) in samples {
-            let next = self.step_after(s, noise, delay);
+            let next = self.step_delayed(s, noise, delay, delay_dv);
             let mut point = [0.0; MAX_AXES];
             point[..5].copy_from_slice(&next);
             point[5] = action as f64;

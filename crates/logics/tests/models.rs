@@ -198,31 +198,60 @@ fn speed_transitions_and_rewards_by_hand() {
     let accel = 0.0625 * 32.174;
     let dv = accel * 10.0;
     let dv1 = 3.0f64.sqrt() * 3.64;
-    // Head-on 5000 ft, both 100 ft/s, advisory SA (index 2): the speed response is
-    // deterministic, so 3 noisy variables (own heading, intruder speed, intruder heading) give
-    // 6 sigma points of weight 1/6 at +-sqrt(3) sd. The pilot delay (5 s for a first advisory,
-    // 3 s for a change, none when the advisory continues) shortens the acceleration in the step
-    // that issues it: the ownship flies 100 ft/s for the delay, then accelerates for the rest.
-    for (prev, delay) in [(2.0, 0.0), (0.0, 5.0), (1.0, 3.0)] {
-        let out = samples(&m, &[5000.0, 0.0, PI, 100.0, 100.0, prev], 2);
+    // Head-on 5000 ft, both 100 ft/s. A non-COC speed response is deterministic, so 3 noisy
+    // variables (own heading, intruder speed, intruder heading) give 6 sigma points of weight
+    // 1/6 at +-sqrt(3) sd. The pilot delay (5 s for a first advisory, 3 s for a change, none when
+    // the advisory continues) shortens the new response in the step that issues it: during a
+    // first advisory's delay the ownship keeps its speed, during a change's it keeps flying the
+    // previous advisory (SD's deceleration, SA's acceleration). By hand, as
+    // (previous, action, speed after the step, distance the ownship flies):
+    let cases = [
+        // SA continued: 100 + 10a; 1000 + 50a.
+        (2.0, 2, 100.0 + dv, 1000.0 + 0.5 * dv * 10.0),
+        // SA first: 5 s at 100, then 5 s of a: 100 + 5a; 500 + (100 + 100 + 5a) / 2 * 5.
+        (
+            0.0,
+            2,
+            100.0 + 5.0 * accel,
+            500.0 + 0.5 * (200.0 + 5.0 * accel) * 5.0,
+        ),
+        // SD reversed to SA: 3 s of -a (to 100 - 3a), then 7 s of +a (to 100 + 4a).
+        (
+            1.0,
+            2,
+            100.0 + 4.0 * accel,
+            0.5 * (200.0 - 3.0 * accel) * 3.0 + 0.5 * (200.0 + accel) * 7.0,
+        ),
+        // SA changed to MA: 3 s more of +a, then the speed 100 + 3a is held.
+        (
+            2.0,
+            3,
+            100.0 + 3.0 * accel,
+            0.5 * (200.0 + 3.0 * accel) * 3.0 + (100.0 + 3.0 * accel) * 7.0,
+        ),
+    ];
+    for (prev, action, speed, own) in cases {
+        let out = samples(&m, &[5000.0, 0.0, PI, 100.0, 100.0, prev], action);
         assert_eq!(out.len(), 6);
-        let dv_step = accel * (10.0 - delay);
         for s in &out {
             assert!(close(s.weight, 1.0 / 6.0, 1e-15));
-            assert!(close(s.point[3], 100.0 + dv_step, 1e-12), "prev {prev}");
-            assert_eq!(s.point[5], 2.0);
+            assert!(
+                close(s.point[3], speed, 1e-12),
+                "prev {prev} action {action}: speed {} vs {speed}",
+                s.point[3]
+            );
+            assert_eq!(s.point[5], action as f64);
         }
-        // The intruder-speed point +sqrt(3) 3.64: both fly straight; the ownship flies
-        // 1000 ft + dv_step (10 - delay) / 2, the intruder 10 (100 + dv1 / 2).
+        // The intruder-speed point +sqrt(3) 3.64: both fly straight; the intruder flies
+        // 10 (100 + dv1 / 2).
         let s = out
             .iter()
             .find(|s| close(s.point[4], 100.0 + dv1, 1e-9))
             .expect("intruder speed point");
-        let own = 1000.0 + 0.5 * dv_step * (10.0 - delay);
         let expected_r = 5000.0 - own - 10.0 * (100.0 + dv1 / 2.0);
         assert!(
             close(s.point[0], expected_r, 1e-9),
-            "prev {prev}: {} vs {expected_r}",
+            "prev {prev} action {action}: {} vs {expected_r}",
             s.point[0]
         );
         assert!(close(s.point[1], 0.0, 1e-9) && close(s.point[2].abs(), PI, 1e-9));

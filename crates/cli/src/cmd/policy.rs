@@ -5,8 +5,13 @@
 //! `h_ft,v_own_fps,v_int_fps,tau_s,prev_adv` (vertical rates). Output: the input rows in order
 //! plus `advisory` and one `q_<ACTION>` column per action. Continuous values, tau included, are
 //! interpolated (clamped at the grid edges; speeds above the grid maximum are scaled into it as
-//! online); a `tau_s` beyond the last layer means no threat: the advisory is COC (the Q columns
-//! are those of the last layer).
+//! online). Each row is looked up as the online logic looks up one belief sample, with the
+//! table's `[online]` settings: the similar-speed blend, and the alert threshold on a first
+//! alert (`prev_adv` COC). A `tau_s` beyond the last layer, or a speed or horizontal range beyond
+//! the last range cut, is no threat: the advisory is COC and the Q columns are the plain lookup
+//! (the last layer for tau). The vertical miss-distance gate needs the horizontal motion, which a
+//! vertical row does not have, so it does not apply. `--raw` gives the plain lookup and argmax
+//! of the table alone.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -27,6 +32,10 @@ pub struct PolicyArgs {
     /// Output CSV (written only when every row is valid).
     #[arg(long, value_name = "OUT.csv")]
     pub out: PathBuf,
+    /// The table alone: plain interpolation and argmax, without the `[online]` settings
+    /// (similar-speed blend, alert threshold).
+    #[arg(long)]
+    pub raw: bool,
 }
 
 const MAX_REPORTED: usize = 20;
@@ -181,12 +190,17 @@ pub fn run(args: PolicyArgs) -> anyhow::Result<()> {
     let mut q = vec![0.0; n_actions];
     let mut coords = [0.0; casx_mdp::model::MAX_AXES];
     for (record, (state, tau, prev)) in &rows {
-        let n = logic.table_coordinates(state, *prev, *tau, &mut coords);
-        logic.q_at(&coords[..n], &mut q);
-        let advisory = if *tau > logic.tau_max_s() {
-            0
-        } else {
+        let threat = !args.raw && logic.state_q(state, *prev, *tau, &mut q);
+        if !threat {
+            let n = logic.table_coordinates(state, *prev, *tau, &mut coords);
+            logic.q_at(&coords[..n], &mut q);
+        }
+        let advisory = if args.raw && *tau <= logic.tau_max_s() {
             casx_logics::online::best_action(&q, None)
+        } else if threat {
+            logic.choose(&q, *prev, None)
+        } else {
+            0
         };
         let mut out = record.clone();
         out.push_field(&logic.advisories()[advisory].name);

@@ -72,6 +72,10 @@ pub struct StudyPlan {
     pub seed: u64,
     /// The table presets, one per dimension: speed, horizontal, vertical.
     pub tables: [String; 3],
+    /// [`casx_logics::LogicConfig::full_hash`] of each preset (hex), online settings included:
+    /// a study made by a casx whose presets differ is not resumed with mixed results.
+    #[serde(default)]
+    pub logic_hashes: [String; 3],
     /// (set name, generator model, encounter count).
     pub sets: Vec<(String, String, u64)>,
     /// Bootstrap resamples of each risk-ratio confidence interval.
@@ -123,6 +127,13 @@ impl StudyPlan {
                 options.n_hovering.unwrap_or(n_hovering),
             ),
         ];
+        let mut logic_hashes: [String; 3] = Default::default();
+        for (hash, preset) in logic_hashes.iter_mut().zip(tables) {
+            *hash = format!(
+                "{:016x}",
+                casx_logics::presets::preset_config(preset)?.full_hash()
+            );
+        }
         for (name, _, n) in &sets {
             if *n == 0 {
                 bail!("--n-{name} must be at least 1");
@@ -133,6 +144,7 @@ impl StudyPlan {
             quick: options.quick,
             seed: options.seed,
             tables: tables.map(String::from),
+            logic_hashes,
             sets,
             bootstrap_resamples: resamples,
             belief_samples: SimConfig::default().belief_samples,
@@ -350,10 +362,37 @@ fn ensure_set(
     observer: &dyn StudyObserver,
 ) -> anyhow::Result<PathBuf> {
     let path = layout.set(name);
+    let generator = crate::cmd::encounters::model_generator(
+        model,
+        locator,
+        crate::cmd::encounters::report_source,
+    )?;
+    let description = generator.describe();
     if path.exists() {
         let reader = SetReader::open(&path)?;
         let h = reader.header();
         if h.model == model && h.seed == seed && h.count == n && h.first_index == 0 {
+            // A set written by a casx whose generator differs (another version's defaults) is
+            // not reused.
+            let differing: Vec<&str> = description
+                .parameters
+                .iter()
+                .filter(|(k, v)| h.parameters.get(*k) != Some(v))
+                .map(|(k, _)| k.as_str())
+                .chain(
+                    h.parameters
+                        .keys()
+                        .filter(|k| !description.parameters.contains_key(*k))
+                        .map(String::as_str),
+                )
+                .collect();
+            if !differing.is_empty() {
+                bail!(
+                    "{} was generated with other {model} parameters ({}); remove it or use a new --out directory",
+                    path.display(),
+                    differing.join(", ")
+                );
+            }
             observer.reused(&format!("set {name} ({} encounters)", h.count));
             return Ok(path);
         }
@@ -366,12 +405,7 @@ fn ensure_set(
         );
     }
     observer.step(&format!("generating {n} {name} encounters ({model})"));
-    let generator = crate::cmd::encounters::model_generator(
-        model,
-        locator,
-        crate::cmd::encounters::report_source,
-    )?;
-    let header = SetHeader::new(generator.describe(), seed, 0, n);
+    let header = SetHeader::new(description, seed, 0, n);
     let mut writer = SetWriter::create(&path, &header)?;
     generate_range(
         generator.as_ref(),
@@ -502,9 +536,19 @@ pub fn run(options: &StudyOptions, observer: &dyn StudyObserver) -> anyhow::Resu
         .iter()
         .map(|preset| ensure_table(&layout, preset, observer))
         .collect::<anyhow::Result<Vec<_>>>()?;
+    // The table is named by its solve-only hash; the preset's online settings apply on top.
     let slots = table_paths
         .iter()
-        .map(|p| TableLogic::open(p).with_context(|| format!("opening {}", p.display())))
+        .zip(&plan.tables)
+        .map(|(p, preset)| {
+            let online = casx_logics::presets::preset_config(preset)?
+                .online()
+                .clone();
+            let logic = casx_logics::OnlineLogic::open(p)
+                .and_then(|l| l.with_online(online))
+                .with_context(|| format!("opening {}", p.display()))?;
+            Ok(TableLogic::new(logic))
+        })
         .collect::<anyhow::Result<Vec<_>>>()?;
     let [speed, horizontal, vertical]: [TableLogic; 3] = slots
         .try_into()
