@@ -167,6 +167,14 @@ pub struct OnlineConfig {
     /// encounters whose closest approaches are twice as far apart in time.
     #[serde(default, skip_serializing_if = "is_false")]
     pub similar_intruder_speeds: bool,
+    /// An advisory in force (previous advisory not COC) continues while any belief sample is a
+    /// threat; without it, as for a first alert, the threat samples must carry half of the
+    /// weight. Near the edge of the threat definition (a vertical separation a little over
+    /// 100 ft with almost no vertical closure, where the samples' noisy rates make half of them
+    /// diverge) the plain rule alternates between an advisory and COC every second or two, and
+    /// the pilot, whose response starts 5 s after a first advisory, never flies it.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub keep_advisory_while_threat: bool,
 }
 
 fn is_zero(x: &f64) -> bool {

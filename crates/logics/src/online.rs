@@ -29,7 +29,9 @@
 //! # Belief and QMDP
 //! `Q(b, a) = sum_i w_i Q(s_i, a) / sum_i w_i` over the samples that are threats (every
 //! continuous coordinate interpolated, tau included). When the samples that are no threat carry
-//! at least half of the weight, the advisory is COC (index 0).
+//! at least half of the weight, the advisory is COC (index 0); with
+//! `online.keep_advisory_while_threat` an advisory in force continues while any sample is a
+//! threat.
 //!
 //! # Grid overflow (speed and horizontal)
 //! When a speed exceeds the grid maximum, r and both speeds are divided by
@@ -563,7 +565,7 @@ impl OnlineLogic {
     }
 
     /// The advisory for a belief: COC when the samples that are no threat carry at least half of
-    /// the weight, else the QMDP argmax among the actions `mask` allows (all when `None`), ties
+    /// the weight (unless an advisory in force is kept, `online.keep_advisory_while_threat`), else the QMDP argmax among the actions `mask` allows (all when `None`), ties
     /// to the lowest index. If the mask allows nothing, COC.
     pub fn advise(
         &self,
@@ -581,7 +583,8 @@ impl OnlineLogic {
                 reason: format!("mask has {} entries for {} actions", mask.len(), q.len()),
             });
         }
-        if threat < 0.5 {
+        let keeps = prev != 0 && self.online.keep_advisory_while_threat && threat > 0.0;
+        if threat < 0.5 && !keeps {
             return Ok(0);
         }
         Ok(self.choose(q, prev, mask))

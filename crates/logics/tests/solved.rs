@@ -512,3 +512,41 @@ fn similar_intruder_speeds_fall_back_where_the_scaled_encounters_are_not_similar
         assert_eq!(q(&similar, s, 0), q(&plain, s, 0), "{s:?}");
     }
 }
+
+#[test]
+fn an_advisory_in_force_is_kept_while_any_sample_is_a_threat() {
+    let plain = horizontal();
+    let keeping = solved("horizontal-tiny")
+        .with_online(casx_logics::OnlineConfig {
+            keep_advisory_while_threat: true,
+            ..Default::default()
+        })
+        .unwrap();
+    // A co-altitude head-on (a threat: tau 0) and the same geometry 150 ft apart vertically
+    // without closure (no threat: the aircraft never come within 100 ft vertically).
+    let threat = co_altitude(4000.0, 0.1, -PI + 0.1, 200.0, 200.0);
+    let level_apart = RelativeState {
+        h_ft: 150.0,
+        ..threat
+    };
+    assert_eq!(keeping.tau_s(&level_apart), None);
+    let turn = advise(plain, threat, 0);
+    assert_ne!(turn, 0);
+    // 40% of the belief is a threat.
+    let belief = [(0.4, threat), (0.6, level_apart)];
+    let advise_belief = |l: &OnlineLogic, prev: usize| l.advise(&belief, prev, None).unwrap();
+    // A first alert needs half of the weight, with or without the option.
+    assert_eq!(advise_belief(plain, 0), 0);
+    assert_eq!(advise_belief(&keeping, 0), 0);
+    // An advisory in force: the plain rule drops it, the option keeps it (QMDP over the threat
+    // sample, which is that sample's own best continuation).
+    assert_eq!(advise_belief(plain, turn), 0);
+    let continued = advise(&keeping, threat, turn);
+    assert_ne!(continued, 0);
+    assert_eq!(advise_belief(&keeping, turn), continued);
+    // No threat at all ends it.
+    assert_eq!(
+        keeping.advise(&[(1.0, level_apart)], turn, None).unwrap(),
+        0
+    );
+}
