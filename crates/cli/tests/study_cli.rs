@@ -132,6 +132,16 @@ fn quick_study_resumes_and_renders() {
         }
     }
     let results = read_results(&out.join("results.csv"));
+    // No negative zeros ("-0" for the alert rate of the unequipped baseline).
+    for row in results.values() {
+        for (column, cell) in row {
+            assert!(
+                cell.parse::<f64>()
+                    .map_or(true, |x| x != 0.0 || x.is_sign_positive()),
+                "results.csv column {column}: {cell}"
+            );
+        }
+    }
     assert_eq!(
         results.len(),
         3 * 2 * 8,

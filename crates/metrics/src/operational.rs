@@ -10,11 +10,12 @@ use crate::summary::{WeightedSummary, weighted_summary};
 /// measures it on OpSuit).
 pub fn alert_rate(outcomes: &[EncounterOutcome]) -> Result<f64> {
     let total = check_weights(outcomes, "alert rate")?;
+    // Folded from +0.0: Rust's empty f64 sum is -0.0, which would print as "-0" for a set
+    // without alerts.
     Ok(outcomes
         .iter()
         .filter(|o| o.alerted)
-        .map(|o| o.weight)
-        .sum::<f64>()
+        .fold(0.0, |sum, o| sum + o.weight)
         / total)
 }
 
@@ -146,6 +147,9 @@ mod tests {
             quiet(3, 2.0),
         ];
         assert_eq!(alert_rate(&set).unwrap(), 0.5);
+        // No alert at all is +0, not the -0 of an empty float sum.
+        let none = alert_rate(&[quiet(0, 1.0), quiet(1, 2.0)]).unwrap();
+        assert!(none == 0.0 && none.is_sign_positive(), "{none}");
         assert_eq!(
             alert_rate(&[alerted(0, 3.0, 1.0, [0.0; 3]), quiet(1, 1.0)]).unwrap(),
             0.75

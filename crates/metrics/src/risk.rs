@@ -33,11 +33,11 @@ pub fn weighted_p_nmac_nominal(outcomes: &[EncounterOutcome]) -> Result<f64> {
 /// `nmac`, not the analytic probability).
 pub fn weighted_nmac_rate(outcomes: &[EncounterOutcome]) -> Result<f64> {
     let total = check_weights(outcomes, "weighted NMAC rate")?;
+    // Folded from +0.0 (an empty f64 sum is -0.0).
     Ok(outcomes
         .iter()
         .filter(|o| o.nmac)
-        .map(|o| o.weight)
-        .sum::<f64>()
+        .fold(0.0, |sum, o| sum + o.weight)
         / total)
 }
 
