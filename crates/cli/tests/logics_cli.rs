@@ -280,3 +280,72 @@ fn solve_refuses_what_does_not_fit_and_bad_configs() {
         text(&out.stderr)
     );
 }
+
+/// `casx policy` on a speed table with the similar-speed blend: each row's Q values are the
+/// online logic's own lookup of that state (`OnlineLogic::state_q`), and `--raw` is the plain
+/// interpolation, which differs between intruder-speed cut points.
+#[test]
+fn policy_uses_the_similar_speed_blend_of_the_table() {
+    let dir = tempfile::TempDir::new().unwrap();
+    let toml = casx_logics::presets::preset("speed-tiny")
+        .unwrap()
+        .toml
+        .to_string()
+        + "\n[online]\nsimilar_intruder_speeds = true\n";
+    std::fs::write(dir.path().join("s.toml"), toml).unwrap();
+    let out = casx(
+        dir.path(),
+        &["solve", "--logic", "s.toml", "--out", "s.casxq"],
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let logic = casx_logics::OnlineLogic::open(&dir.path().join("s.casxq")).unwrap();
+    assert!(logic.online().similar_intruder_speeds);
+    let cuts = logic.table().state_grid().axes()[4]
+        .cuts()
+        .unwrap()
+        .to_vec();
+    let (lo, hi) = cuts
+        .windows(2)
+        .map(|w| (w[0], w[1]))
+        .find(|&(lo, _)| lo > 0.0)
+        .expect("two positive intruder-speed cut points");
+    let state = casx_logics::RelativeState {
+        r_ft: 6000.0,
+        theta_rad: 0.4,
+        psi_rad: -2.0,
+        v_own_fps: 120.0,
+        v_int_fps: lo + 0.25 * (hi - lo),
+        ..Default::default()
+    };
+    let mut expected = vec![0.0; logic.n_actions()];
+    assert!(logic.state_q(&state, 0, 0.0, &mut expected));
+    std::fs::write(
+        dir.path().join("in.csv"),
+        format!(
+            "r_ft,theta_rad,psi_rad,v_own_fps,v_int_fps,tau_s,prev_adv\n{},{},{},{},{},0,COC\n",
+            state.r_ft, state.theta_rad, state.psi_rad, state.v_own_fps, state.v_int_fps
+        ),
+    )
+    .unwrap();
+    let q_columns = |extra: &[&str]| {
+        let mut args = vec![
+            "policy", "--table", "s.casxq", "--states", "in.csv", "--out", "out.csv",
+        ];
+        args.extend_from_slice(extra);
+        let out = casx(dir.path(), &args);
+        assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+        let csv = std::fs::read_to_string(dir.path().join("out.csv")).unwrap();
+        let row = csv.lines().nth(1).unwrap().to_string();
+        row.split(',')
+            .skip(8)
+            .map(|x| x.parse::<f64>().unwrap())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(q_columns(&[]), expected);
+    let raw = q_columns(&["--raw"]);
+    assert_eq!(raw.len(), expected.len());
+    assert!(
+        raw.iter().zip(&expected).any(|(a, b)| (a - b).abs() > 1e-9),
+        "raw {raw:?} equals the blend {expected:?}"
+    );
+}

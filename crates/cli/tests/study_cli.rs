@@ -1,6 +1,7 @@
 //! `casx study --quick`: runs the real binary, checks its files, that an interrupted run resumes
 //! without half-written files, that its numbers have the paper's shape, that `report.html` draws
-//! every figure in headless Chromium, and (an ignored test, see below) the hovering histogram.
+//! every figure in headless Chromium, and that the hovering histogram concentrates near head-on
+//! and overtake.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -293,7 +294,7 @@ fn check_papers_shape(results: &Results) {
 ///
 /// Measured as the NMAC count per degree within 30 deg of those headings over the count per degree
 /// in the crossing bands 60..120 and 240..300 deg (1 for a uniform spread). `casx study --quick
-/// --seed 1`: about 3 for the speed logic, 1.6 for the horizontal logic (the paper's bins: 135-833
+/// --seed 1`: 3.7 for the speed logic, 1.7 for the horizontal logic (the paper's bins: 135-833
 /// per 7.2 deg for speed, 201-381 for horizontal). The check asks 2 for speed and more than H.
 fn check_hovering_concentration(histograms_csv: &Path) {
     let text = std::fs::read_to_string(histograms_csv).unwrap();

@@ -146,7 +146,8 @@ impl PairedTrackSource {
         steps: usize,
         stats: &mut SampleStats,
     ) -> EncounterTrack {
-        self.try_sample(rng, steps, stats, MAX_DRAWS)
+        let mut budget = MAX_DRAWS;
+        self.try_sample(rng, steps, stats, &mut budget)
             .unwrap_or_else(|| {
                 panic!(
                     "{}: no track stayed above {MIN_TRACK_ALTITUDE_FT} ft in {MAX_DRAWS} draws with the altitude layers {:?}",
@@ -155,15 +156,17 @@ impl PairedTrackSource {
             })
     }
 
-    /// [`Self::sample`] with at most `max_draws` draws; `None` when every one went below 50 ft.
+    /// [`Self::sample`] drawing from a budget of draws (each draw takes one); `None` when the
+    /// budget ran out before a track stayed above 50 ft.
     pub fn try_sample<R: Rng + ?Sized>(
         &self,
         rng: &mut R,
         steps: usize,
         stats: &mut SampleStats,
-        max_draws: u32,
+        budget: &mut u32,
     ) -> Option<EncounterTrack> {
-        for _ in 0..max_draws {
+        while *budget > 0 {
+            *budget -= 1;
             let mut track = self.tracks.sample(rng, steps, stats);
             let (Some(layers), Some(model_layers)) =
                 (&self.altitude_layers_ft, &self.model_layers_ft)
@@ -324,18 +327,23 @@ impl UncorrelatedPairs {
             hmd,
         };
         // Pilot draws: a configuration that keeps no pair would make generation loop for ever.
-        let mut draws = PairDraws::new(0, 0);
+        // Tracks get 10 draws per pair on average, so that layers no track fits fail fast.
+        let mut draws = PairDraws::new(0, 0, 10 * PILOT_DRAWS);
         let mut rejections = Rejections::default();
         let mut stats = SampleStats::default();
-        let kept = (0..PILOT_DRAWS).any(|_| {
-            pairs
-                .attempt(&mut draws, 0, &mut stats, PILOT_DRAWS, &mut rejections)
-                .is_some()
-        });
+        let mut kept = false;
+        while !kept && draws.count < PILOT_DRAWS && draws.track_budget > 0 {
+            kept = pairs
+                .attempt(&mut draws, 0, &mut stats, &mut rejections)
+                .is_some();
+        }
         if !kept {
             return Err(EncounterError::InvalidParameter {
                 name: format!("pairing configuration of {}", pairs.name),
-                value: format!("kept none of {PILOT_DRAWS} candidate pairs ({rejections})"),
+                value: format!(
+                    "kept none of {} candidate pairs ({rejections})",
+                    draws.count
+                ),
                 expected: "VMD bins, altitude layers and start separations that keep some pairs"
                     .into(),
             });
@@ -473,39 +481,43 @@ impl EncounterGenerator for UncorrelatedPairs {
     }
 
     /// # Panics
-    /// After 1,000,000 (`MAX_DRAWS`) rejected pairs. [`UncorrelatedPairs::new`] refuses a configuration
-    /// that keeps none of 2,000 (`PILOT_DRAWS`) pairs, so this takes a configuration that keeps fewer
-    /// than about one pair in a million.
+    /// After 1,000,000 (`MAX_DRAWS`) rejected pairs, or 1,000,000 track draws (both tracks, every
+    /// pair) of one encounter. [`UncorrelatedPairs::new`] refuses a configuration that keeps none
+    /// of 2,000 (`PILOT_DRAWS`) pairs, so this takes a configuration that keeps about one pair
+    /// in a million.
     fn generate(&self, master_seed: u64, index: u64, stats: &mut SampleStats) -> Encounter {
-        let mut draws = PairDraws::new(master_seed, index);
+        let mut draws = PairDraws::new(master_seed, index, MAX_DRAWS);
         let mut rejections = Rejections::default();
-        for _ in 0..MAX_DRAWS {
-            if let Some(e) = self.attempt(&mut draws, index, stats, MAX_DRAWS, &mut rejections) {
+        while draws.count < MAX_DRAWS && draws.track_budget > 0 {
+            if let Some(e) = self.attempt(&mut draws, index, stats, &mut rejections) {
                 return e;
             }
         }
         panic!(
-            "{}: encounter {index} kept none of {MAX_DRAWS} candidate pairs ({rejections})",
-            self.name
+            "{}: encounter {index} kept none of {} candidate pairs ({rejections})",
+            self.name, draws.count
         )
     }
 }
 
-/// The random streams of one encounter's pair draws.
+/// The random streams of one encounter's pair draws, the pairs drawn so far and the track draws
+/// left.
 struct PairDraws {
     own: rand_chacha::ChaCha8Rng,
     intruder: rand_chacha::ChaCha8Rng,
     pairing: rand_chacha::ChaCha8Rng,
     count: u32,
+    track_budget: u32,
 }
 
 impl PairDraws {
-    fn new(master_seed: u64, index: u64) -> Self {
+    fn new(master_seed: u64, index: u64, track_budget: u32) -> Self {
         Self {
             own: stream_rng(master_seed, index, tags::UNCOR_OWN_TRACK),
             intruder: stream_rng(master_seed, index, tags::UNCOR_INTRUDER_TRACK),
             pairing: stream_rng(master_seed, index, tags::UNCOR_PAIRING),
             count: 0,
+            track_budget,
         }
     }
 }
@@ -529,14 +541,13 @@ impl std::fmt::Display for Rejections {
 }
 
 impl UncorrelatedPairs {
-    /// One candidate pair: `Some` when it is kept. Tracks are drawn with at most `track_draws`
-    /// draws each.
+    /// One candidate pair: `Some` when it is kept. Its tracks are drawn from `draws.track_budget`
+    /// (when that runs out the pair is rejected as without a track and the budget stays 0).
     fn attempt(
         &self,
         draws: &mut PairDraws,
         index: u64,
         stats: &mut SampleStats,
-        track_draws: u32,
         rejections: &mut Rejections,
     ) -> Option<Encounter> {
         let c = &self.config;
@@ -545,12 +556,11 @@ impl UncorrelatedPairs {
         let rng = &mut draws.pairing;
         // Every rejection below restarts from two new tracks: redrawing only part of the pair
         // would bias the tracks toward those that pass easily.
-        let own = self
-            .own
-            .try_sample(&mut draws.own, c.steps, stats, track_draws);
+        let budget = &mut draws.track_budget;
+        let own = self.own.try_sample(&mut draws.own, c.steps, stats, budget);
         let intruder = self
             .intruder
-            .try_sample(&mut draws.intruder, c.steps, stats, track_draws);
+            .try_sample(&mut draws.intruder, c.steps, stats, budget);
         let (Some(own), Some(intruder)) = (own, intruder) else {
             rejections.low_tracks += 1;
             return None;

@@ -591,10 +591,25 @@ fn a_configuration_that_keeps_nothing_is_refused() {
         .to_string();
     assert!(
         err.contains("kept none of 2000 candidate pairs")
-            && err.contains("0 without a track above 50 ft")
-            && err.contains("starting too close"),
+            && err.contains("(0 without a track above 50 ft")
+            && err.contains("starting too close")
+            && !err.contains(", 0 starting too close"),
         "{err}"
     );
     // The default keeps pairs.
-    assert!(UncorrelatedPairs::new("uncor", own, intruder, short_config()).is_ok());
+    assert!(UncorrelatedPairs::new("uncor", own.clone(), intruder, short_config()).is_ok());
+    // Altitude layers no track fits (all below ground) run out of track draws quickly.
+    let m = model("uncor_1200code_v2p1.txt").unwrap();
+    let underground: Vec<f64> = FIXED_WING_ALTITUDE_LAYERS_FT
+        .iter()
+        .map(|e| e - 100_000.0)
+        .collect();
+    let low = PairedTrackSource::new(m, AircraftKind::FixedWing, Some(underground)).unwrap();
+    let err = UncorrelatedPairs::new("uncor", own, low, short_config())
+        .expect_err("layers no track fits must be refused")
+        .to_string();
+    assert!(
+        err.contains("kept none of") && !err.contains("(0 without a track"),
+        "{err}"
+    );
 }

@@ -141,9 +141,9 @@ impl SolveConfig {
 }
 
 /// How the online logic turns a belief into an alert, beyond the table (optional `[online]`
-/// section; the defaults add nothing and are omitted from the canonical TOML, so the reference
-/// presets keep their hashes). Both are ACAS X-style online settings: they change when the logic
-/// alerts, not what the table says.
+/// section; the defaults add nothing and are omitted from the canonical TOML). All are ACAS
+/// X-style online settings: they change how the logic reads the table, not the table, and do not
+/// enter [`LogicConfig::config_hash`].
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OnlineConfig {
@@ -167,9 +167,10 @@ pub struct OnlineConfig {
     /// encounters whose closest approaches are twice as far apart in time.
     #[serde(default, skip_serializing_if = "is_false")]
     pub similar_intruder_speeds: bool,
-    /// An advisory in force (previous advisory not COC) continues while any belief sample is a
-    /// threat; without it, as for a first alert, the threat samples must carry half of the
-    /// weight. Near the edge of the threat definition (a vertical separation a little over
+    /// Alerting goes on (previous advisory not COC) while any belief sample is a threat: the
+    /// advisory is the QMDP argmax over the threat samples, which may still continue, change,
+    /// reverse or end it. Without this, as for a first alert, the threat samples must carry
+    /// half of the weight or the advisory is COC. Near the edge of the threat definition (a vertical separation a little over
     /// 100 ft with almost no vertical closure, where the samples' noisy rates make half of them
     /// diverge) the plain rule alternates between an advisory and COC every second or two, and
     /// the pilot, whose response starts 5 s after a first advisory, never flies it.
@@ -441,16 +442,21 @@ struct KindProbe {
 /// Prefix of the metadata string a casx logic writes into its Q table.
 pub const METADATA_HEADER: &str = "casx-logic-config v1\n";
 
-/// Revision of the MDP models this crate builds from a configuration (transitions, rewards).
-/// It enters [`LogicConfig::config_hash`], so that a change of the model code that changes the
-/// solved values (not only a configuration edit) names a new table: a cached table solved by an
-/// earlier revision is solved again rather than reused. Bump it with every such change and say
-/// why here.
+/// Revision of the MDP model code of each logic kind (transitions, rewards). It enters
+/// [`LogicConfig::config_hash`], so that a change of the model code that changes the solved
+/// values (not only a configuration edit) names a new table: a cached table solved by an earlier
+/// revision is solved again rather than reused. Bump the kind's revision with every such change
+/// and say why here.
 ///
-/// - 1: the models up to 2026-12-13 (hashes of the canonical TOML alone).
-/// - 2: a changed speed advisory flies the previous advisory's acceleration during the
+/// - Every kind, 1: the models up to 2026-12-13 (before, hashes covered the canonical TOML alone).
+/// - Speed, 2: a changed speed advisory flies the previous advisory's acceleration during the
 ///   subsequent delay, as the simulator's pilot does.
-pub const MODEL_REVISION: u32 = 2;
+pub const fn model_revision(kind: LogicKind) -> u32 {
+    match kind {
+        LogicKind::Speed => 2,
+        LogicKind::Horizontal | LogicKind::Vertical => 1,
+    }
+}
 
 impl LogicConfig {
     /// Parse and validate a configuration from TOML text; `source_name` (a file name or
@@ -583,24 +589,26 @@ impl LogicConfig {
     }
 
     /// The configuration hash recorded in a table header, which names the table a configuration
-    /// solves to: the first 8 bytes (little endian) of the SHA-256 of the [`MODEL_REVISION`] and
+    /// solves to: the first 8 bytes (little endian) of the SHA-256 of the [`model_revision`] and
     /// the canonical serialisation without the `[online]` section. Online settings do not change the solve, so changing one
     /// reuses the table (the table's metadata still records the settings it was solved with).
     pub fn config_hash(&self) -> u64 {
         let mut solve_only = self.clone();
         *solve_only.online_mut() = OnlineConfig::default();
         hash_text(&format!(
-            "model revision {MODEL_REVISION}\n{}",
+            "model revision {}\n{}",
+            model_revision(self.kind()),
             solve_only.canonical_toml()
         ))
     }
 
     /// The hash of the whole configuration, `[online]` settings included, and of the
-    /// [`MODEL_REVISION`]: what a simulation with this logic depends on (the study records it to
+    /// [`model_revision`]: what a simulation with this logic depends on (the study records it to
     /// refuse resuming with other settings).
     pub fn full_hash(&self) -> u64 {
         hash_text(&format!(
-            "model revision {MODEL_REVISION}\n{}",
+            "model revision {}\n{}",
+            model_revision(self.kind()),
             self.canonical_toml()
         ))
     }

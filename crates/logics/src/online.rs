@@ -30,8 +30,8 @@
 //! `Q(b, a) = sum_i w_i Q(s_i, a) / sum_i w_i` over the samples that are threats (every
 //! continuous coordinate interpolated, tau included). When the samples that are no threat carry
 //! at least half of the weight, the advisory is COC (index 0); with
-//! `online.keep_advisory_while_threat` an advisory in force continues while any sample is a
-//! threat.
+//! `online.keep_advisory_while_threat`, once alerting (previous advisory not COC), the QMDP
+//! argmax over the threat samples is taken while any sample is a threat.
 //!
 //! # Grid overflow (speed and horizontal)
 //! When a speed exceeds the grid maximum, r and both speeds are divided by
@@ -267,10 +267,11 @@ impl OnlineLogic {
         };
         if config.config_hash() != table.logic_hash() {
             return Err(bad(format!(
-                "its logic hash {:#018x} does not match the hash {:#018x} of the configuration in its metadata (a table solved by another casx model revision than {}: solve it again)",
+                "its logic hash {:#018x} does not match the hash {:#018x} of the configuration in its metadata (a table solved by another casx model revision than {} of the {} logic: solve it again)",
                 table.logic_hash(),
                 config.config_hash(),
-                crate::config::MODEL_REVISION
+                crate::config::model_revision(config.kind()),
+                config.kind().as_str()
             )));
         }
         let mdp = crate::LogicMdp::new(&config)?;
@@ -565,7 +566,8 @@ impl OnlineLogic {
     }
 
     /// The advisory for a belief: COC when the samples that are no threat carry at least half of
-    /// the weight (unless an advisory in force is kept, `online.keep_advisory_while_threat`), else the QMDP argmax among the actions `mask` allows (all when `None`), ties
+    /// the weight (once alerting, with `online.keep_advisory_while_threat`: when no sample is a
+    /// threat), else the QMDP argmax among the actions `mask` allows (all when `None`), ties
     /// to the lowest index. If the mask allows nothing, COC.
     pub fn advise(
         &self,

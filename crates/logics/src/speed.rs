@@ -377,7 +377,9 @@ impl SpeedMdp {
         };
         let v0_next = clamp(v0_mid + dv_own);
         let v1_next = (v1 + dv_int).max(0.0);
-        // Distance flown: trapezoids over the delay and over the rest of the step.
+        // Distance flown: trapezoids over the delay and over the rest of the step. A speed that
+        // reaches an envelope bound within a part is taken as linear to its clamped end, the same
+        // approximation as the undelayed step's.
         let s0 = if delay_s == 0.0 {
             0.5 * (v0 + v0_next) * dt
         } else {

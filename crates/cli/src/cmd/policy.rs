@@ -33,7 +33,7 @@ pub struct PolicyArgs {
     #[arg(long, value_name = "OUT.csv")]
     pub out: PathBuf,
     /// The table alone: plain interpolation and argmax, without the `[online]` settings
-    /// (similar-speed blend, alert threshold).
+    /// (similar-speed blend, alert threshold); COC beyond the last tau layer.
     #[arg(long)]
     pub raw: bool,
 }

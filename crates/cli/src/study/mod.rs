@@ -18,6 +18,7 @@ mod profile;
 mod report;
 mod results;
 
+use std::collections::BTreeMap;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -373,16 +374,18 @@ fn ensure_set(
         let h = reader.header();
         if h.model == model && h.seed == seed && h.count == n && h.first_index == 0 {
             // A set written by a casx whose generator differs (another version's defaults) is
-            // not reused.
-            let differing: Vec<&str> = description
-                .parameters
+            // not reused. The current parameters go through the header's JSON form first, so
+            // that a float compares as it was stored.
+            let current: BTreeMap<String, serde_json::Value> =
+                serde_json::from_str(&serde_json::to_string(&description.parameters)?)?;
+            let differing: Vec<&str> = current
                 .iter()
                 .filter(|(k, v)| h.parameters.get(*k) != Some(v))
                 .map(|(k, _)| k.as_str())
                 .chain(
                     h.parameters
                         .keys()
-                        .filter(|k| !description.parameters.contains_key(*k))
+                        .filter(|k| !current.contains_key(*k))
                         .map(String::as_str),
                 )
                 .collect();
@@ -625,7 +628,32 @@ pub fn run(options: &StudyOptions, observer: &dyn StudyObserver) -> anyhow::Resu
 
 #[cfg(test)]
 mod tests {
-    use super::Layout;
+    use super::{Layout, StudyOptions, StudyPlan};
+
+    #[test]
+    fn the_plan_records_each_presets_full_hash() {
+        let options = StudyOptions {
+            out: "unused".into(),
+            quick: true,
+            n_llcem: None,
+            n_opsuit: None,
+            n_hovering: None,
+            seed: 1,
+            threads: None,
+            model_dir: None,
+        };
+        let plan = StudyPlan::new(&options).unwrap();
+        for (preset, recorded) in plan.tables.iter().zip(&plan.logic_hashes) {
+            let config = casx_logics::presets::preset_config(preset).unwrap();
+            assert_eq!(
+                *recorded,
+                format!("{:016x}", config.full_hash()),
+                "{preset}"
+            );
+            // Every general preset has online settings, so the full hash is not the table's.
+            assert_ne!(config.full_hash(), config.config_hash(), "{preset}");
+        }
+    }
 
     #[test]
     fn only_temporary_files_of_the_tempfile_pattern_are_removed() {
