@@ -628,7 +628,47 @@ pub fn run(options: &StudyOptions, observer: &dyn StudyObserver) -> anyhow::Resu
 
 #[cfg(test)]
 mod tests {
-    use super::{Layout, StudyOptions, StudyPlan};
+    use super::{Layout, StudyObserver, StudyOptions, StudyPlan, ensure_set};
+    use casx_encounters::{EncounterGenerator, HoveringGenerator, SetHeader, SetWriter};
+
+    struct Quiet;
+    impl StudyObserver for Quiet {}
+
+    #[test]
+    fn a_set_from_other_generator_parameters_is_not_reused() {
+        let dir = tempfile::tempdir().unwrap();
+        let layout = Layout::create(dir.path()).unwrap();
+        let locator = casx_encounters::ModelLocator {
+            search_dirs: Vec::new(),
+            cache_dir: dir.path().join("no-cache"),
+            base_url: String::new(),
+            allow_download: false,
+        };
+        // A set the study made itself is reused.
+        let path = ensure_set(&layout, "hovering", "hovering", 3, 1, &locator, &Quiet).unwrap();
+        let again = ensure_set(&layout, "hovering", "hovering", 3, 1, &locator, &Quiet).unwrap();
+        assert_eq!(path, again);
+        // The same model, seed and count from a generator with other parameters (another
+        // version's defaults) is refused, naming the parameter.
+        let other = HoveringGenerator {
+            max_hmd_ft: 4000.0,
+            ..HoveringGenerator::default()
+        };
+        let header = SetHeader::new(other.describe(), 1, 0, 3);
+        let mut writer = SetWriter::create(&path, &header).unwrap();
+        let mut stats = Default::default();
+        for index in 0..3 {
+            writer.write(&other.generate(1, index, &mut stats)).unwrap();
+        }
+        writer.finish().unwrap();
+        let err = ensure_set(&layout, "hovering", "hovering", 3, 1, &locator, &Quiet)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("generated with other hovering parameters (max_hmd_ft)"),
+            "{err}"
+        );
+    }
 
     #[test]
     fn the_plan_records_each_presets_full_hash() {
