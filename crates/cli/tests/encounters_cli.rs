@@ -130,8 +130,9 @@ fn generate_info_export_llcem() {
     assert_eq!(lines.count(), 300);
     let tracks = std::fs::read_to_string(dir.path().join("tracks.csv")).unwrap();
     assert!(tracks.starts_with("id,aircraft,t_s,x_ft,y_ft,h_ft"));
-    // 300 encounters x 2 aircraft x 51 states + header.
-    assert_eq!(tracks.lines().count(), 300 * 2 * 51 + 1);
+    // 300 encounters x 2 aircraft x 261 states (the default lead: 210 s before the model's
+    // 50 s window) + header.
+    assert_eq!(tracks.lines().count(), 300 * 2 * 261 + 1);
 }
 
 #[test]
@@ -319,4 +320,71 @@ fn uncorrelated_pairs_generate_and_export() {
         rows.iter()
             .any(|r| (r[weight] - rows[0][weight]).abs() > 1e-9)
     );
+}
+
+#[test]
+fn every_set_takes_a_lead_time_and_refuses_a_bad_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let generate = |model: &str, param: &str, out: &str| {
+        casx(
+            dir.path(),
+            &[
+                "encounters",
+                "generate",
+                "--model",
+                model,
+                "--n",
+                "3",
+                "--out",
+                out,
+                "--param",
+                param,
+            ],
+        )
+    };
+    let out = generate("hovering", "tca_s=90", "h.casxe");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let info = casx(dir.path(), &["encounters", "info", "h.casxe"]);
+    let text = String::from_utf8_lossy(&info.stdout);
+    assert!(
+        text.contains("lead time: tca_s = 90 s; TCA at 90 s after the start, tracks 110 s long"),
+        "{text}"
+    );
+    let json = casx(dir.path(), &["encounters", "info", "h.casxe", "--json"]);
+    let value: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    assert_eq!(value["header"]["parameters"]["tca_s"], 90);
+    assert_eq!(value["summary"]["tca_s_min"], 90.0);
+
+    // Out of range: negative, zero, inside the model's own window, absurdly long, not a number.
+    for (model, bad) in [
+        ("hovering", "tca_s=-5"),
+        ("hovering", "tca_s=0"),
+        ("headon", "tca_s=0"),
+        ("llcem", "tca_s=30"),
+        ("llcem-close", "tca_s=100000"),
+        ("opsuit", "tca_s=soon"),
+        ("uncor", "tca_s=601"),
+    ] {
+        let out = generate(model, bad, "bad.casxe");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{model} {bad}: {err}");
+        assert!(
+            err.contains("`tca_s`") && err.contains("600"),
+            "{model} {bad}: {err}"
+        );
+        assert!(
+            !dir.path().join("bad.casxe").exists(),
+            "{model} {bad} wrote a file"
+        );
+    }
+    let err =
+        String::from_utf8_lossy(&generate("llcem", "tca_s=30", "bad.casxe").stderr).to_string();
+    assert!(err.contains("from 40 (the model's own window"), "{err}");
+    let err =
+        String::from_utf8_lossy(&generate("hovering", "lead=90", "bad.casxe").stderr).to_string();
+    assert!(err.contains("`lead`") && err.contains("tca_s"), "{err}");
 }

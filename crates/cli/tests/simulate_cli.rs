@@ -304,3 +304,86 @@ fn baseline_needs_no_tables() {
         summary["p_nmac_nominal_weighted"]
     );
 }
+
+#[test]
+fn a_set_that_begins_inside_the_alerting_region_is_reported() {
+    let (_, tables, _) = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    // Head-on, CPA 6 s after the start: every alert comes in the first 5 s of surveillance.
+    let set = dir.path().join("late.casxe");
+    run_ok(&[
+        "encounters",
+        "generate",
+        "--model",
+        "headon",
+        "--n",
+        "10",
+        "--seed",
+        "3",
+        "--out",
+        set.to_str().unwrap(),
+        "--param",
+        "tca_s=6",
+    ]);
+    let out = dir.path().join("late.csv");
+    let stdout = run_ok(&[
+        "simulate",
+        "--encounters",
+        set.to_str().unwrap(),
+        "--own",
+        "H",
+        "--tables",
+        tables.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        stdout.contains("alerts at start  1.0000 of 10 alerted encounters (weighted 1.0000)")
+            && stdout.contains("over 1%"),
+        "{stdout}"
+    );
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("late.summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(summary["alerts_at_start"]["at_start"], 10);
+    assert_eq!(summary["run"]["track_initiation_reports"], 3);
+    // No record alerts before the track is established (3 reports: t = 2 s).
+    let records = casx_sim::read_records(&out).unwrap();
+    assert!(
+        records
+            .iter()
+            .all(|r| r.first_alert_s.is_some_and(|t| t >= 2.0))
+    );
+    // With one report the logic is queried at t = 0, and alerts there.
+    let first = dir.path().join("first.csv");
+    run_ok(&[
+        "simulate",
+        "--encounters",
+        set.to_str().unwrap(),
+        "--own",
+        "H",
+        "--tables",
+        tables.to_str().unwrap(),
+        "--out",
+        first.to_str().unwrap(),
+        "--track-initiation",
+        "1",
+    ]);
+    let records = casx_sim::read_records(&first).unwrap();
+    assert!(records.iter().any(|r| r.first_alert_s == Some(0.0)));
+    let err = run_err(&[
+        "simulate",
+        "--encounters",
+        set.to_str().unwrap(),
+        "--own",
+        "H",
+        "--tables",
+        tables.to_str().unwrap(),
+        "--out",
+        first.to_str().unwrap(),
+        "--track-initiation",
+        "0",
+    ]);
+    assert!(err.contains("track_initiation_reports"), "{err}");
+}

@@ -208,6 +208,7 @@ fn quick_study_resumes_and_renders() {
 
     // The paper's shape on the quick study's own numbers.
     check_papers_shape(&read_results(&out.join("results.csv")));
+    check_alerts_at_start(&read_results(&out.join("results.csv")), &stderr);
     check_hovering_concentration(&out.join("heading_histograms.csv"));
 
     // The report opens in a real browser and draws every figure at its size.
@@ -245,10 +246,31 @@ fn quick_study_resumes_and_renders() {
 /// tolerant of noise but able to fail: the speed-only risk ratio is at least 3x the better of H
 /// and V, the speed-only alert rate at least 2x that of H, every blend with speed is safer than
 /// speed alone, and S+V+H is no worse than the best single logic (within its confidence
-/// interval), equipped against unequipped and against equipped intruders.
+/// interval), equipped against unequipped and against equipped intruders. Against unequipped
+/// intruders, the paper's first conclusions: speed advisories alone make LLCEM encounters safer
+/// (risk ratio below 1), and every blend with speed is below each of its single logics.
 fn check_papers_shape(results: &Results) {
     let rr = |eq: &str, logics: &str| value(results, "llcem", eq, logics, "risk_ratio");
     let alert = |eq: &str, logics: &str| value(results, "opsuit", eq, logics, "alert_rate");
+    assert!(
+        rr("eu", "S") < 1.0,
+        "eu: speed-only risk ratio {} is not below 1",
+        rr("eu", "S")
+    );
+    for (blend, singles) in [
+        ("S+H", &["S", "H"][..]),
+        ("S+V", &["S", "V"][..]),
+        ("S+V+H", &["S", "V", "H"][..]),
+    ] {
+        for single in singles {
+            assert!(
+                rr("eu", blend) < rr("eu", single),
+                "eu: {blend} risk ratio {} is not below {single}'s ({})",
+                rr("eu", blend),
+                rr("eu", single)
+            );
+        }
+    }
     for eq in ["eu", "ee"] {
         let best_hv = rr(eq, "H").min(rr(eq, "V"));
         assert!(
@@ -286,6 +308,32 @@ fn check_papers_shape(results: &Results) {
             rr(eq, "S+V+H")
         );
     }
+}
+
+/// Every set begins outside every logic's alerting region: no run has more than 1% of its
+/// alerted encounters (weighted or unweighted) alerting within 5 s of the first surveillance
+/// report, and the study warned about none.
+fn check_alerts_at_start(results: &Results, study_log: &str) {
+    for ((set, equipage, logics), row) in results {
+        for column in ["alerts_at_start", "alerts_at_start_unweighted"] {
+            let cell = row
+                .get(column)
+                .unwrap_or_else(|| panic!("results.csv lacks column {column}"));
+            if logics == "none" {
+                assert_eq!(cell, "", "the unequipped baseline never alerts");
+                continue;
+            }
+            let fraction: f64 = cell.parse().unwrap();
+            assert!(
+                fraction <= 0.01,
+                "{set} {equipage} {logics}: {column} = {fraction} (limit 0.01)"
+            );
+        }
+    }
+    assert!(
+        !study_log.contains("WARNING"),
+        "the study warned: {study_log}"
+    );
 }
 
 /// The paper's hovering histogram: the speed logic's NMACs pile up near 0, 180 and 360 deg

@@ -753,18 +753,48 @@ impl BayesNetModel {
         for (var, &bin) in initial_bins.iter().enumerate() {
             values.push(self.value_in_bin(var, bin, rng));
         }
+        let first = values.clone();
+        let following =
+            self.continue_dbn(rng, &initial_bins, &first, steps.saturating_sub(1), stats);
+        values.extend_from_slice(&following);
+        DbnSample {
+            variables: n,
+            initial_bins,
+            values,
+            weight,
+        }
+    }
+
+    /// Runs the transition network for `transitions` seconds from one time slice: `bins` (0-based)
+    /// and `values` hold every initial variable at that second. Returns the values of the
+    /// following `transitions` seconds, time-major (`transitions * variable_count()` values),
+    /// with the rules of [`Self::sample_dbn`] (which is the initial network followed by this).
+    pub fn continue_dbn<R: Rng + ?Sized>(
+        &self,
+        rng: &mut R,
+        bins: &[usize],
+        values: &[f64],
+        transitions: usize,
+        stats: &mut SampleStats,
+    ) -> Vec<f64> {
+        let n = self.variable_count();
+        assert!(
+            bins.len() == n && values.len() == n,
+            "a time slice has one bin and one value per initial variable"
+        );
+        let mut out = Vec::with_capacity(n * transitions);
         let mut state = vec![0usize; self.transition.labels.len()];
-        state[..n].copy_from_slice(&initial_bins);
-        for t in 1..steps {
+        state[..n].copy_from_slice(bins);
+        let mut previous = values.to_vec();
+        for _ in 0..transitions {
             for &var in &self.transition.order {
                 let cpt = self.transition.cpts[var]
                     .as_ref()
                     .expect("drawn variables have tables");
                 state[var] = cpt.draw(cpt.column(&state), rng, stats);
             }
-            let previous = (t - 1) * n;
             for var in 0..n {
-                let old = values[previous + var];
+                let old = previous[var];
                 let value = match self.dynamic_target[var] {
                     Some(next) if state[next] != state[var] => {
                         state[var] = state[next];
@@ -779,15 +809,11 @@ impl BayesNetModel {
                         }
                     }
                 };
-                values.push(value);
+                out.push(value);
+                previous[var] = value;
             }
         }
-        DbnSample {
-            variables: n,
-            initial_bins,
-            values,
-            weight,
-        }
+        out
     }
 }
 

@@ -174,6 +174,14 @@ pub struct SetSummary {
     pub vmd_ft: Histogram,
     /// Relative heading at TCA (deg, counter-clockwise, -180..180).
     pub rel_heading_deg: Histogram,
+    /// Shortest time from the start to TCA (the lead time, s).
+    pub tca_s_min: f64,
+    /// Longest time from the start to TCA (s).
+    pub tca_s_max: f64,
+    /// Shortest flight (the shorter track of an encounter, s).
+    pub duration_s_min: f64,
+    /// Longest flight (s).
+    pub duration_s_max: f64,
 }
 
 impl Default for SetSummary {
@@ -192,6 +200,10 @@ impl Default for SetSummary {
                 0.0, 100.0, 200.0, 300.0, 500.0, 700.0, 900.0, 2000.0, 6000.0, 1e9,
             ]),
             rel_heading_deg: Histogram::new((0..=12).map(|k| -180.0 + 30.0 * k as f64).collect()),
+            tca_s_min: f64::INFINITY,
+            tca_s_max: f64::NEG_INFINITY,
+            duration_s_min: f64::INFINITY,
+            duration_s_max: f64::NEG_INFINITY,
         }
     }
 }
@@ -211,6 +223,11 @@ impl SetSummary {
         self.vmd_ft.add(e.nominal.vmd_ft, e.weight);
         self.rel_heading_deg
             .add(e.nominal.rel_heading_rad.to_degrees(), e.weight);
+        self.tca_s_min = self.tca_s_min.min(e.nominal.tca_s);
+        self.tca_s_max = self.tca_s_max.max(e.nominal.tca_s);
+        let duration = e.own.commands.len().min(e.intruder.commands.len()) as f64;
+        self.duration_s_min = self.duration_s_min.min(duration);
+        self.duration_s_max = self.duration_s_max.max(duration);
     }
 
     /// Normalises the weighted fraction (call once after the last `add`).

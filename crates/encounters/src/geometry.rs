@@ -101,8 +101,14 @@ pub const GEOMETRY_PARAMETERS: [(&str, &str); 10] = [
         "vmd_ft",
         "intruder altitude minus ownship altitude at CPA (default 0)",
     ),
-    ("tca_s", "time of closest approach (default 40 s)"),
-    ("duration_s", "track length (default 60 s)"),
+    (
+        "tca_s",
+        "time of closest approach (default 40 s, at most 600)",
+    ),
+    (
+        "duration_s",
+        "track length (default tca_s + 20 s; at least tca_s + 10)",
+    ),
     ("altitude_ft", "ownship altitude at CPA (default 5000 ft)"),
     (
         "crossing_deg",
@@ -159,12 +165,7 @@ impl GeometryGenerator {
             };
             params.insert(key, ParamValue::parse(name, text)?);
         }
-        for (name, min) in [
-            ("own_speed_kt", 0.0),
-            ("intruder_speed_kt", 0.0),
-            ("tca_s", 0.0),
-            ("duration_s", 1.0),
-        ] {
+        for (name, min) in [("own_speed_kt", 0.0), ("intruder_speed_kt", 0.0)] {
             let ok = match params[name] {
                 ParamValue::Fixed(v) => v >= min,
                 ParamValue::Uniform(lo, _) => lo >= min,
@@ -176,6 +177,38 @@ impl GeometryGenerator {
                     expected: format!("at least {min}"),
                 });
             }
+        }
+        // The lead time: a positive time of at most MAX_TCA_S (a range's both ends), and tracks
+        // that go on at least MIN_POST_TCA_S past the latest TCA.
+        let (tca_lo, tca_hi) = match params["tca_s"] {
+            ParamValue::Fixed(v) => (v, v),
+            ParamValue::Uniform(lo, hi) => (lo, hi),
+        };
+        let max = crate::lead::MAX_TCA_S as f64;
+        if !(tca_lo > 0.0 && tca_hi <= max) {
+            return Err(EncounterError::InvalidParameter {
+                name: "tca_s".into(),
+                value: params["tca_s"].describe().to_string(),
+                expected: format!("seconds in (0, {max}] (a range's both ends)"),
+            });
+        }
+        let min_duration = tca_hi + crate::lead::MIN_POST_TCA_S as f64;
+        if !overrides.iter().any(|(name, _)| name == "duration_s") {
+            params.insert("duration_s", ParamValue::Fixed((tca_hi + 20.0).ceil()));
+        }
+        let duration_lo = match params["duration_s"] {
+            ParamValue::Fixed(v) => v,
+            ParamValue::Uniform(lo, _) => lo,
+        };
+        if duration_lo < min_duration {
+            return Err(EncounterError::InvalidParameter {
+                name: "duration_s".into(),
+                value: params["duration_s"].describe().to_string(),
+                expected: format!(
+                    "at least tca_s + {} = {min_duration} s (the tracks go on past TCA)",
+                    crate::lead::MIN_POST_TCA_S
+                ),
+            });
         }
         Ok(Self { kind, params })
     }

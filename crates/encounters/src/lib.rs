@@ -21,6 +21,7 @@
 #![forbid(unsafe_code)]
 
 mod bayes;
+mod catalog;
 mod daa;
 mod encounter;
 mod error;
@@ -28,6 +29,7 @@ mod export;
 mod file;
 mod generate;
 mod geometry;
+pub mod lead;
 mod llcem;
 mod models;
 pub mod pairing;
@@ -38,6 +40,7 @@ mod uncorrelated;
 pub mod units;
 
 pub use bayes::{BayesNetModel, BinProposal, DbnSample, SampleStats};
+pub use catalog::{MODEL_NAMES, UNCOR_POST_TCA_S, generator_for, model_parameters};
 pub use daa::{DaaState, DaidalusGenerator, DaidalusScenario};
 pub use encounter::{Encounter, EncounterTrack, NominalGeometry};
 pub use error::{EncounterError, Result};
@@ -54,8 +57,8 @@ pub use geometry::{
     straight_encounter,
 };
 pub use llcem::{
-    CloseProposal, LAYER_EDGES_FT, LLCEM_STEPS, LLCEM_TCA_S, LLCEM_VARIABLE_NAMES, LlcemDraw,
-    LlcemGenerator, LlcemModel, ModelRates, construct, nominal_at,
+    CloseProposal, Extension, LAYER_EDGES_FT, LLCEM_STEPS, LLCEM_TCA_S, LLCEM_VARIABLE_NAMES,
+    LlcemDraw, LlcemGenerator, LlcemLead, LlcemModel, ModelRates, construct, nominal_at,
 };
 pub use models::{
     DEFAULT_MODEL_BASE_URL, MODEL_FILES, ModelFileSpec, ModelLocator, ModelSource, file_sha256,
@@ -63,7 +66,7 @@ pub use models::{
 pub use rng::{splitmix64, stream_rng, tags};
 pub use sets::{
     HOVERING_VARIABLE_NAMES, HoveringGenerator, IntruderBehaviour, OPSUIT_VARIABLE_NAMES,
-    OpSuitGenerator, ROTORCRAFT_SET_STEPS, ROTORCRAFT_SET_TCA_S, UncorrelatedTrackModel,
+    OpSuitGenerator, ROTORCRAFT_SET_POST_TCA_S, UncorrelatedTrackModel,
 };
 pub use uncorrelated::{
     FIXED_WING_ALTITUDE_LAYERS_FT, PairedTrackSource, PairingConfig, UNCOR_FIXED_WING_MODEL_FILE,

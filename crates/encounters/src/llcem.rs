@@ -24,6 +24,103 @@ pub const LAYER_EDGES_FT: [f64; 6] = [1000.0, 3000.0, 10000.0, 18000.0, 29000.0,
 /// SISLES caps |h_dot| at |v| sin 45 deg.
 const MAX_FLIGHT_PATH_ANGLE_RAD: f64 = std::f64::consts::FRAC_PI_4;
 
+/// How an LLCEM aircraft flies before the model's own 50 s window (the lead-time extension of
+/// a set whose `tca_s` is over 40 s). Either way its airspeed is held at the model's initial
+/// airspeed (LLCEM's `v_dot` is a constant of the encounter: run backwards it would leave the
+/// model's speed range), and the model's 50 s are flown exactly as the model draws them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Extension {
+    /// Straight at the model's initial vertical rate: no turn, no speed change (the initial
+    /// state held).
+    #[default]
+    Straight,
+    /// The model's transition network run from its first second for the extension's length (own
+    /// random stream), and flown time-reversed: the extension's last second is the chain's
+    /// first. Vertical and turn rates change as the model's dynamics change them; the reversal
+    /// assumes the chain is time-reversible, which a stationary chain of this kind nearly is.
+    Dbn,
+}
+
+impl Extension {
+    /// The parameter value (`straight`, `dbn`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Extension::Straight => "straight",
+            Extension::Dbn => "dbn",
+        }
+    }
+
+    /// Parses the parameter value.
+    ///
+    /// # Errors
+    /// [`crate::EncounterError::InvalidParameter`] naming `extension`.
+    pub fn parse(text: &str) -> Result<Self> {
+        match text.trim() {
+            "straight" => Ok(Extension::Straight),
+            "dbn" => Ok(Extension::Dbn),
+            other => Err(crate::EncounterError::InvalidParameter {
+                name: "extension".into(),
+                value: other.to_string(),
+                expected: "`straight` (the initial state held) or `dbn` (the model's transition network, time-reversed)".into(),
+            }),
+        }
+    }
+}
+
+/// The lead time of an LLCEM-based set: TCA `tca_s` after the start, of which the last 40 s (and
+/// the 10 s after TCA) are the model's own window and the rest an [`Extension`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LlcemLead {
+    tca_s: usize,
+    extension: Extension,
+}
+
+impl LlcemLead {
+    /// The model's own window, no extension (TCA at 40 s).
+    pub const MODEL_WINDOW: LlcemLead = LlcemLead {
+        tca_s: LLCEM_TCA_S,
+        extension: Extension::Straight,
+    };
+
+    /// A lead time of `tca_s` seconds (at least the model's 40 s, at most
+    /// [`crate::lead::MAX_TCA_S`]).
+    ///
+    /// # Errors
+    /// [`crate::EncounterError::InvalidParameter`] naming `tca_s` and the allowed range.
+    pub fn new(tca_s: usize, extension: Extension) -> Result<Self> {
+        let tca_s = crate::lead::check_tca_s(
+            tca_s as f64,
+            LLCEM_TCA_S,
+            "the model's own window puts TCA 40 s after its start",
+        )?;
+        Ok(Self { tca_s, extension })
+    }
+
+    /// Time from the start to TCA (s).
+    pub fn tca_s(&self) -> usize {
+        self.tca_s
+    }
+
+    /// How the extension is flown.
+    pub fn extension(&self) -> Extension {
+        self.extension
+    }
+
+    /// Seconds flown before the model's window.
+    pub fn extension_s(&self) -> usize {
+        self.tca_s - LLCEM_TCA_S
+    }
+}
+
+impl Default for LlcemLead {
+    fn default() -> Self {
+        Self {
+            tca_s: crate::lead::LLCEM_DEFAULT_TCA_S,
+            extension: Extension::default(),
+        }
+    }
+}
+
 /// Names of the per-encounter variables LLCEM sets carry (the model's 16 initial variables at
 /// `t = 0` in the model's units, then the TCA altitude of the lower aircraft).
 pub const LLCEM_VARIABLE_NAMES: [&str; 17] = [
@@ -85,7 +182,8 @@ pub struct LlcemDraw {
     pub chi: u8,
     /// Intruder heading at TCA relative to aircraft 1 (deg, clockwise, the model's convention).
     pub beta_deg: f64,
-    /// Initial airspeeds (kt).
+    /// Airspeeds at the start of the track (kt): the model's initial airspeeds (the extension
+    /// before the model's window holds them).
     pub airspeed_kt: [f64; 2],
     /// Horizontal miss distance at TCA (ft).
     pub hmd_ft: f64,
@@ -93,7 +191,8 @@ pub struct LlcemDraw {
     pub vmd_ft: f64,
     /// Altitude of aircraft 2 (the lower one) at TCA (ft).
     pub lower_altitude_ft: f64,
-    /// Per-second commanded rates of each aircraft (`LLCEM_STEPS` entries, `t = 0..50`).
+    /// Per-second commanded rates of each aircraft from the start of the track: the extension's
+    /// seconds (if any), then the model's `LLCEM_STEPS` (its `t = 0..50`).
     pub rates: [Vec<ModelRates>; 2],
 }
 
@@ -323,6 +422,78 @@ impl LlcemModel {
         proposals: &[Option<BinProposal>],
         stats: &mut SampleStats,
     ) -> (LlcemDraw, Vec<f64>, f64) {
+        let (draw, variables, weight, _) = self.sample_window(rng, proposals, stats);
+        (draw, variables, weight)
+    }
+
+    /// [`Self::sample`] with the lead time's extension before the model's window. The model's
+    /// draws come from `rng` exactly as in [`Self::sample`]; a [`Extension::Dbn`] extension draws
+    /// from `extension_rng` only, so the model's 50 s do not depend on the lead time.
+    pub fn sample_with_lead<R: Rng + ?Sized, E: Rng + ?Sized>(
+        &self,
+        rng: &mut R,
+        extension_rng: &mut E,
+        proposals: &[Option<BinProposal>],
+        lead: &LlcemLead,
+        stats: &mut SampleStats,
+    ) -> (LlcemDraw, Vec<f64>, f64) {
+        let (mut draw, variables, weight, sample) = self.sample_window(rng, proposals, stats);
+        let extension_s = lead.extension_s();
+        if extension_s == 0 {
+            return (draw, variables, weight);
+        }
+        let extension: [Vec<ModelRates>; 2] = match lead.extension() {
+            Extension::Straight => [0, 1].map(|ac| {
+                let first = draw.rates[ac][0];
+                vec![
+                    ModelRates {
+                        vdot_ktps: 0.0,
+                        hdot_fpm: first.hdot_fpm,
+                        psidot_degps: 0.0,
+                    };
+                    extension_s
+                ]
+            }),
+            Extension::Dbn => {
+                let n = sample.variables;
+                let chain = self.model.continue_dbn(
+                    extension_rng,
+                    &sample.initial_bins,
+                    &sample.values[..n],
+                    extension_s,
+                    stats,
+                );
+                // Track second j of the extension is the model's second j - extension_s, the
+                // chain's step extension_s - j (1-based): the chain flown time-reversed.
+                [0, 1].map(|ac| {
+                    (0..extension_s)
+                        .map(|j| {
+                            let step = extension_s - j - 1;
+                            let v = |slot: usize| chain[step * n + self.vars.index[slot + ac]];
+                            ModelRates {
+                                vdot_ktps: 0.0,
+                                hdot_fpm: v(H1D),
+                                psidot_degps: v(PSI1D),
+                            }
+                        })
+                        .collect()
+                })
+            }
+        };
+        for (rates, mut before) in draw.rates.iter_mut().zip(extension) {
+            before.extend_from_slice(rates);
+            *rates = before;
+        }
+        (draw, variables, weight)
+    }
+
+    /// The model's own window: the draw, the set variables, the weight and the network sample.
+    fn sample_window<R: Rng + ?Sized>(
+        &self,
+        rng: &mut R,
+        proposals: &[Option<BinProposal>],
+        stats: &mut SampleStats,
+    ) -> (LlcemDraw, Vec<f64>, f64, crate::bayes::DbnSample) {
         let sample = self.model.sample_dbn(rng, LLCEM_STEPS, proposals, stats);
         let v = |slot: usize, t: usize| sample.value(t, self.vars.index[slot]);
         let layer = (v(L, 0).round() as usize).clamp(1, LAYER_EDGES_FT.len() - 1);
@@ -348,7 +519,8 @@ impl LlcemModel {
         };
         let mut variables: Vec<f64> = (0..16).map(|slot| v(slot, 0)).collect();
         variables.push(lower_altitude_ft);
-        (draw, variables, sample.weight)
+        let weight = sample.weight;
+        (draw, variables, weight, sample)
     }
 }
 
@@ -387,6 +559,7 @@ pub struct LlcemGenerator {
     model: LlcemModel,
     proposal: Option<CloseProposal>,
     proposals: Vec<Option<BinProposal>>,
+    lead: LlcemLead,
 }
 
 impl LlcemGenerator {
@@ -396,7 +569,18 @@ impl LlcemGenerator {
             model,
             proposal: None,
             proposals: Vec::new(),
+            lead: LlcemLead::default(),
         }
+    }
+
+    /// The same generator with another lead time (the default is [`LlcemLead::default`]).
+    pub fn with_lead(self, lead: LlcemLead) -> Self {
+        Self { lead, ..self }
+    }
+
+    /// The lead time.
+    pub fn lead(&self) -> LlcemLead {
+        self.lead
     }
 
     /// `llcem-close`: LLCEM with the given proposal on `hmd` and `vmd`.
@@ -429,6 +613,7 @@ impl LlcemGenerator {
             model,
             proposal: Some(proposal),
             proposals,
+            lead: LlcemLead::default(),
         })
     }
 
@@ -451,8 +636,19 @@ impl EncounterGenerator for LlcemGenerator {
                     .map(|f| f.to_string_lossy().into_owned())
             ),
         );
-        parameters.insert("tca_s".into(), serde_json::json!(LLCEM_TCA_S));
-        parameters.insert("steps".into(), serde_json::json!(LLCEM_STEPS));
+        parameters.insert("tca_s".into(), serde_json::json!(self.lead.tca_s()));
+        parameters.insert(
+            "steps".into(),
+            serde_json::json!(self.lead.extension_s() + LLCEM_STEPS),
+        );
+        parameters.insert(
+            "model_window_start_s".into(),
+            serde_json::json!(self.lead.extension_s()),
+        );
+        parameters.insert(
+            "extension".into(),
+            serde_json::json!(self.lead.extension().name()),
+        );
         parameters.insert(
             "all_zero_columns".into(),
             serde_json::json!("uniform over the bins"),
@@ -483,8 +679,15 @@ impl EncounterGenerator for LlcemGenerator {
 
     fn generate(&self, master_seed: u64, index: u64, stats: &mut SampleStats) -> Encounter {
         let mut rng = stream_rng(master_seed, index, tags::MODEL);
-        let (draw, variables, weight) = self.model.sample(&mut rng, &self.proposals, stats);
-        let (own, intruder, nominal) = construct(&draw, LLCEM_TCA_S, stats);
+        let mut extension_rng = stream_rng(master_seed, index, tags::EXTENSION);
+        let (draw, variables, weight) = self.model.sample_with_lead(
+            &mut rng,
+            &mut extension_rng,
+            &self.proposals,
+            &self.lead,
+            stats,
+        );
+        let (own, intruder, nominal) = construct(&draw, self.lead.tca_s(), stats);
         Encounter {
             id: index,
             weight,

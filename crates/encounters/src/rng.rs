@@ -30,6 +30,8 @@ pub mod tags {
     pub const UNCOR_INTRUDER_TRACK: u64 = 0x554E_434F_5249_4E54; // "UNCORINT"
     /// The pairing draws of an `uncor` pair: altitude layers, VMD rejection, heading, HMD.
     pub const UNCOR_PAIRING: u64 = 0x554E_434F_5250_4149; // "UNCORPAI"
+    /// The lead-time extension of an LLCEM track before the model's window (`extension = dbn`).
+    pub const EXTENSION: u64 = 0x4C45_4144_5449_4D45; // "LEADTIME"
 }
 
 /// The ChaCha8 stream of item `index` under `master_seed` and `tag`.

@@ -13,16 +13,15 @@ use crate::bayes::{BayesNetModel, SampleStats};
 use crate::encounter::{Encounter, EncounterTrack};
 use crate::error::Result;
 use crate::generate::{EncounterGenerator, SetDescription};
-use crate::llcem::{LlcemModel, nominal_at};
+use crate::lead::{HOVERING_DEFAULT_TCA_S, OPSUIT_DEFAULT_TCA_S, check_tca_s};
+use crate::llcem::{Extension, LlcemLead, LlcemModel, nominal_at};
 use crate::pairing::relative_speed_heading_integral;
 use crate::rng::{stream_rng, tags};
 use crate::track::{fly_until, move_rigidly};
 use crate::units::{FPS_PER_FPM, FPS_PER_KT, wrap_pi};
 
-/// Track length of the rotorcraft sets (s) and their time of closest approach.
-pub const ROTORCRAFT_SET_STEPS: usize = 60;
-/// TCA of the rotorcraft sets (s).
-pub const ROTORCRAFT_SET_TCA_S: usize = 40;
+/// Seconds the rotorcraft sets' tracks go on after TCA.
+pub const ROTORCRAFT_SET_POST_TCA_S: usize = 20;
 
 /// Moves `intruder` rigidly so that at `tca` it has heading `own_heading + rel_heading` and sits
 /// at `hmd` from the ownship's TCA position, perpendicular to the relative velocity (on the side
@@ -66,7 +65,8 @@ pub(crate) fn place_intruder(
 /// What a Hovering-set intruder does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum IntruderBehaviour {
-    /// Circling at a constant turn rate (3 deg/s, left or right) at 70..110 kt.
+    /// Circling at a constant turn rate (3 deg/s, left or right) at 70..110 kt for the last
+    /// 60 s before CPA and after it, arriving straight.
     Loiter,
     /// Straight and level at 90..180 kt.
     Transit,
@@ -75,6 +75,13 @@ pub enum IntruderBehaviour {
     /// Climbing at 500..1500 ft/min at 60..90 kt.
     TakeOff,
 }
+
+/// Seconds a loitering intruder has been circling at CPA (half a circle at 3 deg/s). Before
+/// that it arrives in straight flight: an intruder that circled for the whole lead time would
+/// pass the hovering ownship once a circle (every 120 s), so with a long lead the encounter
+/// would hold several NMACs and begin with the intruder a circle's width away, inside every
+/// logic's alerting region whatever the lead time.
+pub const LOITER_S: usize = 60;
 
 const BEHAVIOURS: [IntruderBehaviour; 4] = [
     IntruderBehaviour::Loiter,
@@ -101,6 +108,8 @@ pub struct HoveringGenerator {
     pub max_hmd_ft: f64,
     /// Largest |vertical offset| (ft).
     pub max_vmd_ft: f64,
+    /// Time from the start to CPA (s); the tracks go on [`ROTORCRAFT_SET_POST_TCA_S`] after it.
+    pub tca_s: usize,
 }
 
 impl Default for HoveringGenerator {
@@ -109,7 +118,25 @@ impl Default for HoveringGenerator {
             own_altitude_ft: 1000.0,
             max_hmd_ft: 500.0,
             max_vmd_ft: 100.0,
+            tca_s: HOVERING_DEFAULT_TCA_S,
         }
+    }
+}
+
+impl HoveringGenerator {
+    /// The default set with lead time `tca_s`.
+    ///
+    /// # Errors
+    /// [`crate::EncounterError::InvalidParameter`] when `tca_s` is outside 1..=600 s.
+    pub fn with_tca_s(tca_s: usize) -> Result<Self> {
+        Ok(Self {
+            tca_s: check_tca_s(tca_s as f64, 1, "the intruder must approach")?,
+            ..Self::default()
+        })
+    }
+
+    fn steps(&self) -> usize {
+        self.tca_s + ROTORCRAFT_SET_POST_TCA_S
     }
 }
 
@@ -133,6 +160,8 @@ impl EncounterGenerator for HoveringGenerator {
                 ),
                 ("max_hmd_ft".to_string(), serde_json::json!(self.max_hmd_ft)),
                 ("max_vmd_ft".to_string(), serde_json::json!(self.max_vmd_ft)),
+                ("tca_s".to_string(), serde_json::json!(self.tca_s)),
+                ("steps".to_string(), serde_json::json!(self.steps())),
                 (
                     "behaviours".to_string(),
                     serde_json::json!("1 loiter, 2 transit, 3 land, 4 take-off (uniform)"),
@@ -172,7 +201,7 @@ impl EncounterGenerator for HoveringGenerator {
                 heading_rad: FRAC_PI_2,
                 ..Default::default()
             },
-            commands: vec![Command::default(); ROTORCRAFT_SET_STEPS],
+            commands: vec![Command::default(); self.steps()],
         };
         let vs = vs_fpm * FPS_PER_FPM;
         let raw = EncounterTrack {
@@ -182,17 +211,21 @@ impl EncounterGenerator for HoveringGenerator {
                 vertical_rate_fps: vs,
                 ..Default::default()
             },
-            commands: vec![
-                Command {
+            commands: (0..self.steps())
+                .map(|k| Command {
                     accel_fps2: 0.0,
                     vertical_rate_fps: vs,
-                    turn_rate_radps: turn.to_radians(),
-                };
-                ROTORCRAFT_SET_STEPS
-            ],
+                    // A loiterer circles from LOITER_S before CPA on; the others never turn.
+                    turn_rate_radps: if k + LOITER_S >= self.tca_s {
+                        turn.to_radians()
+                    } else {
+                        0.0
+                    },
+                })
+                .collect(),
         };
-        let intruder = place_intruder(&own, raw, ROTORCRAFT_SET_TCA_S, rel_heading, hmd, dh, side);
-        let nominal = nominal_at(&own, &intruder, ROTORCRAFT_SET_TCA_S as f64);
+        let intruder = place_intruder(&own, raw, self.tca_s, rel_heading, hmd, dh, side);
+        let nominal = nominal_at(&own, &intruder, self.tca_s as f64);
         Encounter {
             id: index,
             weight: 1.0,
@@ -300,6 +333,8 @@ pub struct OpSuitGenerator {
     pub max_hmd_ft: f64,
     /// Largest VMD (ft).
     pub max_vmd_ft: f64,
+    /// Time from the start to TCA, and how the LLCEM intruder flies before its model window.
+    pub lead: LlcemLead,
 }
 
 /// Names of the OpSuit set's per-encounter variables.
@@ -319,7 +354,22 @@ impl OpSuitGenerator {
             intruder_model,
             max_hmd_ft: 10_000.0,
             max_vmd_ft: 2_000.0,
+            lead: LlcemLead::new(OPSUIT_DEFAULT_TCA_S, Extension::default())
+                .expect("the default lead time is valid"),
         }
+    }
+
+    /// The same generator with another lead time.
+    pub fn with_lead(self, lead: LlcemLead) -> Self {
+        Self { lead, ..self }
+    }
+
+    fn tca_s(&self) -> usize {
+        self.lead.tca_s()
+    }
+
+    fn steps(&self) -> usize {
+        self.tca_s() + ROTORCRAFT_SET_POST_TCA_S
     }
 }
 
@@ -344,7 +394,12 @@ impl EncounterGenerator for OpSuitGenerator {
                 ),
                 ("max_hmd_ft".to_string(), serde_json::json!(self.max_hmd_ft)),
                 ("max_vmd_ft".to_string(), serde_json::json!(self.max_vmd_ft)),
-                ("tca_s".to_string(), serde_json::json!(ROTORCRAFT_SET_TCA_S)),
+                ("tca_s".to_string(), serde_json::json!(self.tca_s())),
+                ("steps".to_string(), serde_json::json!(self.steps())),
+                (
+                    "extension".to_string(),
+                    serde_json::json!(self.lead.extension().name()),
+                ),
                 (
                     "weight".to_string(),
                     serde_json::json!("mean |v_rel| over headings / (v1 + v2)"),
@@ -359,23 +414,26 @@ impl EncounterGenerator for OpSuitGenerator {
 
     fn generate(&self, master_seed: u64, index: u64, stats: &mut SampleStats) -> Encounter {
         let mut own_rng = stream_rng(master_seed, index, tags::OWN_TRACK);
-        let own = self
-            .own_model
-            .sample(&mut own_rng, ROTORCRAFT_SET_STEPS, stats);
+        let own = self.own_model.sample(&mut own_rng, self.steps(), stats);
         let mut intruder_rng = stream_rng(master_seed, index, tags::INTRUDER_TRACK);
-        let (draw, _, _) = self.intruder_model.sample(&mut intruder_rng, &[], stats);
-        let (_, mut intruder, _) = crate::llcem::construct(&draw, ROTORCRAFT_SET_TCA_S, stats);
-        // Extend the 50 s LLCEM track to the set's length with its last command.
+        let mut extension_rng = stream_rng(master_seed, index, tags::EXTENSION);
+        let (draw, _, _) = self.intruder_model.sample_with_lead(
+            &mut intruder_rng,
+            &mut extension_rng,
+            &[],
+            &self.lead,
+            stats,
+        );
+        let (_, mut intruder, _) = crate::llcem::construct(&draw, self.tca_s(), stats);
+        // Extend the LLCEM track (10 s past its TCA) to the set's length with its last command.
         let last = *intruder
             .commands
             .last()
             .expect("LLCEM tracks have commands");
-        intruder.commands.resize(ROTORCRAFT_SET_STEPS, last);
+        intruder.commands.resize(self.steps(), last);
         let mut rng = stream_rng(master_seed, index, tags::GEOMETRY);
-        let o = *fly_until(&own, ROTORCRAFT_SET_TCA_S)
-            .last()
-            .expect("initial state");
-        let i = *fly_until(&intruder, ROTORCRAFT_SET_TCA_S)
+        let o = *fly_until(&own, self.tca_s()).last().expect("initial state");
+        let i = *fly_until(&intruder, self.tca_s())
             .last()
             .expect("initial state");
         let (v1, v2) = (o.ground_speed_fps, i.ground_speed_fps);
@@ -396,16 +454,8 @@ impl EncounterGenerator for OpSuitGenerator {
         let dh = rng.random::<f64>()
             * self.max_vmd_ft
             * if rng.random::<f64>() < 0.5 { 1.0 } else { -1.0 };
-        let intruder = place_intruder(
-            &own,
-            intruder,
-            ROTORCRAFT_SET_TCA_S,
-            rel_heading,
-            hmd,
-            dh,
-            side,
-        );
-        let nominal = nominal_at(&own, &intruder, ROTORCRAFT_SET_TCA_S as f64);
+        let intruder = place_intruder(&own, intruder, self.tca_s(), rel_heading, hmd, dh, side);
+        let nominal = nominal_at(&own, &intruder, self.tca_s() as f64);
         let weight = if v1 + v2 > 0.0 {
             relative_speed_heading_integral(v1, v2, 0.0) / (TAU * (v1 + v2))
         } else {
@@ -441,11 +491,19 @@ mod tests {
                 e.nominal.hmd_ft <= g.max_hmd_ft + 1e-6 && e.nominal.vmd_ft <= g.max_vmd_ft + 1e-6
             );
             assert!((e.nominal.vmd_ft - e.variables[4].abs()).abs() < 1e-6);
+            // A loiterer arrives straight and circles for the last LOITER_S before CPA.
+            if e.variables[0] == 1.0 {
+                let turning = |c: &Command| c.turn_rate_radps != 0.0;
+                let first = e.intruder.commands.iter().position(turning).unwrap();
+                assert_eq!(first, g.tca_s - LOITER_S, "{i}");
+                assert!(e.intruder.commands[first..].iter().all(turning));
+            }
             // A straight intruder's closest approach to the hovering ownship is at TCA.
             if e.variables[3] == 0.0 {
                 let s = e.intruder.states();
                 let d = |k: usize| (s[k].x_ft - own[k].x_ft).hypot(s[k].y_ft - own[k].y_ft);
-                assert!(d(39) >= d(40) - 1e-6 && d(41) >= d(40) - 1e-6, "{i}");
+                let k = g.tca_s;
+                assert!(d(k - 1) >= d(k) - 1e-6 && d(k + 1) >= d(k) - 1e-6, "{i}");
             }
         }
         assert!(seen.iter().all(|&s| s));

@@ -299,11 +299,19 @@ impl UncorrelatedPairs {
             config.hmd_proportions.clone(),
             config.max_hmd_ft,
         )?;
-        if config.tca_s == 0 || config.tca_s >= config.steps {
+        crate::lead::check_tca_s(
+            config.tca_s as f64,
+            1,
+            "the tracks must meet after the start",
+        )?;
+        if config.steps < config.tca_s + crate::lead::MIN_POST_TCA_S {
             return Err(EncounterError::InvalidParameter {
-                name: "tca_s".into(),
-                value: format!("{} (steps {})", config.tca_s, config.steps),
-                expected: "0 < tca_s < steps".into(),
+                name: "steps".into(),
+                value: format!("{} (tca_s {})", config.steps, config.tca_s),
+                expected: format!(
+                    "at least tca_s + {} (the tracks go on past TCA)",
+                    crate::lead::MIN_POST_TCA_S
+                ),
             });
         }
         for (name, v) in [
@@ -357,6 +365,15 @@ impl UncorrelatedPairs {
         locator: &ModelLocator,
         preset: UncorPreset,
     ) -> Result<(UncorrelatedPairs, Vec<ModelSource>)> {
+        Self::load_with(locator, preset, PairingConfig::default())
+    }
+
+    /// [`Self::load`] with other pairing parameters (for example another lead time `tca_s`).
+    pub fn load_with(
+        locator: &ModelLocator,
+        preset: UncorPreset,
+        config: PairingConfig,
+    ) -> Result<(UncorrelatedPairs, Vec<ModelSource>)> {
         let (file, kind, layers) = match preset {
             UncorPreset::FixedWing => (
                 UNCOR_FIXED_WING_MODEL_FILE,
@@ -371,7 +388,7 @@ impl UncorrelatedPairs {
         let model = BayesNetModel::from_file(source.path())?;
         let own = PairedTrackSource::new(model.clone(), kind, layers.clone())?;
         let intruder = PairedTrackSource::new(model, kind, layers)?;
-        let generator = Self::new(preset.name(), own, intruder, PairingConfig::default())?;
+        let generator = Self::new(preset.name(), own, intruder, config)?;
         Ok((generator, vec![source]))
     }
 

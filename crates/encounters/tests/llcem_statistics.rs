@@ -217,7 +217,7 @@ fn samples_match_the_models_marginals_and_are_thread_independent() {
             rel
         );
         assert_eq!(e.weight, 1.0);
-        let own = e.own.states()[40];
+        let own = e.own.states()[e.nominal.tca_s as usize];
         assert!(own.x_ft.abs() < 1e-6 && own.y_ft.abs() < 1e-6 && own.heading_rad.abs() < 1e-9);
     }
 

@@ -176,6 +176,14 @@ pub struct OnlineConfig {
     /// the pilot, whose response starts 5 s after a first advisory, never flies it.
     #[serde(default, skip_serializing_if = "is_false")]
     pub keep_advisory_while_threat: bool,
+    /// Speed and horizontal logics: a belief sample whose straight-line time to horizontal
+    /// closest approach is longer than the table looks ahead,
+    /// `tau + (warm_start_iterations + 1) time_step_s`, is no threat. The backups never see such
+    /// an encounter reach its CPA, so whatever value the table holds there is interpolation
+    /// diffusing the NMAC cost outward one cell per backup, not risk (docs/decisions/logics.md
+    /// has the measurement).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub look_ahead_gate: bool,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -202,6 +210,12 @@ impl OnlineConfig {
                     format!("must be a finite number > 0 (ft), got {gate}"),
                 ));
             }
+        }
+        if self.look_ahead_gate && vertical {
+            return Err(v.err(
+                "online.look_ahead_gate",
+                "vertical logics look ahead in time to horizontal CPA already (their tau)".into(),
+            ));
         }
         if self.similar_intruder_speeds && vertical {
             return Err(v.err(

@@ -22,7 +22,7 @@ mod xu;
 pub use config::{LogicConfig, LogicKind, OnlineConfig, Response, Sense};
 pub use error::{LogicsError, Result};
 pub use horizontal::HorizontalMdp;
-pub use online::{Advisory, AdvisoryCommand, Dimension, OnlineLogic, RelativeState};
+pub use online::{Advisory, AdvisoryCommand, BeliefBounds, Dimension, OnlineLogic, RelativeState};
 pub use speed::SpeedMdp;
 pub use vertical::VerticalMdp;
 pub use xu::straight_line_cpa;

@@ -13,6 +13,9 @@
 //! - A tau beyond the last layer is *no threat* too, and so is a speed or horizontal sample whose
 //!   range (after the overflow scaling) lies beyond the last range cut point: clamping would copy
 //!   the edge's values out to any distance (a speed logic alerted on traffic 12 NM away).
+//! - A speed or horizontal logic with `online.look_ahead_gate` treats a sample whose
+//!   straight-line time to horizontal CPA exceeds `tau + (warm_start_iterations + 1) * step` as
+//!   *no threat*: the backups never reach such a CPA, so its values are interpolation diffusion.
 //! - A vertical logic with `online.hmd_gate_ft` treats a sample whose straight-line horizontal
 //!   miss distance exceeds the gate as *no threat* (outside 500 ft).
 //!
@@ -107,6 +110,34 @@ impl RelativeState {
         let closing = -(px * vx + py * vy) / self.r_ft;
         (closing > 0.0).then(|| (self.r_ft - HORIZONTAL_NMAC_FT) / closing)
     }
+}
+
+/// Bounds that hold for every state a belief can hold (for example every draw within six
+/// standard deviations of a tracker's posterior), so that a logic can say without any lookup
+/// that none of them is a threat ([`OnlineLogic::may_threaten`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeliefBounds {
+    /// No state's horizontal range is below this (ft).
+    pub r_min_ft: f64,
+    /// No state's straight-line time to horizontal closest approach is below this (s; 0 when
+    /// some state may be at or past its CPA).
+    pub tcpa_min_s: f64,
+    /// No state's ownship plus intruder horizontal speed is above this (ft/s).
+    pub speed_sum_max_fps: f64,
+    /// No state's time until the vertical separation falls below 100 ft
+    /// ([`RelativeState::vertical_tau_s`]) is below this (s): 0 when some state may be
+    /// co-altitude, infinite when no state closes vertically.
+    pub vertical_tau_min_s: f64,
+}
+
+impl BeliefBounds {
+    /// Bounds that exclude nothing (every logic may find a threat).
+    pub const NONE: BeliefBounds = BeliefBounds {
+        r_min_ft: 0.0,
+        tcpa_min_s: 0.0,
+        speed_sum_max_fps: f64::INFINITY,
+        vertical_tau_min_s: 0.0,
+    };
 }
 
 /// The manoeuvre dimension of a logic.
@@ -208,6 +239,8 @@ pub struct OnlineLogic {
     bounds: HorizontalBounds,
     /// Below this range (three NMAC radii) intruder speeds are interpolated plainly.
     similar_min_range_ft: f64,
+    /// How far beyond tau the table looks ahead: `(warm_start_iterations + 1) * time_step_s`.
+    look_ahead_s: f64,
 }
 
 /// The extent of a speed or horizontal table's continuous axes that the online rules use: the
@@ -310,6 +343,8 @@ impl OnlineLogic {
             LogicConfig::Horizontal(c) => 3.0 * c.reward.nmac_range_ft,
             LogicConfig::Vertical(_) => f64::INFINITY,
         };
+        let solve = config.solve();
+        let look_ahead_s = (solve.warm_start_iterations + 1) as f64 * solve.time_step_s;
         Ok(Self {
             online: config.online().clone(),
             config,
@@ -319,6 +354,7 @@ impl OnlineLogic {
             tau_max,
             bounds,
             similar_min_range_ft,
+            look_ahead_s,
         })
     }
 
@@ -394,7 +430,22 @@ impl OnlineLogic {
                 }
                 s.horizontal_tau_s()
             }
-            Dimension::Speed | Dimension::Horizontal => s.vertical_tau_s(),
+            Dimension::Speed | Dimension::Horizontal => {
+                let tau = s.vertical_tau_s()?;
+                if self.online.look_ahead_gate {
+                    let (tcpa, _) = crate::straight_line_cpa(
+                        s.r_ft,
+                        s.theta_rad,
+                        s.psi_rad,
+                        s.v_own_fps,
+                        s.v_int_fps,
+                    );
+                    if tcpa > tau + self.look_ahead_s {
+                        return None;
+                    }
+                }
+                Some(tau)
+            }
         }?;
         (tau <= self.tau_max).then_some(tau)
     }
@@ -481,6 +532,27 @@ impl OnlineLogic {
             out.iter_mut().for_each(|q| *q /= threat);
         }
         Ok(if total > 0.0 { threat / total } else { 0.0 })
+    }
+
+    /// Whether some state within `bounds` may be a threat to this logic. `false` means every such
+    /// state is *no threat* by the rules of [`Self::tau_s`], so the advisory is COC whatever the
+    /// belief: beyond the last tau layer, or (with `online.look_ahead_gate`) closest approach
+    /// beyond the look-ahead, or (vertical) a range the closure cannot cover within the last
+    /// layer. It is conservative: `true` says nothing.
+    pub fn may_threaten(&self, bounds: &BeliefBounds) -> bool {
+        match self.dimension() {
+            Dimension::Speed | Dimension::Horizontal => {
+                if bounds.vertical_tau_min_s > self.tau_max {
+                    return false;
+                }
+                !(self.online.look_ahead_gate
+                    && bounds.tcpa_min_s > self.tau_max + self.look_ahead_s)
+            }
+            // tau = (r - 500 ft) / closure, and the closure is at most the speed sum.
+            Dimension::Vertical => {
+                bounds.r_min_ft - HORIZONTAL_NMAC_FT <= self.tau_max * bounds.speed_sum_max_fps
+            }
+        }
     }
 
     /// Q values of one state at an explicit `tau_s`, looked up as [`Self::q_values`] looks up

@@ -41,7 +41,9 @@ mod summary;
 pub use error::{MetricsError, Result};
 pub use histogram::{HeadingHistogram, PAPER_HEADING_BINS, heading_bin, heading_histogram};
 pub use operational::{
-    DeviationScope, PathDeviationSummary, alert_rate, alert_timing, path_deviation,
+    ALERT_AT_START_WINDOW_S, ALERTS_AT_START_LIMIT, AlertsAtStart, AlertsAtStartCounter,
+    DeviationScope, PathDeviationSummary, alert_rate, alert_timing, alerts_at_start,
+    path_deviation,
 };
 pub use outcome::EncounterOutcome;
 pub use pilot_response::{ResponseModel, SubsetResponse, SweepPoint, SystemResponse};

@@ -51,6 +51,92 @@ pub fn alert_timing(outcomes: &[EncounterOutcome]) -> Result<Option<WeightedSumm
     weighted_summary("alert timing", pairs).map(Some)
 }
 
+/// An alert within this many seconds of the start of surveillance is an *alert at the start*:
+/// the encounter began inside the logic's alerting region, so its first seconds, not the logic,
+/// decide the result.
+pub const ALERT_AT_START_WINDOW_S: f64 = 5.0;
+
+/// A run with more than this fraction of its alerted encounters alerting at the start (weighted
+/// or unweighted) has encounters that begin too late for its logics.
+pub const ALERTS_AT_START_LIMIT: f64 = 0.01;
+
+/// How many of a run's alerted encounters alert at the start
+/// (first alert before [`ALERT_AT_START_WINDOW_S`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AlertsAtStart {
+    /// Encounters with an alert.
+    pub alerted: u64,
+    /// Of those, the encounters whose first alert is at the start.
+    pub at_start: u64,
+    /// `at_start / alerted`.
+    pub fraction: f64,
+    /// The same by weight: weight of `at_start` over weight of `alerted`.
+    pub weighted_fraction: f64,
+}
+
+impl AlertsAtStart {
+    /// Whether the weighted or the unweighted fraction is over `limit`.
+    pub fn exceeds(&self, limit: f64) -> bool {
+        self.fraction > limit || self.weighted_fraction > limit
+    }
+}
+
+/// Counts alerts at the start one encounter at a time (a run's records need not be kept).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct AlertsAtStartCounter {
+    alerted: u64,
+    at_start: u64,
+    alerted_weight: f64,
+    at_start_weight: f64,
+}
+
+impl AlertsAtStartCounter {
+    /// Adds one encounter: its first alert (`None` without one) and its weight.
+    pub fn add(&mut self, first_alert_s: Option<f64>, weight: f64) {
+        let Some(t) = first_alert_s else { return };
+        self.alerted += 1;
+        self.alerted_weight += weight;
+        if t < ALERT_AT_START_WINDOW_S {
+            self.at_start += 1;
+            self.at_start_weight += weight;
+        }
+    }
+
+    /// The counts, or `None` when no encounter alerted.
+    pub fn finish(&self) -> Option<AlertsAtStart> {
+        (self.alerted > 0).then(|| AlertsAtStart {
+            alerted: self.alerted,
+            at_start: self.at_start,
+            fraction: self.at_start as f64 / self.alerted as f64,
+            weighted_fraction: if self.alerted_weight > 0.0 {
+                self.at_start_weight / self.alerted_weight
+            } else {
+                0.0
+            },
+        })
+    }
+}
+
+/// The alerts at the start of a run (see [`AlertsAtStart`]), `None` when nothing alerted.
+///
+/// # Errors
+/// Invalid weights, or an alerted record without `first_alert_s`.
+pub fn alerts_at_start(outcomes: &[EncounterOutcome]) -> Result<Option<AlertsAtStart>> {
+    check_weights(outcomes, "alerts at the start")?;
+    let mut counter = AlertsAtStartCounter::default();
+    for (index, o) in outcomes.iter().enumerate().filter(|(_, o)| o.alerted) {
+        let t = o
+            .first_alert_s
+            .ok_or_else(|| MetricsError::InvalidParameter {
+                parameter: "first_alert_s",
+                value: format!("none for alerted encounter {} (record {index})", o.id),
+                expected: "a first alert time for every alerted encounter",
+            })?;
+        counter.add(Some(t), o.weight);
+    }
+    Ok(counter.finish())
+}
+
 /// Which encounters a path-deviation summary covers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum DeviationScope {
@@ -154,6 +240,31 @@ mod tests {
             alert_rate(&[alerted(0, 3.0, 1.0, [0.0; 3]), quiet(1, 1.0)]).unwrap(),
             0.75
         );
+    }
+
+    #[test]
+    fn alerts_at_start_known_answer() {
+        let at = |id: u64, weight: f64, t: f64| EncounterOutcome {
+            first_alert_s: Some(t),
+            ..alerted(id, weight, 30.0, [0.0; 3])
+        };
+        // Alerted: ids 0..4; at the start (before 5 s): id 0 (t = 2) and id 1 (t = 4.99); t = 5
+        // is not. Unweighted 2 / 4; weighted (1 + 3) / (1 + 3 + 2 + 4) = 0.4.
+        let set = [
+            at(0, 1.0, 2.0),
+            at(1, 3.0, 4.99),
+            at(2, 2.0, 5.0),
+            at(3, 4.0, 60.0),
+            quiet(4, 10.0),
+        ];
+        let a = alerts_at_start(&set).unwrap().unwrap();
+        assert_eq!((a.alerted, a.at_start), (4, 2));
+        assert_eq!(a.fraction, 0.5);
+        assert!((a.weighted_fraction - 0.4).abs() < 1e-15);
+        assert!(a.exceeds(ALERTS_AT_START_LIMIT) && !a.exceeds(0.5));
+        assert_eq!(alerts_at_start(&[quiet(0, 1.0)]).unwrap(), None);
+        // An alerted record without its time is refused.
+        assert!(alerts_at_start(&[alerted(0, 1.0, 3.0, [0.0; 3])]).is_err());
     }
 
     #[test]

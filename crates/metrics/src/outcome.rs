@@ -28,6 +28,9 @@ pub struct EncounterOutcome {
     /// Time from the first alert to the closest point of approach (s; positive = alert before CPA),
     /// `None` when there was no alert. The caller computes it as `t_cpa - t_first_alert`.
     pub alert_lead_s: Option<f64>,
+    /// Time of the first alert from the start of surveillance (s), `None` without an alert.
+    #[serde(default)]
+    pub first_alert_s: Option<f64>,
     /// Intruder heading relative to ownship heading at CPA (deg, counter-clockwise, any range:
     /// statistics wrap it into [0, 360)).
     pub rel_heading_deg: f64,

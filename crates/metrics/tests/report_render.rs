@@ -189,6 +189,14 @@ fn html_report_holds_every_figure_and_escapes_text() {
     }
     assert_eq!(html.matches("<svg ").count(), 6);
     assert!(html.contains("&lt;not a study&gt; &amp; more"));
+    // Warnings sit in the highlighted box, escaped.
+    let warning = html
+        .find("<div class=\"casx-warning\" role=\"alert\">")
+        .expect("warning box");
+    let text = html
+        .find("2 runs alert at the start &lt;synthetic&gt;.")
+        .expect("warning text");
+    assert!(warning < text && text < html.find("<section").unwrap());
     assert!(html.contains("<th>Probability (H+V+S)</th>"));
     assert!(
         !html.contains("<script"),

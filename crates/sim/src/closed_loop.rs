@@ -70,6 +70,12 @@ pub struct SimConfig {
     /// Largest allowed distance (ft) between the true relative path and the straight chords the
     /// separation monitor examines.
     pub chord_tolerance_ft: f64,
+    /// Surveillance reports the tracker needs before a track is established and the logics are
+    /// queried (one report a second; 1 queries on the first report). Default 3: a track of one
+    /// report has the measurement's full velocity noise and no smoothing, and no surveillance
+    /// system hands an unconfirmed track to its threat logic. So no advisory is issued in the
+    /// first `track_initiation_reports - 1` seconds.
+    pub track_initiation_reports: u32,
 }
 
 impl Default for SimConfig {
@@ -84,6 +90,7 @@ impl Default for SimConfig {
             own_performance: None,
             intruder_performance: None,
             chord_tolerance_ft: 1.0,
+            track_initiation_reports: 3,
         }
     }
 }
@@ -99,6 +106,13 @@ impl SimConfig {
                 field: "belief_samples",
                 value: self.belief_samples.to_string(),
                 expected: "1..=64",
+            });
+        }
+        if !(1..=30).contains(&self.track_initiation_reports) {
+            return Err(SimError::InvalidConfig {
+                field: "track_initiation_reports",
+                value: self.track_initiation_reports.to_string(),
+                expected: "1..=30 reports",
             });
         }
         if !(self.chord_tolerance_ft.is_finite() && self.chord_tolerance_ft > 0.0) {
@@ -207,6 +221,8 @@ struct System<'a, L> {
     self_bias_ft: f64,
     other_bias_ft: f64,
     tracks: Option<(AircraftTrack, AircraftTrack)>,
+    /// Surveillance reports taken into the tracks so far.
+    reports: u32,
     dims: [DimensionState; 3],
     pilot: Pilot,
     surveillance_rng: ChaCha8Rng,
@@ -258,7 +274,29 @@ impl<L: AdvisoryLogic> System<'_, L> {
                 (*a, *b)
             }
         };
+        self.reports += 1;
+        if self.reports < config.track_initiation_reports {
+            // No established track yet: nothing to query, no advisory.
+            self.pilot
+                .update(&Advisories::NONE, 1.0, &mut self.pilot_rng);
+            return Ok(Advisories::NONE);
+        }
         let (h_self, h_other) = (own_truth.heading_rad, other_truth.heading_rad);
+        // Far from any threat and with nothing in force, no logic of the set can find a threat
+        // in any belief the tracks can produce: skip drawing it and querying (most of a long
+        // lead-in). The belief stream is positioned per report below, so skipping a second
+        // leaves the draws of every later second as they are.
+        if self.dims.iter().all(|d| d.current == 0)
+            && !self
+                .logics
+                .may_threaten(&belief_bounds(&track_self, &track_other, h_self))
+        {
+            self.pilot
+                .update(&Advisories::NONE, 1.0, &mut self.pilot_rng);
+            return Ok(Advisories::NONE);
+        }
+        self.belief_rng
+            .set_word_pos(u128::from(self.reports) << BELIEF_WORDS_PER_REPORT_LOG2);
         let mean = relative_state(&track_self.mean(), &track_other.mean(), h_self, h_other);
         self.belief.clear();
         let k = config.belief_samples;
@@ -316,6 +354,66 @@ impl<L: AdvisoryLogic> System<'_, L> {
         }
         self.pilot.update(&advisories, 1.0, &mut self.pilot_rng);
         Ok(advisories)
+    }
+}
+
+/// Each report's belief draws start at word `report << 32` of the belief stream: far more than
+/// any belief uses (64 samples of 6 normals), so the draws of a report do not depend on whether
+/// earlier reports drew.
+const BELIEF_WORDS_PER_REPORT_LOG2: u32 = 32;
+
+/// Standard deviations of the tracks' posteriors that [`belief_bounds`] covers: a draw beyond
+/// six in one coordinate has probability about 2e-9.
+const BOUND_SIGMAS: f64 = 6.0;
+
+/// Bounds on every relative state a belief drawn from these tracks can hold (to within
+/// [`BOUND_SIGMAS`] per aircraft), in the logics' convention: the ownship's tracked speed along
+/// its true heading `own_heading`.
+fn belief_bounds(
+    own: &AircraftTrack,
+    other: &AircraftTrack,
+    own_heading: f64,
+) -> casx_logics::BeliefBounds {
+    let (o, i) = (own.mean(), other.mean());
+    let horizontal_sd = |a: f64, b: f64| BOUND_SIGMAS * (a.max(0.0) + b.max(0.0)).sqrt();
+    let position = horizontal_sd(own.x.p00, own.y.p00) + horizontal_sd(other.x.p00, other.y.p00);
+    let (own_velocity, other_velocity) = (
+        horizontal_sd(own.x.p11, own.y.p11),
+        horizontal_sd(other.x.p11, other.y.p11),
+    );
+    let velocity = own_velocity + other_velocity;
+    let (v_own, v_int) = (o.vx_fps.hypot(o.vy_fps), i.vx_fps.hypot(i.vy_fps));
+    let (s, c) = own_heading.sin_cos();
+    let (vx, vy) = (i.vx_fps - v_own * c, i.vy_fps - v_own * s);
+    let (px, py) = (i.x_ft - o.x_ft, i.y_ft - o.y_ft);
+    let (r, v) = (px.hypot(py), vx.hypot(vy));
+    // tcpa = -(p . v) / |v|^2; with |dp| <= position and |dv| <= velocity the numerator is at
+    // least this and the denominator at most (v + velocity)^2.
+    let approach = -(px * vx + py * vy) - r * velocity - position * v - position * velocity;
+    let tcpa_min_s = if approach > 0.0 {
+        approach / (v + velocity).powi(2)
+    } else {
+        0.0
+    };
+    let vertical_sd = |a: f64| BOUND_SIGMAS * a.max(0.0).sqrt();
+    let dh = vertical_sd(own.h.p00) + vertical_sd(other.h.p00);
+    let dvh = vertical_sd(own.h.p11) + vertical_sd(other.h.p11);
+    let h = i.h_ft - o.h_ft;
+    let vertical_tau_min_s = if h.abs() - dh < casx_logics::online::VERTICAL_NMAC_FT {
+        0.0
+    } else {
+        let closing_max = -h.signum() * (i.vh_fps - o.vh_fps) + dvh;
+        if closing_max <= 0.0 {
+            f64::INFINITY
+        } else {
+            (h.abs() - dh - casx_logics::online::VERTICAL_NMAC_FT) / closing_max
+        }
+    };
+    casx_logics::BeliefBounds {
+        r_min_ft: (r - position).max(0.0),
+        tcpa_min_s,
+        speed_sum_max_fps: v_own + v_int + velocity,
+        vertical_tau_min_s,
     }
 }
 
@@ -568,6 +666,7 @@ pub fn simulate_encounter<L: AdvisoryLogic>(
             self_bias_ft: me_bias,
             other_bias_ft: other_bias,
             tracks: None,
+            reports: 0,
             dims: [DimensionState {
                 current: 0,
                 issued_at_s: 0.0,

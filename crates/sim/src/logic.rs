@@ -112,6 +112,14 @@ pub trait AdvisoryLogic: Sync {
     fn hold_s(&self) -> f64 {
         1.0
     }
+
+    /// Whether some belief within `bounds` may be a threat (see
+    /// [`casx_logics::OnlineLogic::may_threaten`]). `false` lets the simulator skip drawing the
+    /// belief and querying while nothing is in force; the default, `true`, never skips.
+    fn may_threaten(&self, bounds: &casx_logics::BeliefBounds) -> bool {
+        let _ = bounds;
+        true
+    }
 }
 
 /// A shared logic is a logic (so that both aircraft, or many runs, can share one loaded table).
@@ -122,6 +130,10 @@ impl<L: AdvisoryLogic + ?Sized> AdvisoryLogic for &L {
 
     fn advisories(&self) -> &[AdvisoryInfo] {
         (**self).advisories()
+    }
+
+    fn may_threaten(&self, bounds: &casx_logics::BeliefBounds) -> bool {
+        (**self).may_threaten(bounds)
     }
 
     fn advise(
@@ -266,6 +278,11 @@ impl<L: AdvisoryLogic> LogicSet<L> {
     /// The logic of a dimension, if present.
     pub fn get(&self, dimension: Dimension) -> Option<&L> {
         self.slots[dimension.slot()].as_ref()
+    }
+
+    /// Whether some logic of the set may find a threat in a belief within `bounds`.
+    pub fn may_threaten(&self, bounds: &casx_logics::BeliefBounds) -> bool {
+        self.slots.iter().flatten().any(|l| l.may_threaten(bounds))
     }
 
     /// Which dimensions the set has.

@@ -162,6 +162,10 @@ impl AdvisoryLogic for TableLogic {
     fn hold_s(&self) -> f64 {
         self.hold_s
     }
+
+    fn may_threaten(&self, bounds: &casx_logics::BeliefBounds) -> bool {
+        self.inner.may_threaten(bounds)
+    }
 }
 
 /// Whether `path` starts with the Q-table magic bytes.

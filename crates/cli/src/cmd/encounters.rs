@@ -5,10 +5,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use casx_encounters::{
-    CloseProposal, DaidalusGenerator, EncounterCsvWriter, EncounterGenerator, GenerationObserver,
-    GeometryGenerator, GeometryKind, HoveringGenerator, LlcemGenerator, ModelLocator, ModelSource,
-    SetHeader, SetReader, SetSummary, SetWriter, TrackCsvWriter, generate_range, load_llcem,
-    load_opsuit,
+    EncounterCsvWriter, EncounterGenerator, GenerationObserver, ModelLocator, ModelSource,
+    SetHeader, SetReader, SetSummary, SetWriter, TrackCsvWriter, generate_range, generator_for,
 };
 use clap::{Args, Subcommand};
 
@@ -53,8 +51,10 @@ pub struct GenerateArgs {
     /// then a download).
     #[arg(long)]
     pub model_dir: Option<PathBuf>,
-    /// Generator parameter `name=value` (geometry sets; a value may be a range `lo..hi`),
-    /// repeatable.
+    /// Generator parameter `name=value`, repeatable. Every set takes `tca_s` (the time from the
+    /// start to TCA, s); LLCEM and OpSuit also `extension=straight|dbn` (how the aircraft fly
+    /// before the model's 50 s window); the geometry sets their geometry (a value may be a
+    /// range `lo..hi`). An unknown name is refused with the model's list.
     #[arg(long = "param", value_name = "NAME=VALUE")]
     pub params: Vec<String>,
 }
@@ -122,65 +122,10 @@ fn parse_params(params: &[String]) -> anyhow::Result<Vec<(String, String)>> {
 
 fn build_generator(args: &GenerateArgs) -> anyhow::Result<Box<dyn EncounterGenerator>> {
     let params = parse_params(&args.params)?;
-    let geometry = match args.model.as_str() {
-        "headon" => Some(GeometryKind::HeadOn),
-        "overtake" => Some(GeometryKind::Overtake),
-        "crossing" => Some(GeometryKind::Crossing),
-        _ => None,
-    };
-    if let Some(kind) = geometry {
-        return Ok(Box::new(GeometryGenerator::new(kind, &params)?));
-    }
-    if !params.is_empty() {
-        bail!("--param is only accepted by the geometry sets (headon, overtake, crossing)");
-    }
     let locator = ModelLocator::standard(args.model_dir.as_deref());
-    model_generator(&args.model, &locator, report_source)
-}
-
-/// The generator of a model-based set (`llcem`, `llcem-close`, `opsuit`, `hovering`, `daa:FILE`);
-/// `on_source` hears where each model file came from (found or downloaded).
-pub(crate) fn model_generator(
-    model: &str,
-    locator: &ModelLocator,
-    on_source: fn(&ModelSource),
-) -> anyhow::Result<Box<dyn EncounterGenerator>> {
-    match model {
-        "llcem" | "llcem-close" => {
-            let (llcem, source) = load_llcem(locator)?;
-            on_source(&source);
-            if model == "llcem" {
-                Ok(Box::new(LlcemGenerator::new(llcem)))
-            } else {
-                Ok(Box::new(LlcemGenerator::close(
-                    llcem,
-                    CloseProposal::default(),
-                )?))
-            }
-        }
-        "opsuit" => {
-            let (generator, sources) = load_opsuit(locator)?;
-            sources.iter().for_each(on_source);
-            Ok(Box::new(generator))
-        }
-        "hovering" => Ok(Box::new(HoveringGenerator::default())),
-        "uncor" | "uncor-rotorcraft" => {
-            let preset = if model == "uncor" {
-                casx_encounters::UncorPreset::FixedWing
-            } else {
-                casx_encounters::UncorPreset::Rotorcraft
-            };
-            let (generator, sources) = casx_encounters::UncorrelatedPairs::load(locator, preset)?;
-            sources.iter().for_each(on_source);
-            Ok(Box::new(generator))
-        }
-        other if other.starts_with("daa:") => Ok(Box::new(DaidalusGenerator::from_file(
-            Path::new(&other[4..]),
-        )?)),
-        other => bail!(
-            "--model `{other}`: expected one of llcem, llcem-close, opsuit, hovering, uncor, uncor-rotorcraft, headon, overtake, crossing, daa:FILE"
-        ),
-    }
+    let (generator, sources) = generator_for(&args.model, &params, &locator)?;
+    sources.iter().for_each(report_source);
+    Ok(generator)
 }
 
 fn generate(args: GenerateArgs) -> anyhow::Result<()> {
@@ -254,6 +199,28 @@ fn info(args: InfoArgs) -> anyhow::Result<()> {
         header.model, header.seed, header.first_index
     )?;
     writeln!(out, "encounters: {}", summary.count)?;
+    let lead = match header.parameters.get("tca_s") {
+        Some(v) => format!("tca_s = {v} s"),
+        None => "no tca_s parameter (per encounter)".to_string(),
+    };
+    let extension = header
+        .parameters
+        .get("extension")
+        .map(|v| format!(", extension {}", v.as_str().unwrap_or("?")))
+        .unwrap_or_default();
+    let span = |lo: f64, hi: f64| {
+        if lo == hi {
+            format!("{lo} s")
+        } else {
+            format!("{lo}..{hi} s")
+        }
+    };
+    writeln!(
+        out,
+        "lead time: {lead}{extension}; TCA at {} after the start, tracks {} long",
+        span(summary.tca_s_min, summary.tca_s_max),
+        span(summary.duration_s_min, summary.duration_s_max)
+    )?;
     writeln!(
         out,
         "weight sum: {}  (min {}, max {})",

@@ -134,12 +134,18 @@ pub fn run(args: MergeArgs) -> anyhow::Result<()> {
         belief_samples: 0,
         altimetry: String::new(),
         coordination: false,
+        track_initiation_reports: 0,
         tables: vec![],
     });
+    let mut at_start = casx_metrics::AlertsAtStartCounter::default();
+    for r in &records {
+        at_start.add(r.first_alert_s, r.weight);
+    }
     report_summary(
         &args.out,
         &SummaryFile {
             summary: Summary::of(&records),
+            alerts_at_start: at_start.finish(),
             run,
         },
     )

@@ -50,6 +50,10 @@ pub struct SimulateArgs {
     /// Do not coordinate senses between two equipped aircraft.
     #[arg(long)]
     pub no_coordination: bool,
+    /// Surveillance reports (one a second) before a track is established and the logics are
+    /// queried; 1 queries on the first report.
+    #[arg(long, value_name = "N", default_value_t = SimConfig::default().track_initiation_reports)]
+    pub track_initiation: u32,
 }
 
 /// `--altimetry` values.
@@ -69,6 +73,10 @@ pub struct SummaryFile {
     /// The figures.
     #[serde(flatten)]
     pub summary: casx_sim::Summary,
+    /// The alerted encounters whose first alert is in the first 5 s of surveillance (`null`
+    /// when nothing alerted).
+    #[serde(default)]
+    pub alerts_at_start: Option<casx_metrics::AlertsAtStart>,
     /// What produced them.
     pub run: RunInfo,
 }
@@ -94,6 +102,9 @@ pub struct RunInfo {
     pub altimetry: String,
     /// Coordination on.
     pub coordination: bool,
+    /// Reports before a track is established.
+    #[serde(default)]
+    pub track_initiation_reports: u32,
     /// The tables used, by dimension.
     pub tables: Vec<String>,
 }
@@ -158,6 +169,24 @@ pub fn report_summary(csv: &Path, file: &SummaryFile) -> anyhow::Result<()> {
         None => println!("risk ratio       n/a (no nominal risk)"),
     }
     println!("alert rate       {:.4}", s.alert_rate);
+    match &file.alerts_at_start {
+        Some(a) => {
+            let over = a.exceeds(casx_metrics::ALERTS_AT_START_LIMIT);
+            println!(
+                "alerts at start  {:.4} of {} alerted encounters (weighted {:.4}) first alert within {} s of the first report{}",
+                a.fraction,
+                a.alerted,
+                a.weighted_fraction,
+                casx_metrics::ALERT_AT_START_WINDOW_S,
+                if over {
+                    " -- over 1%: these encounters begin inside the alerting region; use a longer lead time (--param tca_s=...)"
+                } else {
+                    ""
+                }
+            );
+        }
+        None => println!("alerts at start  n/a (no alerts)"),
+    }
     println!(
         "NMACs            {} (no CAS {})",
         s.nmac_count, s.nmac_nominal_count
@@ -186,6 +215,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
             AltimetryArg::None => AltimetryMode::None,
         },
         coordination: !args.no_coordination,
+        track_initiation_reports: args.track_initiation,
         ..SimConfig::default()
     };
     config.validate()?;
@@ -224,6 +254,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
         .with_context(|| format!("creating a file in {}", out_dir.display()))?;
     let mut writer = RecordWriter::new(std::io::BufWriter::new(tmp.as_file().try_clone()?))?;
     let mut acc = SummaryAccumulator::default();
+    let mut at_start = casx_metrics::AlertsAtStartCounter::default();
     let bar = crate::progress::bar(total, "simulate");
     let observer = Bar(bar.clone());
     let encounters = reader
@@ -246,6 +277,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
             &observer,
             |record| {
                 acc.add(record);
+                at_start.add(record.first_alert_s, record.weight);
                 writer
                     .write(record)
                     .with_context(|| format!("writing {}", args.out.display()))
@@ -280,6 +312,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
         .collect();
     let file = SummaryFile {
         summary: acc.finish(),
+        alerts_at_start: at_start.finish(),
         run: RunInfo {
             encounters_file: args.encounters.display().to_string(),
             set_encounters: set_count,
@@ -294,6 +327,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
             belief_samples: config.belief_samples,
             altimetry: format!("{:?}", config.altimetry).to_lowercase(),
             coordination: config.coordination,
+            track_initiation_reports: config.track_initiation_reports,
             tables: dims_used,
         },
     };

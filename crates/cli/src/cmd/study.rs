@@ -65,6 +65,13 @@ impl StudyObserver for TerminalObserver {
             self.start.elapsed().as_secs_f64()
         );
     }
+    fn warning(&self, what: &str) {
+        self.finish_bar();
+        eprintln!(
+            "[{:>6.1}s] WARNING: {what}",
+            self.start.elapsed().as_secs_f64()
+        );
+    }
     fn progress(&self, done: u64, total: u64) {
         let mut guard = self.bar.lock().expect("progress lock");
         let bar = guard.get_or_insert_with(|| crate::progress::bar(total, ""));

@@ -253,6 +253,10 @@ pub trait StudyObserver: Sync {
     fn progress(&self, done: u64, total: u64) {
         let _ = (done, total);
     }
+    /// Something in the results a reader must know about (also written into the report).
+    fn warning(&self, what: &str) {
+        let _ = what;
+    }
 }
 
 struct ProgressAdapter<'a>(&'a dyn StudyObserver);
@@ -363,11 +367,10 @@ fn ensure_set(
     observer: &dyn StudyObserver,
 ) -> anyhow::Result<PathBuf> {
     let path = layout.set(name);
-    let generator = crate::cmd::encounters::model_generator(
-        model,
-        locator,
-        crate::cmd::encounters::report_source,
-    )?;
+    let (generator, sources) = casx_encounters::generator_for(model, &[], locator)?;
+    sources
+        .iter()
+        .for_each(crate::cmd::encounters::report_source);
     let description = generator.describe();
     if path.exists() {
         let reader = SetReader::open(&path)?;
@@ -604,6 +607,10 @@ pub fn run(options: &StudyOptions, observer: &dyn StudyObserver) -> anyhow::Resu
 
     observer.step("computing metrics");
     let rows = results::result_rows(&plan, &runs)?;
+    let warnings = results::alerts_at_start_warnings(&rows);
+    for w in &warnings {
+        observer.warning(w);
+    }
     results::write_results(&layout, &rows)?;
     let histograms = results::hovering_histograms(&runs)?;
     results::write_histograms(&layout, &histograms)?;
@@ -616,8 +623,16 @@ pub fn run(options: &StudyOptions, observer: &dyn StudyObserver) -> anyhow::Resu
 
     observer.step("writing the report");
     let wall_s = start.elapsed().as_secs_f64();
-    let report =
-        report::write_report(&layout, &plan, &rows, &histograms, &profile, &pilot, wall_s)?;
+    let report = report::write_report(
+        &layout,
+        &plan,
+        &rows,
+        &histograms,
+        &profile,
+        &pilot,
+        &warnings,
+        wall_s,
+    )?;
     results::write_summary(&layout, &plan, &rows, &pilot, wall_s)?;
     Ok(StudyOutcome {
         rows,

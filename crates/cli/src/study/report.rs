@@ -65,6 +65,7 @@ fn results_table(rows: &[ResultRow], set: &str) -> ReportTable {
             "mean cross-track dev (ft)",
             "mean vertical dev (ft)",
             "mean along-track dev (ft)",
+            "alerts at start",
         ]
         .map(String::from)
         .to_vec(),
@@ -96,6 +97,8 @@ fn results_table(rows: &[ResultRow], set: &str) -> ReportTable {
                         .map_or("-".into(), |v| format!("{v:.0}")),
                     r.along_track_dev_mean_ft
                         .map_or("-".into(), |v| format!("{v:.0}")),
+                    r.alerts_at_start_unweighted
+                        .map_or("-".into(), |v| format!("{:.1}%", 100.0 * v)),
                 ]
             })
             .collect(),
@@ -110,6 +113,7 @@ pub fn write_report(
     histograms: &[(String, HeadingHistogram)],
     profile: &AlertingProfile,
     pilot: &PilotResponse,
+    warnings: &[String],
     wall_s: f64,
 ) -> anyhow::Result<PathBuf> {
     let mut sections = Vec::new();
@@ -280,6 +284,7 @@ pub fn write_report(
              pilot_response.csv and summary.json."
                 .into(),
         ],
+        warnings: warnings.to_vec(),
         sections,
     };
     let path = layout.file("report.html");

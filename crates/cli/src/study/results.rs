@@ -6,8 +6,9 @@ use std::fmt::Write as _;
 use anyhow::Context;
 use casx_metrics::{
     BootstrapConfig, DeviationScope, EncounterOutcome, HeadingHistogram, PAPER_HEADING_BINS,
-    ResponseModel, SweepPoint, SystemResponse, alert_rate, alert_timing, bootstrap_risk_ratio,
-    heading_histogram, induced_risk, path_deviation, weighted_p_nmac, weighted_p_nmac_nominal,
+    ResponseModel, SweepPoint, SystemResponse, alert_rate, alert_timing, alerts_at_start,
+    bootstrap_risk_ratio, heading_histogram, induced_risk, path_deviation, weighted_p_nmac,
+    weighted_p_nmac_nominal,
 };
 use casx_sim::EncounterRecord;
 use serde::Serialize;
@@ -53,12 +54,28 @@ pub struct ResultRow {
     pub changes_per_alert: Option<f64>,
     /// Mean number of reversals per alerted encounter.
     pub reversals_per_alert: Option<f64>,
+    /// Weighted fraction of the alerted encounters whose first alert is in the first 5 s of
+    /// surveillance (the encounter began inside the alerting region); `None` without alerts.
+    pub alerts_at_start: Option<f64>,
+    /// The same, unweighted.
+    pub alerts_at_start_unweighted: Option<f64>,
+}
+
+impl ResultRow {
+    /// Whether the run has more than 1% of its alerted encounters alerting at the start
+    /// (weighted or unweighted).
+    pub fn alerts_at_start_exceeded(&self) -> bool {
+        [self.alerts_at_start, self.alerts_at_start_unweighted]
+            .iter()
+            .flatten()
+            .any(|&f| f > casx_metrics::ALERTS_AT_START_LIMIT)
+    }
 }
 
 /// The column names of `results.csv`, in order.
 pub const RESULT_COLUMNS: &str = "set,equipage,logics,encounters,p_nmac,risk_ratio,ci_low,ci_high,alert_rate,\
 p_nmac_nominal,induced_risk,nmac_count,alert_lead_median_s,cross_track_dev_mean_ft,vertical_dev_mean_ft,\
-along_track_dev_mean_ft,changes_per_alert,reversals_per_alert";
+along_track_dev_mean_ft,changes_per_alert,reversals_per_alert,alerts_at_start,alerts_at_start_unweighted";
 
 /// The metrics crate's view of a simulation record.
 pub fn outcome(r: &EncounterRecord) -> EncounterOutcome {
@@ -74,6 +91,7 @@ pub fn outcome(r: &EncounterRecord) -> EncounterOutcome {
         } else {
             None
         },
+        first_alert_s: if r.alerted { r.first_alert_s } else { None },
         rel_heading_deg: r.rel_heading_deg,
         min_hsep_ft: r.min_hsep_ft,
         min_vsep_ft: r.min_vsep_ft,
@@ -122,6 +140,7 @@ fn row(
         (w > 0.0).then(|| alerted.iter().map(|o| o.weight * f(o)).sum::<f64>() / w)
     };
     let deviation = path_deviation(&outcomes, DeviationScope::AlertedOnly)?;
+    let at_start = alerts_at_start(&outcomes)?;
     Ok(ResultRow {
         set: set.into(),
         equipage: equipage.into(),
@@ -141,6 +160,8 @@ fn row(
         along_track_dev_mean_ft: deviation.map(|d| d.along_track_ft.mean),
         changes_per_alert: per_alert(|o| f64::from(o.advisory_changes)),
         reversals_per_alert: per_alert(|o| f64::from(o.reversals)),
+        alerts_at_start: at_start.map(|a| a.weighted_fraction),
+        alerts_at_start_unweighted: at_start.map(|a| a.fraction),
     })
 }
 
@@ -172,7 +193,7 @@ pub fn write_results(layout: &Layout, rows: &[ResultRow]) -> anyhow::Result<()> 
     for r in rows {
         let _ = writeln!(
             text,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.set,
             r.equipage,
             r.logics,
@@ -191,9 +212,32 @@ pub fn write_results(layout: &Layout, rows: &[ResultRow]) -> anyhow::Result<()> 
             opt(r.along_track_dev_mean_ft),
             opt(r.changes_per_alert),
             opt(r.reversals_per_alert),
+            opt(r.alerts_at_start),
+            opt(r.alerts_at_start_unweighted),
         );
     }
     write_atomic(&layout.file("results.csv"), text.as_bytes())
+}
+
+/// One warning per run with more than 1% of its alerted encounters alerting in the first 5 s
+/// of surveillance (weighted or unweighted): its encounters begin inside the alerting region.
+pub fn alerts_at_start_warnings(rows: &[ResultRow]) -> Vec<String> {
+    rows.iter()
+        // The baseline row appears under both equipage cases; `none` never alerts anyway.
+        .filter(|r| r.alerts_at_start_exceeded())
+        .map(|r| {
+            format!(
+                "{} {} {}: {:.1}% of the alerted encounters ({:.1}% by weight) alert within {} s of the first surveillance report (limit {}%); these encounters begin inside the alerting region, so the run's risk ratio and alert rate partly measure the set's start, not the logic",
+                r.set,
+                r.equipage,
+                r.logics,
+                100.0 * r.alerts_at_start_unweighted.unwrap_or(0.0),
+                100.0 * r.alerts_at_start.unwrap_or(0.0),
+                casx_metrics::ALERT_AT_START_WINDOW_S,
+                100.0 * casx_metrics::ALERTS_AT_START_LIMIT
+            )
+        })
+        .collect()
 }
 
 /// A row by its key.

@@ -56,11 +56,16 @@ pub struct Report {
     pub title: String,
     /// Paragraphs under the title (run parameters, provenance).
     pub intro: Vec<String>,
+    /// Warnings shown under the intro in a highlighted box (results a reader must not trust
+    /// without reading them); empty for none.
+    #[serde(default)]
+    pub warnings: Vec<String>,
     /// The sections.
     pub sections: Vec<ReportSection>,
 }
 
-const STYLE: &str = "body{font-family:Helvetica,Arial,sans-serif;margin:2em auto;max-width:1060px;\
+const STYLE: &str = ".casx-warning{border:2px solid #c0392b;background:#fdecea;padding:.2em 1em;margin:1em 0}\
+.casx-warning strong{color:#c0392b}body{font-family:Helvetica,Arial,sans-serif;margin:2em auto;max-width:1060px;\
 color:#222;line-height:1.4;padding:0 1em}h1{font-size:1.6em}h2{font-size:1.25em;border-bottom:1px solid #ccc;\
 padding-bottom:.2em;margin-top:2em}figure{margin:1.2em 0}figure svg{display:block;max-width:none}\
 figcaption{font-size:.9em;color:#444;margin-top:.4em;max-width:900px}table{border-collapse:collapse;\
@@ -125,6 +130,13 @@ pub fn render_html(report: &Report) -> Result<String> {
     );
     for p in &report.intro {
         let _ = writeln!(out, "<p>{}</p>", escape(p));
+    }
+    if !report.warnings.is_empty() {
+        out.push_str("<div class=\"casx-warning\" role=\"alert\">\n");
+        for w in &report.warnings {
+            let _ = writeln!(out, "<p><strong>Warning:</strong> {}</p>", escape(w));
+        }
+        out.push_str("</div>\n");
     }
     if report.sections.len() > 1 {
         out.push_str("<nav><ul>");

@@ -161,6 +161,7 @@ pub fn report() -> Report {
     Report {
         title: "casx study: synthetic data".into(),
         intro: vec!["Synthetic values for a rendering test <not a study> & more.".into()],
+        warnings: vec!["2 runs alert at the start <synthetic>.".into()],
         sections: vec![
             ReportSection {
                 heading: "Risk ratio against alert rate".into(),
