@@ -432,6 +432,10 @@ impl OnlineLogic {
             }
             Dimension::Speed | Dimension::Horizontal => {
                 let tau = s.vertical_tau_s()?;
+                // The cheap test first: most samples far out in time fail it.
+                if tau > self.tau_max {
+                    return None;
+                }
                 if self.online.look_ahead_gate {
                     let (tcpa, _) = crate::straight_line_cpa(
                         s.r_ft,
