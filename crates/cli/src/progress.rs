@@ -1,21 +1,102 @@
-//! Terminal progress bars: the CLI's observers of long library operations.
+//! Progress reports: the CLI's observers of long library operations.
 //!
 //! Library crates report progress through observer traits; this module turns those reports into
-//! `indicatif` bars. Bars are hidden when stderr is not a terminal (CI logs, pipes).
+//! `indicatif` bars on a terminal. When stderr is not a terminal (a Slurm job's log, CI, a pipe)
+//! a bar would be hidden and a long step would look stuck, so the same bar prints plain lines
+//! instead, at most one every [`PLAIN_LINE_INTERVAL`], with done/total, elapsed time and ETA.
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
-/// A progress bar on stderr, hidden when stderr is not a terminal.
-#[allow(dead_code)] // used by the subcommands as they land
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle, TermLike};
+
+/// The shortest time between two plain progress lines.
+pub const PLAIN_LINE_INTERVAL: Duration = Duration::from_secs(10);
+
+/// A progress bar on stderr: drawn on a terminal, plain lines otherwise.
 pub fn bar(len: u64, what: &str) -> ProgressBar {
-    let bar = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
-    bar.set_style(
-        ProgressStyle::with_template(
+    let terminal = std::io::stderr().is_terminal();
+    let (target, template) = if terminal {
+        (
+            ProgressDrawTarget::stderr(),
             "{msg:>12} [{elapsed_precise}] {wide_bar} {pos}/{len} ({per_sec}, {eta} left)",
         )
-        .expect("valid progress template")
-        .progress_chars("=> "),
+    } else {
+        (
+            ProgressDrawTarget::term_like(Box::new(PlainLines::default())),
+            "progress: {msg} {pos}/{len} ({percent}%), {elapsed} elapsed, {eta} left",
+        )
+    };
+    let bar = ProgressBar::with_draw_target(Some(len), target);
+    bar.set_style(
+        ProgressStyle::with_template(template)
+            .expect("valid progress template")
+            .progress_chars("=> "),
     );
     bar.set_message(what.to_string());
     bar
+}
+
+/// A `TermLike` that ignores cursor movement and clearing and prints each drawn line to stderr,
+/// the first at once and then at most one every [`PLAIN_LINE_INTERVAL`].
+#[derive(Debug, Default)]
+struct PlainLines {
+    state: Mutex<PlainState>,
+}
+
+#[derive(Debug, Default)]
+struct PlainState {
+    pending: String,
+    last_printed: Option<Instant>,
+}
+
+impl PlainLines {
+    fn push(&self, text: &str) {
+        let mut state = self.state.lock().expect("progress lock");
+        state.pending.push_str(text);
+    }
+}
+
+impl TermLike for PlainLines {
+    fn width(&self) -> u16 {
+        100
+    }
+    fn move_cursor_up(&self, _: usize) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn move_cursor_down(&self, _: usize) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn move_cursor_right(&self, _: usize) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn move_cursor_left(&self, _: usize) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn write_line(&self, s: &str) -> std::io::Result<()> {
+        self.push(s);
+        self.push("\n");
+        Ok(())
+    }
+    fn write_str(&self, s: &str) -> std::io::Result<()> {
+        self.push(s);
+        Ok(())
+    }
+    fn clear_line(&self) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn flush(&self) -> std::io::Result<()> {
+        let mut state = self.state.lock().expect("progress lock");
+        let line = std::mem::take(&mut state.pending);
+        let line = line.trim();
+        let due = state
+            .last_printed
+            .is_none_or(|t| t.elapsed() >= PLAIN_LINE_INTERVAL);
+        if !line.is_empty() && due {
+            eprintln!("{line}");
+            state.last_printed = Some(Instant::now());
+        }
+        Ok(())
+    }
 }

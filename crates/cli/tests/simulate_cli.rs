@@ -387,3 +387,31 @@ fn a_set_that_begins_inside_the_alerting_region_is_reported() {
     ]);
     assert!(err.contains("track_initiation_reports"), "{err}");
 }
+
+#[test]
+fn progress_goes_to_a_log_as_plain_lines() {
+    // stderr is a pipe here, as in a batch job's log: no bar, but plain progress lines.
+    let (_, tables, set) = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let out = casx()
+        .args([
+            "simulate",
+            "--encounters",
+            set.to_str().unwrap(),
+            "--own",
+            "H",
+            "--tables",
+        ])
+        .arg(tables)
+        .arg("--out")
+        .arg(dir.path().join("p.csv"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("progress: simulate 0/30 (0%)"), "{err}");
+    assert!(
+        !err.contains('\r') && !err.contains("\u{1b}["),
+        "terminal control codes: {err:?}"
+    );
+}

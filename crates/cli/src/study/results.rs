@@ -381,3 +381,53 @@ pub fn write_summary(
         serde_json::to_string_pretty(&value)?.as_bytes(),
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(logics: &str, weighted: Option<f64>, unweighted: Option<f64>) -> ResultRow {
+        ResultRow {
+            set: "llcem".into(),
+            equipage: "eu".into(),
+            logics: logics.into(),
+            encounters: 10,
+            p_nmac: 0.0,
+            p_nmac_nominal: 0.0,
+            risk_ratio: None,
+            ci_low: None,
+            ci_high: None,
+            induced_risk: None,
+            alert_rate: 0.0,
+            nmac_count: 0,
+            alert_lead_median_s: None,
+            cross_track_dev_mean_ft: None,
+            vertical_dev_mean_ft: None,
+            along_track_dev_mean_ft: None,
+            changes_per_alert: None,
+            reversals_per_alert: None,
+            alerts_at_start: weighted,
+            alerts_at_start_unweighted: unweighted,
+        }
+    }
+
+    #[test]
+    fn runs_over_one_percent_at_the_start_are_warned_about_weighted_or_not() {
+        let rows = [
+            row("none", None, None),
+            row("V", Some(0.01), Some(0.0)),
+            row("H", Some(0.002), Some(0.011)),
+            row("S", Some(0.25), Some(0.3)),
+        ];
+        let warnings = alerts_at_start_warnings(&rows);
+        assert_eq!(warnings.len(), 2, "{warnings:?}");
+        assert!(
+            warnings[0].starts_with("llcem eu H: 1.1% of the alerted encounters (0.2% by weight)")
+        );
+        assert!(
+            warnings[1].starts_with("llcem eu S: 30.0%"),
+            "{}",
+            warnings[1]
+        );
+    }
+}
