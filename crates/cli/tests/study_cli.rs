@@ -342,8 +342,11 @@ fn check_alerts_at_start(results: &Results, study_log: &str) {
 ///
 /// Measured as the NMAC count per degree within 30 deg of those headings over the count per degree
 /// in the crossing bands 60..120 and 240..300 deg (1 for a uniform spread). `casx study --quick
-/// --seed 1`: 3.7 for the speed logic, 1.7 for the horizontal logic (the paper's bins: 135-833
-/// per 7.2 deg for speed, 201-381 for horizontal). The check asks 2 for speed and more than H.
+/// --seed 1`: 23.6 for the speed logic (21 of its 24 NMACs near the axis), 1.9 for the
+/// horizontal logic (the paper's bins: 135-833 per 7.2 deg for speed, 201-381 for horizontal).
+/// The check asks 2 for speed and more than H. (On the default study the speed logic's NMACs
+/// are mostly loiterers at every heading; among straight intruders all are near the axis:
+/// docs/decisions/study.md.)
 fn check_hovering_concentration(histograms_csv: &Path) {
     let text = std::fs::read_to_string(histograms_csv).unwrap();
     let concentration = |logics: &str| {
