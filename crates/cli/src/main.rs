@@ -2,9 +2,7 @@
 //! configurations and calls the library crates. Exit codes: 0 success, 2 error.
 #![forbid(unsafe_code)]
 
-mod cmd;
-mod progress;
-mod study;
+use casx_cli::cmd;
 
 use clap::{Parser, Subcommand};
 

@@ -7,6 +7,7 @@
 //! - [`speed`], [`horizontal`], [`vertical`]: the MDPs ([`SpeedMdp`], [`HorizontalMdp`],
 //!   [`VerticalMdp`]); [`LogicMdp`] is any of them.
 //! - [`online`]: load a solved table as a logic and query advisories over a belief.
+//! - [`policy`]: one state at a time, as `casx policy` and the Python package query a table.
 #![forbid(unsafe_code)]
 
 pub mod config;
@@ -14,6 +15,7 @@ pub mod cuts;
 pub mod error;
 pub mod horizontal;
 pub mod online;
+pub mod policy;
 pub mod presets;
 pub mod speed;
 pub mod vertical;
@@ -23,6 +25,7 @@ pub use config::{LogicConfig, LogicKind, OnlineConfig, Response, Sense};
 pub use error::{LogicsError, Result};
 pub use horizontal::HorizontalMdp;
 pub use online::{Advisory, AdvisoryCommand, Dimension, OnlineLogic, RelativeState};
+pub use policy::{PolicyQuery, policy_columns};
 pub use speed::SpeedMdp;
 pub use vertical::VerticalMdp;
 pub use xu::straight_line_cpa;

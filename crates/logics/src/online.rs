@@ -257,6 +257,17 @@ impl OnlineLogic {
         Self::from_table(table, &path.display().to_string())
     }
 
+    /// [`OnlineLogic::open`] with the table's payload checksum deferred
+    /// ([`QTable::open_deferred`]): opening reads the header alone, so a large table opens in
+    /// milliseconds; `self.table().verify_payload()` runs the check.
+    pub fn open_deferred(path: &Path) -> Result<Self> {
+        let table = QTable::open_deferred(path, None).map_err(|e| LogicsError::Mdp {
+            context: format!("opening table {}", path.display()),
+            message: e.to_string(),
+        })?;
+        Self::from_table(table, &path.display().to_string())
+    }
+
     /// Use an in-memory (or already opened) table; `table_name` names it in errors. Checks that
     /// the table's metadata holds a logic configuration whose hash, axes and actions match it.
     pub fn from_table(table: QTable, table_name: &str) -> Result<Self> {

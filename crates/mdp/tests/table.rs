@@ -120,6 +120,40 @@ fn flipped_payload_byte() {
 }
 
 #[test]
+fn deferred_payload_check() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, path) = write_sample(dir.path());
+    let good = QTable::open_deferred(&path, Some(HASH)).unwrap();
+    assert!(good.payload_deferred());
+    good.verify_payload().unwrap();
+    assert!(!QTable::open(&path, Some(HASH)).unwrap().payload_deferred());
+    let mut bytes = std::fs::read(&path).unwrap();
+    let n = bytes.len();
+    bytes[n - 7] ^= 0x10;
+    std::fs::write(&path, &bytes).unwrap();
+    // The header is still checked at open; the payload only when asked.
+    let table = QTable::open_deferred(&path, Some(HASH)).unwrap();
+    let err = table.verify_payload().unwrap_err();
+    assert!(
+        matches!(
+            err,
+            MdpError::ChecksumMismatch {
+                part: "payload",
+                ..
+            }
+        ),
+        "{err}"
+    );
+    bytes[60] ^= 0x01;
+    std::fs::write(&path, &bytes).unwrap();
+    let err = QTable::open_deferred(&path, None).unwrap_err();
+    assert!(
+        matches!(err, MdpError::ChecksumMismatch { part: "header", .. }),
+        "{err}"
+    );
+}
+
+#[test]
 fn flipped_header_byte() {
     let dir = tempfile::tempdir().unwrap();
     let (_, path) = write_sample(dir.path());

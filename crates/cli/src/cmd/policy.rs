@@ -17,7 +17,7 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::Context;
-use casx_logics::{Dimension, OnlineLogic, RelativeState};
+use casx_logics::{OnlineLogic, PolicyQuery, policy_columns};
 use clap::Args;
 
 /// Arguments of `casx policy`.
@@ -40,38 +40,20 @@ pub struct PolicyArgs {
 
 const MAX_REPORTED: usize = 20;
 
-fn columns(dimension: Dimension) -> &'static [&'static str] {
-    match dimension {
-        Dimension::Vertical => &["h_ft", "v_own_fps", "v_int_fps", "tau_s", "prev_adv"],
-        Dimension::Speed | Dimension::Horizontal => &[
-            "r_ft",
-            "theta_rad",
-            "psi_rad",
-            "v_own_fps",
-            "v_int_fps",
-            "tau_s",
-            "prev_adv",
-        ],
-    }
-}
-
-/// Parse one row into (state, tau, prev) or say what is wrong.
+/// Parse one row into a checked query or say what is wrong (the checks are the library's,
+/// shared with the Python package).
 fn parse_row(
     logic: &OnlineLogic,
     idx: &[usize],
     record: &csv::StringRecord,
-) -> Result<(RelativeState, f64, usize), String> {
-    let cols = columns(logic.dimension());
+) -> Result<PolicyQuery, String> {
+    let cols = policy_columns(logic.dimension());
     let mut numbers = [0.0f64; 6];
     for (k, (&name, &i)) in cols.iter().zip(idx).enumerate().take(cols.len() - 1) {
         let text = record.get(i).unwrap_or("").trim();
-        let x: f64 = text
+        numbers[k] = text
             .parse()
             .map_err(|_| format!("column `{name}`: `{text}` is not a number"))?;
-        if !x.is_finite() {
-            return Err(format!("column `{name}`: {x} is not finite"));
-        }
-        numbers[k] = x;
     }
     let prev_text = record.get(idx[cols.len() - 1]).unwrap_or("").trim();
     let prev = logic.advisory_index(prev_text).ok_or_else(|| {
@@ -81,48 +63,13 @@ fn parse_row(
             names.join(", ")
         )
     })?;
-    let pi = std::f64::consts::PI + 1e-9;
-    let check = |ok: bool, what: &str| if ok { Ok(()) } else { Err(what.to_string()) };
-    match logic.dimension() {
-        Dimension::Vertical => {
-            let [h, v_own, v_int, tau, ..] = numbers;
-            check(tau >= 0.0, "tau_s must be >= 0")?;
-            check(
-                v_own.abs() <= 1000.0 && v_int.abs() <= 1000.0,
-                "vertical rates beyond +-1000 ft/s are not physical",
-            )?;
-            let s = RelativeState {
-                h_ft: h,
-                own_vertical_rate_fps: v_own,
-                int_vertical_rate_fps: v_int,
-                ..Default::default()
-            };
-            Ok((s, tau, prev))
-        }
-        Dimension::Speed | Dimension::Horizontal => {
-            let [r, theta, psi, v_own, v_int, tau] = numbers;
-            check(r >= 0.0, "r_ft must be >= 0")?;
-            check(theta.abs() <= pi, "theta_rad must be within [-pi, pi]")?;
-            check(psi.abs() <= pi, "psi_rad must be within [-pi, pi]")?;
-            check(v_own >= 0.0 && v_int >= 0.0, "speeds must be >= 0")?;
-            check(tau >= 0.0, "tau_s must be >= 0")?;
-            let s = RelativeState {
-                r_ft: r,
-                theta_rad: theta,
-                psi_rad: psi,
-                v_own_fps: v_own,
-                v_int_fps: v_int,
-                ..Default::default()
-            };
-            Ok((s, tau, prev))
-        }
-    }
+    PolicyQuery::new(logic.dimension(), &numbers[..cols.len() - 1], prev)
 }
 
 /// Run `casx policy`.
 pub fn run(args: PolicyArgs) -> anyhow::Result<()> {
     let logic = OnlineLogic::open(&args.table)?;
-    let cols = columns(logic.dimension());
+    let cols = policy_columns(logic.dimension());
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::Headers)
         .from_path(&args.states)
@@ -188,20 +135,8 @@ pub fn run(args: PolicyArgs) -> anyhow::Result<()> {
     let mut writer = csv::Writer::from_writer(Vec::new());
     writer.write_record(&out_header)?;
     let mut q = vec![0.0; n_actions];
-    let mut coords = [0.0; casx_mdp::model::MAX_AXES];
-    for (record, (state, tau, prev)) in &rows {
-        let threat = !args.raw && logic.state_q(state, *prev, *tau, &mut q);
-        if !threat {
-            let n = logic.table_coordinates(state, *prev, *tau, &mut coords);
-            logic.q_at(&coords[..n], &mut q);
-        }
-        let advisory = if args.raw && *tau <= logic.tau_max_s() {
-            casx_logics::online::best_action(&q, None)
-        } else if threat {
-            logic.choose(&q, *prev, None)
-        } else {
-            0
-        };
+    for (record, query) in &rows {
+        let advisory = logic.policy(query, args.raw, &mut q);
         let mut out = record.clone();
         out.push_field(&logic.advisories()[advisory].name);
         for v in &q {

@@ -158,6 +158,8 @@ enum Values {
 pub struct QTable {
     header: TableHeader,
     values: Values,
+    /// The file and its stored payload checksum when [`QTable::open_deferred`] skipped the check.
+    unverified: Option<(PathBuf, u32)>,
 }
 
 impl QTable {
@@ -181,6 +183,7 @@ impl QTable {
         Ok(Self {
             header,
             values: Values::Owned(values),
+            unverified: None,
         })
     }
 
@@ -373,6 +376,47 @@ impl QTable {
     /// checksum; each failure has its own [`MdpError`] variant. The file must not be modified in
     /// place while it is open (casx itself only ever replaces table files by renaming).
     pub fn open(path: &Path, expected_logic_hash: Option<u64>) -> Result<Self, MdpError> {
+        Self::open_mapped(path, expected_logic_hash, true)
+    }
+
+    /// [`QTable::open`] without the payload checksum, which reads every page of the file: opening
+    /// then costs the header alone (a 3 GB table opens in milliseconds and stays out of resident
+    /// memory until it is queried). [`QTable::verify_payload`] runs the deferred check.
+    pub fn open_deferred(path: &Path, expected_logic_hash: Option<u64>) -> Result<Self, MdpError> {
+        Self::open_mapped(path, expected_logic_hash, false)
+    }
+
+    /// `true` for a table opened by [`QTable::open_deferred`] (its payload checksum was not
+    /// checked at open).
+    pub fn payload_deferred(&self) -> bool {
+        self.unverified.is_some()
+    }
+
+    /// Check the payload checksum that [`QTable::open_deferred`] skipped (reads every value);
+    /// a no-op for a table whose payload was checked when it was opened or built.
+    pub fn verify_payload(&self) -> Result<(), MdpError> {
+        let Some((path, stored)) = &self.unverified else {
+            return Ok(());
+        };
+        let mut crc = crc32fast::Hasher::new();
+        for_each_le_block(self.values(), |bytes| crc.update(bytes));
+        let computed = crc.finalize();
+        if computed != *stored {
+            return Err(MdpError::ChecksumMismatch {
+                path: path.clone(),
+                part: "payload",
+                stored: *stored,
+                computed,
+            });
+        }
+        Ok(())
+    }
+
+    fn open_mapped(
+        path: &Path,
+        expected_logic_hash: Option<u64>,
+        verify_payload: bool,
+    ) -> Result<Self, MdpError> {
         let io = |source| MdpError::Io {
             path: path.to_path_buf(),
             error: source,
@@ -385,7 +429,7 @@ impl QTable {
             return Self::read_owned(path, expected_logic_hash);
         }
         let map = MappedValues::map_file(&file).map_err(io)?;
-        let parsed = parse(&map, path, expected_logic_hash)?;
+        let parsed = parse(&map, path, expected_logic_hash, verify_payload)?;
         let mapped =
             MappedValues::new(map, parsed.payload_offset, parsed.count).ok_or_else(|| {
                 MdpError::MalformedHeader {
@@ -399,6 +443,7 @@ impl QTable {
         Ok(Self {
             header: parsed.header,
             values: Values::Mapped(mapped),
+            unverified: (!verify_payload).then(|| (path.to_path_buf(), parsed.payload_crc)),
         })
     }
 
@@ -408,7 +453,7 @@ impl QTable {
             path: path.to_path_buf(),
             error: source,
         })?;
-        let parsed = parse(&bytes, path, expected_logic_hash)?;
+        let parsed = parse(&bytes, path, expected_logic_hash, true)?;
         let payload = &bytes[parsed.payload_offset..parsed.payload_offset + 4 * parsed.count];
         let values = payload
             .chunks_exact(4)
@@ -417,6 +462,7 @@ impl QTable {
         Ok(Self {
             header: parsed.header,
             values: Values::Owned(values),
+            unverified: None,
         })
     }
 
@@ -492,6 +538,8 @@ struct Parsed {
     header: TableHeader,
     payload_offset: usize,
     count: usize,
+    /// The payload checksum stored in the file.
+    payload_crc: u32,
 }
 
 /// A bounds-checked little-endian reader over the header body that names the failing field.
@@ -594,7 +642,12 @@ fn le_u64(bytes: &[u8], at: usize) -> u64 {
     u64::from_le_bytes(bytes[at..at + 8].try_into().expect("8 bytes"))
 }
 
-fn parse(bytes: &[u8], path: &Path, expected_logic_hash: Option<u64>) -> Result<Parsed, MdpError> {
+fn parse(
+    bytes: &[u8],
+    path: &Path,
+    expected_logic_hash: Option<u64>,
+    verify_payload: bool,
+) -> Result<Parsed, MdpError> {
     let p = || path.to_path_buf();
     let actual = bytes.len() as u64;
     let truncated = |what, expected: u64| MdpError::Truncated {
@@ -779,19 +832,22 @@ fn parse(bytes: &[u8], path: &Path, expected_logic_hash: Option<u64>) -> Result<
         });
     }
     let payload_offset = payload_offset as usize;
-    let computed = crc32fast::hash(&bytes[payload_offset..file_end as usize]);
-    if computed != stored_payload_crc {
-        return Err(MdpError::ChecksumMismatch {
-            path: p(),
-            part: "payload",
-            stored: stored_payload_crc,
-            computed,
-        });
+    if verify_payload {
+        let computed = crc32fast::hash(&bytes[payload_offset..file_end as usize]);
+        if computed != stored_payload_crc {
+            return Err(MdpError::ChecksumMismatch {
+                path: p(),
+                part: "payload",
+                stored: stored_payload_crc,
+                computed,
+            });
+        }
     }
     Ok(Parsed {
         header,
         payload_offset,
         count: count as usize,
+        payload_crc: stored_payload_crc,
     })
 }
 

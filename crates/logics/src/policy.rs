@@ -1,0 +1,152 @@
+//! Table queries one state at a time, as `casx policy` and the Python package make them: the
+//! query columns of each dimension, the checks every row passes, and the lookup with or without
+//! the table's `[online]` settings. One implementation, so both give the same bits.
+//!
+//! With the online settings ([`OnlineLogic::policy`] with `raw = false`) a row is looked up as the
+//! online logic looks up one belief sample: overflow scaling, the similar-speed blend, and the
+//! alert threshold on a first alert (`prev_adv` COC). A `tau_s` beyond the last layer, or a speed
+//! or horizontal range beyond the last range cut, is no threat: the advisory is COC and the Q
+//! values are the plain lookup (the last layer for tau). `raw = true` is the plain lookup and
+//! argmax of the table alone (COC beyond the last tau layer).
+
+use crate::online::{Dimension, OnlineLogic, RelativeState, best_action};
+use casx_mdp::model::MAX_AXES;
+
+/// The query columns of a dimension's tables, in order; the last, `prev_adv`, is the previous
+/// advisory (a name in `casx policy`'s CSV, an action index in the Python package).
+pub fn policy_columns(dimension: Dimension) -> &'static [&'static str] {
+    match dimension {
+        Dimension::Vertical => &["h_ft", "v_own_fps", "v_int_fps", "tau_s", "prev_adv"],
+        Dimension::Speed | Dimension::Horizontal => &[
+            "r_ft",
+            "theta_rad",
+            "psi_rad",
+            "v_own_fps",
+            "v_int_fps",
+            "tau_s",
+            "prev_adv",
+        ],
+    }
+}
+
+/// One checked query row.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PolicyQuery {
+    /// The relative state (the fields of the dimension's columns; the others are 0).
+    pub state: RelativeState,
+    /// Time to the dimension's conflict (s).
+    pub tau_s: f64,
+    /// The previous advisory's action index.
+    pub prev: usize,
+}
+
+impl PolicyQuery {
+    /// Check one row: `numbers` holds the values of [`policy_columns`] without `prev_adv`, in
+    /// order, and `prev` the previous advisory's index (checked by the caller). The error says
+    /// which column is wrong and why.
+    pub fn new(dimension: Dimension, numbers: &[f64], prev: usize) -> Result<Self, String> {
+        let names = policy_columns(dimension);
+        let expected = names.len() - 1;
+        if numbers.len() != expected {
+            return Err(format!(
+                "{} values for the {expected} columns {}",
+                numbers.len(),
+                names[..expected].join(",")
+            ));
+        }
+        for (&name, &x) in names.iter().zip(numbers) {
+            if !x.is_finite() {
+                return Err(format!("column `{name}`: {x} is not finite"));
+            }
+        }
+        let pi = std::f64::consts::PI + 1e-9;
+        let check = |ok: bool, what: &str| if ok { Ok(()) } else { Err(what.to_string()) };
+        match dimension {
+            Dimension::Vertical => {
+                let &[h, v_own, v_int, tau] = numbers else {
+                    unreachable!("length checked above")
+                };
+                check(tau >= 0.0, "tau_s must be >= 0")?;
+                check(
+                    v_own.abs() <= 1000.0 && v_int.abs() <= 1000.0,
+                    "vertical rates beyond +-1000 ft/s are not physical",
+                )?;
+                let state = RelativeState {
+                    h_ft: h,
+                    own_vertical_rate_fps: v_own,
+                    int_vertical_rate_fps: v_int,
+                    ..Default::default()
+                };
+                Ok(Self {
+                    state,
+                    tau_s: tau,
+                    prev,
+                })
+            }
+            Dimension::Speed | Dimension::Horizontal => {
+                let &[r, theta, psi, v_own, v_int, tau] = numbers else {
+                    unreachable!("length checked above")
+                };
+                check(r >= 0.0, "r_ft must be >= 0")?;
+                check(theta.abs() <= pi, "theta_rad must be within [-pi, pi]")?;
+                check(psi.abs() <= pi, "psi_rad must be within [-pi, pi]")?;
+                check(v_own >= 0.0 && v_int >= 0.0, "speeds must be >= 0")?;
+                check(tau >= 0.0, "tau_s must be >= 0")?;
+                let state = RelativeState {
+                    r_ft: r,
+                    theta_rad: theta,
+                    psi_rad: psi,
+                    v_own_fps: v_own,
+                    v_int_fps: v_int,
+                    ..Default::default()
+                };
+                Ok(Self {
+                    state,
+                    tau_s: tau,
+                    prev,
+                })
+            }
+        }
+    }
+}
+
+impl OnlineLogic {
+    /// The previous-advisory index a query row gives as a number (the Python package's
+    /// `prev_adv`): an integer in `0..n_actions`.
+    pub fn prev_from_number(&self, x: f64) -> Result<usize, String> {
+        let n = self.n_actions();
+        if x.is_finite() && x >= 0.0 && x.fract() == 0.0 && x < n as f64 {
+            return Ok(x as usize);
+        }
+        let names: Vec<String> = self
+            .advisories()
+            .iter()
+            .enumerate()
+            .map(|(i, a)| format!("{i} {}", a.name))
+            .collect();
+        Err(format!(
+            "column `prev_adv`: {x} is not an action index of this table (0..{}: {})",
+            n - 1,
+            names.join(", ")
+        ))
+    }
+
+    /// The advisory and the Q values (`q`, one per action) of one query row (see the module
+    /// docs); `raw` skips the `[online]` settings.
+    pub fn policy(&self, query: &PolicyQuery, raw: bool, q: &mut [f64]) -> usize {
+        let (state, tau, prev) = (&query.state, query.tau_s, query.prev);
+        let threat = !raw && self.state_q(state, prev, tau, q);
+        if !threat {
+            let mut coords = [0.0; MAX_AXES];
+            let n = self.table_coordinates(state, prev, tau, &mut coords);
+            self.q_at(&coords[..n], q);
+        }
+        if raw && tau <= self.tau_max_s() {
+            best_action(q, None)
+        } else if threat {
+            self.choose(q, prev, None)
+        } else {
+            0
+        }
+    }
+}
