@@ -1,0 +1,89 @@
+//! `study`: the paper's study (`casx study`), run through the command line's library.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+use casx_cli::study::{StudyObserver, StudyOptions};
+use pyo3::prelude::*;
+
+use crate::errors;
+use crate::progress::PyProgress;
+
+/// Step lines go to `log(text)`, progress within a step to `progress(done, total)`.
+struct PyStudyObserver {
+    log: Option<Py<PyAny>>,
+    progress: PyProgress,
+    /// The first exception `log` raised.
+    log_error: Mutex<Option<PyErr>>,
+}
+
+impl PyStudyObserver {
+    fn say(&self, text: String) {
+        let Some(log) = &self.log else { return };
+        Python::attach(|py| {
+            if let Err(e) = log.call1(py, (text,)) {
+                self.log_error.lock().expect("log lock").get_or_insert(e);
+            }
+        });
+    }
+}
+
+impl StudyObserver for PyStudyObserver {
+    fn step(&self, what: &str) {
+        self.say(what.to_string());
+    }
+    fn reused(&self, what: &str) {
+        self.say(format!("reusing {what}"));
+    }
+    fn progress(&self, done: u64, total: u64) {
+        self.progress.report(done, total);
+    }
+}
+
+/// Run the study into `out` (resuming it when it exists); returns (wall seconds, report path).
+#[pyfunction]
+#[pyo3(signature = (out, quick = true, n_llcem = None, n_opsuit = None, n_hovering = None, seed = 1, threads = None, model_dir = None, log = None, progress = None))]
+fn study(
+    py: Python<'_>,
+    out: PathBuf,
+    quick: bool,
+    n_llcem: Option<u64>,
+    n_opsuit: Option<u64>,
+    n_hovering: Option<u64>,
+    seed: u64,
+    threads: Option<usize>,
+    model_dir: Option<PathBuf>,
+    log: Option<Py<PyAny>>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<(f64, PathBuf)> {
+    let options = StudyOptions {
+        out,
+        quick,
+        n_llcem,
+        n_opsuit,
+        n_hovering,
+        seed,
+        threads,
+        model_dir,
+    };
+    let observer = PyStudyObserver {
+        log,
+        progress: PyProgress::new(progress),
+        log_error: Mutex::new(None),
+    };
+    let outcome =
+        py.detach(|| crate::with_threads(threads, || casx_cli::study::run(&options, &observer)))?;
+    if let Some(e) = observer.progress.take_error() {
+        return Err(e);
+    }
+    if let Some(e) = observer.log_error.lock().expect("log lock").take() {
+        return Err(e);
+    }
+    let outcome = outcome.map_err(|e| errors::chain(&e))?;
+    Ok((outcome.wall_s, outcome.report))
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(study, m)?)?;
+    Ok(())
+}
