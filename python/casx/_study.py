@@ -8,7 +8,7 @@ import os
 from typing import Any, Callable, Dict, Optional, Tuple
 
 from . import _native
-from ._util import PathLike, fspath, pandas, progress_hook
+from ._util import PathLike, fspath, pandas, progress_hook, read_csv
 
 
 class StudyResults:
@@ -21,7 +21,7 @@ class StudyResults:
             raise FileNotFoundError(
                 f"{self.dir}: no results.csv: not a finished casx study directory (run casx.study or `casx study`)"
             )
-        pd = pandas()
+        pandas()  # fail early, with the install hint, when pandas is missing
         self.results = self._csv("results.csv")
         """``results.csv``: one row per (set, equipage, logics): risk ratio with CI, alert rate, ..."""
         self.alerting_profile = self._csv("alerting_profile.csv")
@@ -33,13 +33,12 @@ class StudyResults:
         """``study.json``: the options the study was run with."""
         report = os.path.join(self.dir, "report.html")
         self.report: Optional[str] = report if os.path.isfile(report) else None
-        self._pd = pd
 
     def _csv(self, name: str) -> Any:
         path = os.path.join(self.dir, name)
         if not os.path.isfile(path):
             return None
-        return pandas().read_csv(path, float_precision="round_trip")
+        return read_csv(path)
 
     def _json(self, name: str) -> Dict[str, Any]:
         path = os.path.join(self.dir, name)
@@ -68,7 +67,7 @@ class StudyResults:
         path = self.runs.get((set, equipage, tag))
         if path is None:
             raise KeyError(f"no run {set} {equipage} {logics} in {self.dir}")
-        return self._pd.read_csv(path, float_precision="round_trip")
+        return read_csv(path)
 
     def __repr__(self) -> str:
         return f"<casx.StudyResults {self.dir!r}: {len(self.results)} result rows>"

@@ -23,6 +23,15 @@ def pandas() -> Any:
     return pd
 
 
+def read_csv(path: PathLike) -> Any:
+    """A CSV written by casx as a DataFrame, every float parsed back to the exact double (the
+    default from pandas 3 on, `float_precision="round_trip"` before)."""
+    pd = pandas()
+    if int(pd.__version__.split(".")[0]) >= 3:
+        return pd.read_csv(path)
+    return pd.read_csv(path, float_precision="round_trip")
+
+
 def is_dataframe(x: Any) -> bool:
     """Whether `x` is a pandas DataFrame (without importing pandas when it is not loaded)."""
     import sys

@@ -38,6 +38,9 @@ pub(crate) fn encounters(e: casx_encounters::EncounterError) -> PyErr {
         casx_encounters::EncounterError::Io { source, .. } => {
             os_error(source.kind(), e.to_string())
         }
+        casx_encounters::EncounterError::ModelNotFound { .. } => {
+            os_error(std::io::ErrorKind::NotFound, e.to_string())
+        }
         _ => value_error(e.to_string()),
     }
 }

@@ -52,6 +52,12 @@ fn tables_for(
     }
     let mut slots: [Option<(PathBuf, TableLogic)>; 3] = [None, None, None];
     for path in files {
+        if let Err(e) = std::fs::metadata(&path) {
+            return Err(errors::os_error(
+                e.kind(),
+                format!("table {}: {e}", path.display()),
+            ));
+        }
         let logic = TableLogic::open(&path).map_err(errors::sim)?;
         let d = casx_sim::AdvisoryLogic::dimension(&logic);
         if let Some((first, _)) = &slots[d.slot()] {

@@ -1,0 +1,68 @@
+"""casx.study (the study's library code, not the binary) and casx.load_study."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import casx
+
+
+@pytest.fixture(scope="module")
+def small_study(model_dir, tmp_path_factory):
+    pytest.importorskip("pandas")
+    out = tmp_path_factory.mktemp("study")
+    steps, progress = [], []
+    results = casx.study(out, quick=True, n_llcem=200, n_opsuit=200, n_hovering=200, seed=1,
+                         model_dir=model_dir, log=steps.append, progress=lambda d, t: progress.append((d, t)))
+    return out, results, steps, progress
+
+
+def test_study_runs_and_returns_dataframes(small_study):
+    out, results, steps, progress = small_study
+    df = results.results
+    assert len(df) == 3 * 2 * 8  # sets x equipages x logic sets
+    for column in ("set", "equipage", "logics", "encounters", "risk_ratio", "ci_low", "ci_high", "alert_rate"):
+        assert column in df.columns
+    assert set(df["set"]) == {"llcem", "opsuit", "hovering"}
+    assert (df["encounters"] == 200).all()
+    none = df[df["logics"] == "none"]
+    assert np.allclose(none["alert_rate"], 0.0)
+    assert steps[0].startswith("solving table") and "writing the report" in steps
+    assert progress and all(0 <= d <= t for d, t in progress)
+    assert results.report and results.report.endswith("report.html")
+    assert results.options["quick"] is True and results.options["seed"] == 1
+    assert len(results.alerting_profile) > 0 and len(results.pilot_response) > 0
+    assert len(results.runs) == 3 * 15
+
+
+def test_load_study_reads_the_same_results_and_runs(small_study):
+    out, results, _, _ = small_study
+    loaded = casx.load_study(out)
+    assert loaded.results.equals(results.results)
+    # A run's records are those casx.simulate gives for the same set, tables and seed.
+    run = loaded.run("hovering", "eu", "S+H")
+    ours = casx.simulate(out / "sets" / "hovering.casxe", "S+H", tables=out / "tables", seed=1,
+                         belief_samples=loaded.options["belief_samples"])
+    assert list(run.columns) == list(ours.columns)
+    for name in run.columns:
+        assert np.array_equal(run[name].to_numpy(), ours[name].to_numpy(), equal_nan=True), name
+    with pytest.raises(KeyError, match="no run"):
+        loaded.run("hovering", "eu", "X")
+
+
+def test_rerun_resumes(small_study, model_dir):
+    out, results, _, _ = small_study
+    steps = []
+    again = casx.study(out, quick=True, n_llcem=200, n_opsuit=200, n_hovering=200, seed=1, model_dir=model_dir,
+                       log=steps.append)
+    assert any(s.startswith("reusing") for s in steps)
+    assert again.results["p_nmac"].equals(results.results["p_nmac"])
+
+
+def test_study_errors(small_study, tmp_path, model_dir):
+    out, _, _, _ = small_study
+    with pytest.raises(FileNotFoundError, match="no results.csv"):
+        casx.load_study(tmp_path)
+    with pytest.raises(ValueError):
+        casx.study(out, quick=True, n_llcem=300, n_opsuit=200, n_hovering=200, seed=1, model_dir=model_dir)
