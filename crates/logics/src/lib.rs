@@ -111,6 +111,22 @@ impl Reward for LogicMdp {
     }
 }
 
+/// The state grid of a configuration, without building its MDP (the reward caches of the
+/// speed and horizontal MDPs take time proportional to the grid: a tenth of a second for a
+/// 3 GB table, which [`OnlineLogic::from_table`] does not need).
+pub fn state_grid(config: &LogicConfig) -> Result<RectilinearGrid> {
+    let v = config::Validator {
+        source_name: config.name().to_string(),
+    };
+    match config {
+        LogicConfig::Speed(c) => horizontal::horizontal_grid(c.grid.resolve(&v)?, c.actions.len()),
+        LogicConfig::Horizontal(c) => {
+            horizontal::horizontal_grid(c.grid.resolve(&v)?, c.actions.len())
+        }
+        LogicConfig::Vertical(c) => vertical::vertical_grid(c, &v),
+    }
+}
+
 /// The solver options a configuration asks for (tau values, warm start, discount), with the
 /// given memory limit.
 pub fn solve_options(

@@ -285,9 +285,8 @@ impl OnlineLogic {
                 config.kind().as_str()
             )));
         }
-        let mdp = crate::LogicMdp::new(&config)?;
-        let expected = casx_mdp::model::StateSpace::state_grid(&mdp);
-        if expected != table.state_grid() {
+        let expected = crate::state_grid(&config)?;
+        if &expected != table.state_grid() {
             return Err(bad(format!(
                 "its state grid does not match the grid of logic `{}`",
                 config.name()

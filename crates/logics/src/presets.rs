@@ -128,6 +128,13 @@ mod tests {
                 .unwrap_or_else(|e| panic!("{}: {e}\n{canonical}", p.name));
             assert_eq!(again, config, "{}", p.name);
             assert_eq!(again.config_hash(), config.config_hash());
+            let mdp = crate::LogicMdp::new(&config).unwrap();
+            assert_eq!(
+                &crate::state_grid(&config).unwrap(),
+                casx_mdp::model::StateSpace::state_grid(&mdp),
+                "{}",
+                p.name
+            );
             let meta = config.table_metadata();
             assert_eq!(
                 LogicConfig::from_table_metadata(&meta, "t").unwrap(),

@@ -255,6 +255,22 @@ pub struct VerticalMdp {
     h_terms: Vec<f64>,
 }
 
+/// The state grid of a vertical configuration: (h, own rate, intruder rate, previous advisory).
+pub(crate) fn vertical_grid(config: &VerticalConfig, v: &Validator) -> Result<RectilinearGrid> {
+    let map = |e: casx_mdp::MdpError| crate::error::LogicsError::Mdp {
+        context: "building the state grid".into(),
+        message: e.to_string(),
+    };
+    let [h, own, int] = config.resolve_grid(v)?;
+    RectilinearGrid::new(vec![
+        Axis::continuous(VERTICAL_AXES[0], h).map_err(map)?,
+        Axis::continuous(VERTICAL_AXES[1], own).map_err(map)?,
+        Axis::continuous(VERTICAL_AXES[2], int).map_err(map)?,
+        Axis::discrete(VERTICAL_AXES[3], config.actions.len()).map_err(map)?,
+    ])
+    .map_err(map)
+}
+
 impl VerticalMdp {
     /// Build the MDP of a validated configuration.
     pub fn new(config: VerticalConfig) -> Result<Self> {
@@ -262,18 +278,7 @@ impl VerticalMdp {
             source_name: config.name.clone(),
         };
         config.validate(&v)?;
-        let map = |e: casx_mdp::MdpError| crate::error::LogicsError::Mdp {
-            context: "building the state grid".into(),
-            message: e.to_string(),
-        };
-        let [h, own, int] = config.resolve_grid(&v)?;
-        let grid = RectilinearGrid::new(vec![
-            Axis::continuous(VERTICAL_AXES[0], h).map_err(map)?,
-            Axis::continuous(VERTICAL_AXES[1], own).map_err(map)?,
-            Axis::continuous(VERTICAL_AXES[2], int).map_err(map)?,
-            Axis::discrete(VERTICAL_AXES[3], config.actions.len()).map_err(map)?,
-        ])
-        .map_err(map)?;
+        let grid = vertical_grid(&config, &v)?;
         let names: Vec<String> = config.actions.iter().map(|a| a.name.clone()).collect();
         let allowed = config
             .actions
