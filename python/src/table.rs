@@ -14,8 +14,7 @@ use rayon::prelude::*;
 
 use crate::errors;
 
-/// Rows per parallel work item: large enough to amortise the scheduling, small enough to spread
-/// 1e5 rows over the cores.
+/// Rows per parallel work item of the row checks.
 const ROWS_PER_CHUNK: usize = 2048;
 
 /// At most this many invalid rows are listed in an error.
@@ -107,42 +106,19 @@ fn invalid_rows_message(logic: &OnlineLogic, data: &[f64], n_columns: usize) -> 
     )
 }
 
-/// Advisories (and Q values when `q` is given, `n_actions` per row) of every row, in parallel.
-fn run_rows(
+/// The checked queries of every row, in parallel, or the message listing the invalid rows.
+fn queries_of(
     logic: &OnlineLogic,
     data: &[f64],
     n_columns: usize,
-    raw: bool,
-    advisories: &mut [i64],
-    q: Option<&mut [f64]>,
-) -> Result<(), String> {
-    let n_actions = logic.n_actions();
-    let process =
-        |chunk: usize, adv: &mut [i64], mut q_out: Option<&mut [f64]>| -> Result<(), ()> {
-            let mut scratch = vec![0.0; n_actions];
-            for (k, a) in adv.iter_mut().enumerate() {
-                let row = chunk * ROWS_PER_CHUNK + k;
-                let query = query_of(logic, data, n_columns, row).map_err(|_| ())?;
-                let q_row = match q_out.as_deref_mut() {
-                    Some(q) => &mut q[k * n_actions..(k + 1) * n_actions],
-                    None => &mut scratch[..],
-                };
-                *a = logic.policy(&query, raw, q_row) as i64;
-            }
-            Ok(())
-        };
-    let result = match q {
-        Some(q) => advisories
-            .par_chunks_mut(ROWS_PER_CHUNK)
-            .zip(q.par_chunks_mut(ROWS_PER_CHUNK * n_actions))
-            .enumerate()
-            .try_for_each(|(chunk, (adv, q))| process(chunk, adv, Some(q))),
-        None => advisories
-            .par_chunks_mut(ROWS_PER_CHUNK)
-            .enumerate()
-            .try_for_each(|(chunk, adv)| process(chunk, adv, None)),
-    };
-    result.map_err(|()| invalid_rows_message(logic, data, n_columns))
+) -> Result<Vec<PolicyQuery>, String> {
+    let n = data.len() / n_columns;
+    (0..n)
+        .into_par_iter()
+        .with_min_len(ROWS_PER_CHUNK)
+        .map(|row| query_of(logic, data, n_columns, row))
+        .collect::<Result<Vec<_>, String>>()
+        .map_err(|_| invalid_rows_message(logic, data, n_columns))
 }
 
 #[pymethods]
@@ -280,17 +256,12 @@ impl NativeTable {
         let (advisories, q) = py
             .detach(|| {
                 crate::with_threads(threads, || {
-                    let mut advisories = vec![0i64; n];
+                    let queries = queries_of(&logic, &data, names.len())?;
+                    let mut advisories = vec![0usize; n];
                     let mut q = with_q.then(|| vec![0.0f64; n * n_actions]);
-                    run_rows(
-                        &logic,
-                        &data,
-                        names.len(),
-                        !online,
-                        &mut advisories,
-                        q.as_deref_mut(),
-                    )
-                    .map(|()| (advisories, q))
+                    logic.policy_batch(&queries, !online, &mut advisories, q.as_deref_mut());
+                    let advisories: Vec<i64> = advisories.into_iter().map(|a| a as i64).collect();
+                    Ok::<_, String>((advisories, q))
                 })
             })?
             .map_err(errors::value_error)?;

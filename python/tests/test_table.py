@@ -68,7 +68,8 @@ def read_policy_output(path: pathlib.Path, table: casx.Table):
 @pytest.mark.parametrize("online", [True, False])
 def test_advisories_and_q_match_casx_policy_bit_for_bit(preset, online, table_paths, tmp_path):
     table = casx.Table(table_paths[preset])
-    states = random_states(table, 3000, seed=zlib.crc32(preset.encode()))
+    # More rows than the batch size that runs in table order (4096).
+    states = random_states(table, 6000, seed=zlib.crc32(preset.encode()))
     write_policy_csv(tmp_path / "in.csv", table, states)
     args = ["policy", "--table", table.path, "--states", tmp_path / "in.csv", "--out", tmp_path / "out.csv"]
     run_cli(*(args if online else args + ["--raw"]))

@@ -11,6 +11,12 @@
 
 use crate::online::{Dimension, OnlineLogic, RelativeState, best_action};
 use casx_mdp::model::MAX_AXES;
+use rayon::prelude::*;
+
+/// A batch at least this large runs in table order ([`OnlineLogic::table_order_key`]).
+const TABLE_ORDER_MIN: usize = 4096;
+/// Queries per parallel work item.
+const QUERIES_PER_CHUNK: usize = 1024;
 
 /// The query columns of a dimension's tables, in order; the last, `prev_adv`, is the previous
 /// advisory (a name in `casx policy`'s CSV, an action index in the Python package).
@@ -131,6 +137,31 @@ impl OnlineLogic {
         ))
     }
 
+    /// The position in the table of the values a query reads first: the linear index of its
+    /// cell's lower corner (state axes, then tau). Running a batch of queries in the order of this
+    /// key turns random reads of a large table into a near-sequential sweep (pages and cache
+    /// lines are shared by neighbours); each query's result does not depend on the order.
+    pub fn table_order_key(&self, query: &PolicyQuery) -> u64 {
+        let mut coords = [0.0; MAX_AXES];
+        let n = self.table_coordinates(&query.state, query.prev, query.tau_s, &mut coords);
+        let table = self.table();
+        let axes = table.state_grid().axes();
+        let strides = table.state_grid().strides();
+        let mut key = 0u64;
+        for (d, &x) in coords[..n - 1].iter().enumerate() {
+            let bin = match axes[d].cuts() {
+                Some(cuts) => cuts.partition_point(|&c| c <= x).saturating_sub(1),
+                None => (x.max(0.0).round() as usize).min(axes[d].len() - 1),
+            };
+            key += (bin * strides[d]) as u64;
+        }
+        let taus = table.tau_values();
+        let tau_bin = taus
+            .partition_point(|&t| t <= coords[n - 1])
+            .saturating_sub(1);
+        key + (tau_bin * table.n_states()) as u64
+    }
+
     /// The advisory and the Q values (`q`, one per action) of one query row (see the module
     /// docs); `raw` skips the `[online]` settings.
     pub fn policy(&self, query: &PolicyQuery, raw: bool, q: &mut [f64]) -> usize {
@@ -147,6 +178,97 @@ impl OnlineLogic {
             self.choose(q, prev, None)
         } else {
             0
+        }
+    }
+}
+
+impl OnlineLogic {
+    /// [`OnlineLogic::policy`] for every query, in parallel on the current rayon pool: the
+    /// advisory of query `i` into `advisories[i]`, its Q values into `q[i * n_actions ..]` when
+    /// `q` is given. A large batch runs in table order (results in query order, the same bits as
+    /// one query at a time).
+    ///
+    /// # Panics
+    /// When `advisories` or `q` does not have one entry (`n_actions` entries) per query.
+    pub fn policy_batch(
+        &self,
+        queries: &[PolicyQuery],
+        raw: bool,
+        advisories: &mut [usize],
+        q: Option<&mut [f64]>,
+    ) {
+        let n_actions = self.n_actions();
+        assert_eq!(advisories.len(), queries.len(), "one advisory per query");
+        if let Some(q) = &q {
+            assert_eq!(
+                q.len(),
+                queries.len() * n_actions,
+                "n_actions Q values per query"
+            );
+        }
+        if queries.len() < TABLE_ORDER_MIN || u32::try_from(queries.len()).is_err() {
+            self.policy_in_order(queries.iter(), raw, advisories, q);
+            return;
+        }
+        let mut order: Vec<(u64, u32)> = queries
+            .par_iter()
+            .enumerate()
+            .map(|(i, query)| (self.table_order_key(query), i as u32))
+            .collect();
+        order.par_sort_unstable();
+        let mut sorted_advisories = vec![0usize; queries.len()];
+        let mut sorted_q = q.as_ref().map(|_| vec![0.0f64; queries.len() * n_actions]);
+        self.policy_in_order(
+            order.iter().map(|&(_, i)| &queries[i as usize]),
+            raw,
+            &mut sorted_advisories,
+            sorted_q.as_deref_mut(),
+        );
+        for (k, &(_, i)) in order.iter().enumerate() {
+            advisories[i as usize] = sorted_advisories[k];
+        }
+        if let (Some(q), Some(sorted_q)) = (q, sorted_q) {
+            for (k, &(_, i)) in order.iter().enumerate() {
+                let i = i as usize;
+                q[i * n_actions..(i + 1) * n_actions]
+                    .copy_from_slice(&sorted_q[k * n_actions..(k + 1) * n_actions]);
+            }
+        }
+    }
+
+    /// The queries `queries` yields, in that order, chunked over the rayon pool.
+    fn policy_in_order<'a, I>(
+        &self,
+        queries: I,
+        raw: bool,
+        advisories: &mut [usize],
+        q: Option<&mut [f64]>,
+    ) where
+        I: Iterator<Item = &'a PolicyQuery>,
+    {
+        let n_actions = self.n_actions();
+        let queries: Vec<&PolicyQuery> = queries.collect();
+        let run = |chunk: usize, adv: &mut [usize], mut q: Option<&mut [f64]>| {
+            let mut scratch = vec![0.0; n_actions];
+            for (k, a) in adv.iter_mut().enumerate() {
+                let query = queries[chunk * QUERIES_PER_CHUNK + k];
+                let out = match q.as_deref_mut() {
+                    Some(q) => &mut q[k * n_actions..(k + 1) * n_actions],
+                    None => &mut scratch[..],
+                };
+                *a = self.policy(query, raw, out);
+            }
+        };
+        match q {
+            Some(q) => advisories
+                .par_chunks_mut(QUERIES_PER_CHUNK)
+                .zip(q.par_chunks_mut(QUERIES_PER_CHUNK * n_actions))
+                .enumerate()
+                .for_each(|(c, (adv, q))| run(c, adv, Some(q))),
+            None => advisories
+                .par_chunks_mut(QUERIES_PER_CHUNK)
+                .enumerate()
+                .for_each(|(c, adv)| run(c, adv, None)),
         }
     }
 }
