@@ -9,16 +9,37 @@
 //! a `.npy` file of float64 states, shape (n, columns) in `policy_columns` order with `prev_adv`
 //! as the action index (default: 100,000 random states over the table's grid).
 //!
+//! The one-thread figures are on-CPU time (`/proc/thread-self/schedstat`, as `casx bench`), so
+//! that a shared machine's other work does not count; the all-thread figures are wall time.
+//!
 //! `cargo bench -p casx-logics --bench policy`
 #![allow(missing_docs)]
 
 use std::hint::black_box;
 use std::path::Path;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use casx_logics::{OnlineLogic, PolicyQuery, policy_columns};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rayon::prelude::*;
+
+/// On-CPU time of the calling thread (ns), where Linux tells it.
+fn thread_cpu_ns() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    text.split_whitespace().next()?.parse().ok()
+}
+
+/// `iters` runs of `f` timed on the calling thread's CPU clock (wall time where unknown).
+fn on_cpu<T>(iters: u64, mut f: impl FnMut() -> T) -> Duration {
+    let (cpu, wall) = (thread_cpu_ns(), Instant::now());
+    for _ in 0..iters {
+        black_box(f());
+    }
+    match (cpu, thread_cpu_ns()) {
+        (Some(a), Some(b)) if b > a => Duration::from_nanos(b - a),
+        _ => wall.elapsed(),
+    }
+}
 
 /// The float64 values of a C-order `.npy` file of shape (n, columns).
 fn read_npy(path: &Path, columns: usize) -> Vec<f64> {
@@ -106,13 +127,15 @@ fn policy(c: &mut Criterion) {
     group.measurement_time(Duration::from_secs(8));
     group.throughput(Throughput::Elements(n as u64));
     group.bench_function("1_thread", |b| {
-        b.iter(|| {
-            let mut q = vec![0.0; n_actions];
-            let mut sum = 0usize;
-            for row in 0..n {
-                sum += advise(&logic, black_box(&data), columns, row, &mut q);
-            }
-            sum
+        b.iter_custom(|iters| {
+            on_cpu(iters, || {
+                let mut q = vec![0.0; n_actions];
+                let mut sum = 0usize;
+                for row in 0..n {
+                    sum += advise(&logic, black_box(&data), columns, row, &mut q);
+                }
+                sum
+            })
         })
     });
     group.bench_function("all_threads", |b| {
@@ -127,28 +150,29 @@ fn policy(c: &mut Criterion) {
                 .sum::<usize>()
         })
     });
-    let batch = |b: &mut criterion::Bencher| {
-        b.iter(|| {
-            let queries: Vec<PolicyQuery> = (0..n)
-                .into_par_iter()
-                .with_min_len(2048)
-                .map(|row| {
-                    let values = &data[row * columns..(row + 1) * columns];
-                    let prev = logic.prev_from_number(values[columns - 1]).expect("prev");
-                    PolicyQuery::new(logic.dimension(), &values[..columns - 1], prev).expect("row")
-                })
-                .collect();
-            let mut advisories = vec![0usize; n];
-            logic.policy_batch(black_box(&queries), false, &mut advisories, None);
-            advisories
-        })
+    let run_batch = || {
+        let queries: Vec<PolicyQuery> = (0..n)
+            .into_par_iter()
+            .with_min_len(2048)
+            .map(|row| {
+                let values = &data[row * columns..(row + 1) * columns];
+                let prev = logic.prev_from_number(values[columns - 1]).expect("prev");
+                PolicyQuery::new(logic.dimension(), &values[..columns - 1], prev).expect("row")
+            })
+            .collect();
+        let mut advisories = vec![0usize; n];
+        logic.policy_batch(black_box(&queries), false, &mut advisories, None);
+        advisories
     };
-    group.bench_function("batch_all_threads", batch);
+    group.bench_function("batch_all_threads", |b| b.iter(run_batch));
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
         .expect("pool");
-    group.bench_function("batch_1_thread", |b| one.install(|| batch(b)));
+    // `install` runs the whole measurement on the pool's one worker thread, whose clock is read.
+    group.bench_function("batch_1_thread", |b| {
+        one.install(|| b.iter_custom(|iters| on_cpu(iters, run_batch)))
+    });
     group.finish();
 }
 

@@ -207,7 +207,7 @@ impl OnlineLogic {
             );
         }
         if queries.len() < TABLE_ORDER_MIN || u32::try_from(queries.len()).is_err() {
-            self.policy_in_order(queries.iter(), raw, advisories, q);
+            self.policy_in_order(queries, raw, advisories, q);
             return;
         }
         let mut order: Vec<(u64, u32)> = queries
@@ -218,8 +218,11 @@ impl OnlineLogic {
         order.par_sort_unstable();
         let mut sorted_advisories = vec![0usize; queries.len()];
         let mut sorted_q = q.as_ref().map(|_| vec![0.0f64; queries.len() * n_actions]);
+        // Gathered into one contiguous batch first: read in table order from the original slice,
+        // every query would be a cache miss of its own inside the lookup's dependency chain.
+        let sorted: Vec<PolicyQuery> = order.iter().map(|&(_, i)| queries[i as usize]).collect();
         self.policy_in_order(
-            order.iter().map(|&(_, i)| &queries[i as usize]),
+            &sorted,
             raw,
             &mut sorted_advisories,
             sorted_q.as_deref_mut(),
@@ -236,22 +239,19 @@ impl OnlineLogic {
         }
     }
 
-    /// The queries `queries` yields, in that order, chunked over the rayon pool.
-    fn policy_in_order<'a, I>(
+    /// The queries in their order, chunked over the rayon pool.
+    fn policy_in_order(
         &self,
-        queries: I,
+        queries: &[PolicyQuery],
         raw: bool,
         advisories: &mut [usize],
         q: Option<&mut [f64]>,
-    ) where
-        I: Iterator<Item = &'a PolicyQuery>,
-    {
+    ) {
         let n_actions = self.n_actions();
-        let queries: Vec<&PolicyQuery> = queries.collect();
         let run = |chunk: usize, adv: &mut [usize], mut q: Option<&mut [f64]>| {
             let mut scratch = vec![0.0; n_actions];
             for (k, a) in adv.iter_mut().enumerate() {
-                let query = queries[chunk * QUERIES_PER_CHUNK + k];
+                let query = &queries[chunk * QUERIES_PER_CHUNK + k];
                 let out = match q.as_deref_mut() {
                     Some(q) => &mut q[k * n_actions..(k + 1) * n_actions],
                     None => &mut scratch[..],
