@@ -101,6 +101,8 @@ def test_progress_callback_and_tqdm_like_bar(tmp_path):
 
 def test_tqdm_itself_when_installed(tmp_path):
     tqdm = pytest.importorskip("tqdm")
-    with tqdm.tqdm(disable=True) as bar:
+    import io
+
+    with tqdm.tqdm(file=io.StringIO()) as bar:  # enabled (a disabled bar counts nothing), silent
         casx.solve("vertical-tiny", tmp_path / "t.casxq", progress=bar)
         assert bar.n == bar.total
