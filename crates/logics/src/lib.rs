@@ -7,6 +7,7 @@
 //! - [`speed`], [`horizontal`], [`vertical`]: the MDPs ([`SpeedMdp`], [`HorizontalMdp`],
 //!   [`VerticalMdp`]); [`LogicMdp`] is any of them.
 //! - [`online`]: load a solved table as a logic and query advisories over a belief.
+//! - [`policy`]: one state at a time, as `casx policy` and the Python package query a table.
 #![forbid(unsafe_code)]
 
 pub mod config;
@@ -14,6 +15,7 @@ pub mod cuts;
 pub mod error;
 pub mod horizontal;
 pub mod online;
+pub mod policy;
 pub mod presets;
 pub mod speed;
 pub mod vertical;
@@ -23,6 +25,7 @@ pub use config::{LogicConfig, LogicKind, OnlineConfig, Response, Sense};
 pub use error::{LogicsError, Result};
 pub use horizontal::HorizontalMdp;
 pub use online::{Advisory, AdvisoryCommand, BeliefBounds, Dimension, OnlineLogic, RelativeState};
+pub use policy::{PolicyQuery, policy_columns};
 pub use speed::SpeedMdp;
 pub use vertical::VerticalMdp;
 pub use xu::straight_line_cpa;
@@ -105,6 +108,22 @@ impl Reward for LogicMdp {
             LogicMdp::Horizontal(m) => m.reward(state, action, tau_index),
             LogicMdp::Vertical(m) => m.reward(state, action, tau_index),
         }
+    }
+}
+
+/// The state grid of a configuration, without building its MDP (the reward caches of the
+/// speed and horizontal MDPs take time proportional to the grid: a tenth of a second for a
+/// 3 GB table, which [`OnlineLogic::from_table`] does not need).
+pub fn state_grid(config: &LogicConfig) -> Result<RectilinearGrid> {
+    let v = config::Validator {
+        source_name: config.name().to_string(),
+    };
+    match config {
+        LogicConfig::Speed(c) => horizontal::horizontal_grid(c.grid.resolve(&v)?, c.actions.len()),
+        LogicConfig::Horizontal(c) => {
+            horizontal::horizontal_grid(c.grid.resolve(&v)?, c.actions.len())
+        }
+        LogicConfig::Vertical(c) => vertical::vertical_grid(c, &v),
     }
 }
 
