@@ -20,6 +20,8 @@ struct Cli {
 enum Command {
     /// Run the whole study of the paper and write a report.
     Study(cmd::study::StudyArgs),
+    /// Sweep a logic's settings: its safety-versus-alerting trade-off.
+    Sweep(cmd::sweep::SweepArgs),
     /// Solve a logic's MDP into a Q table.
     Solve(cmd::solve::SolveArgs),
     /// Query a solved table: advisories and Q values for many states.
@@ -47,6 +49,7 @@ fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Study(args) => cmd::study::run(args),
+        Command::Sweep(args) => cmd::sweep::run(args),
         Command::Solve(args) => cmd::solve::run(args),
         Command::Policy(args) => cmd::policy::run(args),
         Command::Logic(args) => cmd::logic::run(args),

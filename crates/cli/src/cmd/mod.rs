@@ -9,4 +9,5 @@ pub mod policy;
 pub mod simulate;
 pub mod solve;
 pub mod study;
+pub mod sweep;
 pub mod table;

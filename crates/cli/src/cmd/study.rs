@@ -36,6 +36,15 @@ pub struct StudyArgs {
     /// then a download).
     #[arg(long, value_name = "DIR")]
     pub model_dir: Option<PathBuf>,
+    /// The logics' settings: default (the presets'), paper (for each logic, the point of the
+    /// sweep shipped in the repository whose OpSuit alert rate is nearest the paper's) or the
+    /// operating_points.json files of casx sweeps (comma-separated, one per logic).
+    #[arg(
+        long,
+        value_name = "default|paper|FILE.json",
+        default_value = "default"
+    )]
+    pub operating_point: String,
 }
 
 /// One progress bar per step on stderr (hidden when stderr is not a terminal), and a line per
@@ -91,6 +100,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         seed: args.seed,
         threads: args.threads,
         model_dir: args.model_dir,
+        operating_point: crate::study::OperatingPointChoice::parse(&args.operating_point),
     };
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(n) = options.threads {

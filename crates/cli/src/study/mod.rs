@@ -14,25 +14,24 @@
 //! leaves only complete files; rerunning it with the same options skips every file that exists.
 //! `study.json` records the options; rerunning with other options in the same directory is refused.
 
+mod operating;
 mod profile;
 mod report;
 mod results;
 
-use std::collections::BTreeMap;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use casx_encounters::{
-    GenerationObserver, ModelLocator, SetHeader, SetReader, SetWriter, generate_range,
-};
+use casx_encounters::{ModelLocator, SetReader};
 use casx_sim::{
     EncounterRecord, Equipage, LogicSelection, LogicSet, RecordWriter, RunObserver, SimConfig,
     TableLogic, read_records, simulate_stream,
 };
 use serde::{Deserialize, Serialize};
 
+pub use operating::OperatingPointChoice;
 pub use results::ResultRow;
 
 /// The logic sets of the paper, in the order of its figures.
@@ -60,6 +59,8 @@ pub struct StudyOptions {
     pub threads: Option<usize>,
     /// Where the MIT LL model files are (else the standard search).
     pub model_dir: Option<PathBuf>,
+    /// The logics' settings: the presets', or sweep points at the paper's alert rates.
+    pub operating_point: OperatingPointChoice,
 }
 
 /// The resolved plan: what the options mean.
@@ -85,6 +86,9 @@ pub struct StudyPlan {
     pub belief_samples: usize,
     /// Alerting-profile cell size (NM).
     pub profile_cell_nm: f64,
+    /// The sweep points the logics fly at (`--operating-point`); empty: the presets' settings.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub operating_points: Vec<operating::ChosenPoint>,
 }
 
 const PLAN_VERSION: u32 = 1;
@@ -128,11 +132,12 @@ impl StudyPlan {
                 options.n_hovering.unwrap_or(n_hovering),
             ),
         ];
+        let operating_points = operating::choose(&options.operating_point)?;
         let mut logic_hashes: [String; 3] = Default::default();
         for (hash, preset) in logic_hashes.iter_mut().zip(tables) {
             *hash = format!(
                 "{:016x}",
-                casx_logics::presets::preset_config(preset)?.full_hash()
+                operating::configured(preset, &operating_points)?.full_hash()
             );
         }
         for (name, _, n) in &sets {
@@ -150,6 +155,7 @@ impl StudyPlan {
             bootstrap_resamples: resamples,
             belief_samples: SimConfig::default().belief_samples,
             profile_cell_nm: cell,
+            operating_points,
         })
     }
 }
@@ -177,27 +183,11 @@ impl Layout {
     /// known to hold this study (after the manifest check), and only in the study's own
     /// directories. Two studies writing into one directory at the same time are not supported.
     fn remove_stale_temporaries(&self) -> anyhow::Result<()> {
-        for sub in ["", "tables", "sets", "runs", "figures"] {
-            let dir = self.root.join(sub);
-            for entry in
-                std::fs::read_dir(&dir).with_context(|| format!("reading {}", dir.display()))?
-            {
-                let entry = entry.with_context(|| format!("reading {}", dir.display()))?;
-                let name = entry.file_name().to_string_lossy().into_owned();
-                let temporary = name.len() == 10
-                    && name.starts_with(".tmp")
-                    && name[4..].chars().all(|c| c.is_ascii_alphanumeric());
-                if temporary && entry.file_type().is_ok_and(|t| t.is_file()) {
-                    std::fs::remove_file(entry.path()).with_context(|| {
-                        format!(
-                            "removing the stale temporary file {}",
-                            entry.path().display()
-                        )
-                    })?;
-                }
-            }
-        }
-        Ok(())
+        let dirs: Vec<PathBuf> = ["", "tables", "sets", "runs", "figures"]
+            .iter()
+            .map(|sub| self.root.join(sub))
+            .collect();
+        Ok(casx_sweep::store::remove_stale_temporaries(&dirs)?)
     }
 
     fn tables(&self) -> PathBuf {
@@ -226,17 +216,7 @@ fn run_tag(logics: &str) -> String {
 
 /// Writes `contents` to `path` through a temporary file in the same directory.
 pub(crate) fn write_atomic(path: &Path, contents: &[u8]) -> anyhow::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let mut temp = tempfile::NamedTempFile::new_in(dir)
-        .with_context(|| format!("creating a temporary file in {}", dir.display()))?;
-    std::io::Write::write_all(&mut temp, contents)
-        .with_context(|| format!("writing {}", path.display()))?;
-    temp.persist(path)
-        .with_context(|| format!("renaming the finished {}", path.display()))?;
-    Ok(())
+    Ok(casx_sweep::store::write_atomic(path, contents)?)
 }
 
 /// Reports what the study is doing (the CLI's terminal is one observer).
@@ -261,9 +241,21 @@ pub trait StudyObserver: Sync {
 
 struct ProgressAdapter<'a>(&'a dyn StudyObserver);
 
-impl GenerationObserver for ProgressAdapter<'_> {
+/// The study's observer as the shared store's (tables and sets are solved and generated there).
+struct StoreObserver<'a>(&'a dyn StudyObserver);
+
+impl casx_sweep::StepObserver for StoreObserver<'_> {
+    fn step(&self, what: &str) {
+        self.0.step(what);
+    }
+    fn reused(&self, what: &str) {
+        self.0.reused(what);
+    }
     fn progress(&self, done: u64, total: u64) {
         self.0.progress(done, total);
+    }
+    fn warning(&self, what: &str) {
+        self.0.warning(what);
     }
 }
 
@@ -297,63 +289,16 @@ fn check_manifest(layout: &Layout, plan: &StudyPlan) -> anyhow::Result<()> {
     write_atomic(&path, serde_json::to_string_pretty(plan)?.as_bytes())
 }
 
-/// Solves (or reuses) the table of a preset; returns its path.
+/// Solves (or reuses) the table of a preset's configuration (its settings at the study's
+/// operating point); returns its path, `tables/<preset>-<hash>.casxq`.
 fn ensure_table(
     layout: &Layout,
     preset: &str,
+    config: &casx_logics::LogicConfig,
     observer: &dyn StudyObserver,
 ) -> anyhow::Result<PathBuf> {
-    let config = casx_logics::presets::preset_config(preset)?;
-    let hash = config.config_hash();
-    let path = layout.tables().join(format!("{preset}-{hash:016x}.casxq"));
-    if path.exists() {
-        match casx_mdp::table::QTable::open(&path, Some(hash)) {
-            Ok(_) => {
-                observer.reused(&format!("table {preset} ({})", path.display()));
-                return Ok(path);
-            }
-            Err(e) => {
-                observer.step(&format!(
-                    "table {} is unusable ({e}); solving it again",
-                    path.display()
-                ));
-            }
-        }
-    }
-    observer.step(&format!("solving table {preset}"));
-    let mut solve_observer = SolveProgress {
-        observer,
-        done: 0,
-        total: (config.solve().warm_start_iterations + config.solve().tau_layers) as u64,
-    };
-    let solution = casx_logics::solve(
-        &config,
-        casx_mdp::solver::SolveOptions::DEFAULT_MAX_MEMORY_BYTES,
-        &mut solve_observer,
-    )
-    .with_context(|| format!("solving preset {preset}"))?;
-    solution
-        .table
-        .write(&path)
-        .with_context(|| format!("writing {}", path.display()))?;
-    Ok(path)
-}
-
-struct SolveProgress<'a> {
-    observer: &'a dyn StudyObserver,
-    done: u64,
-    total: u64,
-}
-
-impl casx_mdp::solver::SolveObserver for SolveProgress<'_> {
-    fn warm_start_done(&mut self, _: &casx_mdp::solver::LayerProgress) {
-        self.done += 1;
-        self.observer.progress(self.done, self.total);
-    }
-    fn layer_done(&mut self, _: &casx_mdp::solver::LayerProgress) {
-        self.done += 1;
-        self.observer.progress(self.done, self.total);
-    }
+    casx_sweep::store::ensure_table(&layout.tables(), preset, config, &StoreObserver(observer))
+        .with_context(|| format!("solving preset {preset}"))
 }
 
 /// Generates (or reuses) a set; returns its path.
@@ -366,63 +311,15 @@ fn ensure_set(
     locator: &ModelLocator,
     observer: &dyn StudyObserver,
 ) -> anyhow::Result<PathBuf> {
-    let path = layout.set(name);
-    let (generator, sources) = casx_encounters::generator_for(model, &[], locator)?;
-    sources
-        .iter()
-        .for_each(crate::cmd::encounters::report_source);
-    let description = generator.describe();
-    if path.exists() {
-        let reader = SetReader::open(&path)?;
-        let h = reader.header();
-        if h.model == model && h.seed == seed && h.count == n && h.first_index == 0 {
-            // A set written by a casx whose generator differs (another version's defaults) is
-            // not reused. The current parameters go through the header's JSON form first, so
-            // that a float compares as it was stored.
-            let current: BTreeMap<String, serde_json::Value> =
-                serde_json::from_str(&serde_json::to_string(&description.parameters)?)?;
-            let differing: Vec<&str> = current
-                .iter()
-                .filter(|(k, v)| h.parameters.get(*k) != Some(v))
-                .map(|(k, _)| k.as_str())
-                .chain(
-                    h.parameters
-                        .keys()
-                        .filter(|k| !current.contains_key(*k))
-                        .map(String::as_str),
-                )
-                .collect();
-            if !differing.is_empty() {
-                bail!(
-                    "{} was generated with other {model} parameters ({}); remove it or use a new --out directory",
-                    path.display(),
-                    differing.join(", ")
-                );
-            }
-            observer.reused(&format!("set {name} ({} encounters)", h.count));
-            return Ok(path);
-        }
-        bail!(
-            "{} holds another set (model {}, seed {}, {} encounters); remove it or use a new --out directory",
-            path.display(),
-            h.model,
-            h.seed,
-            h.count
-        );
-    }
-    observer.step(&format!("generating {n} {name} encounters ({model})"));
-    let header = SetHeader::new(description, seed, 0, n);
-    let mut writer = SetWriter::create(&path, &header)?;
-    generate_range(
-        generator.as_ref(),
-        seed,
-        0,
+    Ok(casx_sweep::store::ensure_set(
+        &layout.set(name),
+        name,
+        model,
         n,
-        &ProgressAdapter(observer),
-        |e| writer.write(&e),
-    )?;
-    writer.finish()?;
-    Ok(path)
+        seed,
+        locator,
+        &StoreObserver(observer),
+    )?)
 }
 
 /// The loaded tables, one per dimension slot (speed, horizontal, vertical).
@@ -540,14 +437,17 @@ pub fn run(options: &StudyOptions, observer: &dyn StudyObserver) -> anyhow::Resu
     let table_paths = plan
         .tables
         .iter()
-        .map(|preset| ensure_table(&layout, preset, observer))
+        .map(|preset| {
+            let config = operating::configured(preset, &plan.operating_points)?;
+            ensure_table(&layout, preset, &config, observer)
+        })
         .collect::<anyhow::Result<Vec<_>>>()?;
     // The table is named by its solve-only hash; the preset's online settings apply on top.
     let slots = table_paths
         .iter()
         .zip(&plan.tables)
         .map(|(p, preset)| {
-            let online = casx_logics::presets::preset_config(preset)?
+            let online = operating::configured(preset, &plan.operating_points)?
                 .online()
                 .clone();
             let logic = casx_logics::OnlineLogic::open(p)
@@ -696,6 +596,7 @@ mod tests {
             seed: 1,
             threads: None,
             model_dir: None,
+            operating_point: super::OperatingPointChoice::Default,
         };
         let plan = StudyPlan::new(&options).unwrap();
         for (preset, recorded) in plan.tables.iter().zip(&plan.logic_hashes) {

@@ -268,6 +268,11 @@ pub fn write_report(
         ],
     });
 
+    if let Some(section) =
+        super::operating::report_section(&plan.operating_points, &plan.tables, rows)
+    {
+        sections.insert(0, section);
+    }
     let report = Report {
         title: "casx study: speed-change advisories against horizontal and vertical logics".into(),
         intro: vec![

@@ -10,12 +10,15 @@
 //! - [`risk_ratio_bars`]: risk ratios as bars (the hovering table), with CIs and paper values.
 //! - [`heading_histogram_overlay`]: NMACs by relative heading at CPA, several logics overlaid.
 //! - [`alerting_profile`]: top view of which logic sets alert at each relative position.
+//! - [`frontier_figure`]: a logic's risk ratio (log scale) against its alert rate over a settings
+//!   sweep, the non-dominated points joined, the paper's point labelled.
 //! - [`pilot_response_curve`]: system P(NMAC) over P(NMAC | no response) against P_none.
 //!
 //! [`render_html`] assembles figures, tables and text into one HTML page with inline SVG.
 
 mod alerting;
 mod bars;
+mod frontier;
 mod html;
 mod pilot;
 mod scatter;
@@ -24,6 +27,10 @@ mod svg;
 pub use alerting::{ALERT_H, ALERT_S, ALERT_V, AlertingProfile, alert_category, alerting_profile};
 pub use bars::{
     HistogramQuantity, HistogramSeries, RiskBar, heading_histogram_overlay, risk_ratio_bars,
+};
+pub use frontier::{
+    EE_COLOR, EU_COLOR, FrontierFigure, FrontierPoint, FrontierSeries, frontier_figure,
+    non_dominated,
 };
 pub use html::{Block, Report, ReportFigure, ReportSection, ReportTable, render_html};
 pub use pilot::{PilotResponseCurve, pilot_response_curve, pilot_response_table};

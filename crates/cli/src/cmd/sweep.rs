@@ -1,0 +1,157 @@
+//! `casx sweep`: a logic's safety-versus-alerting trade-off over a grid or Latin hypercube of
+//! its settings (the library function is `casx_sweep::run_sweep`; this is its command line).
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use clap::Args;
+use indicatif::ProgressBar;
+
+use casx_sweep::{EquipageChoice, Sample, SetSizes, StepObserver, SweepOptions, Vary};
+
+/// Arguments of `casx sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// The logic: a built-in preset name or a TOML file.
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    pub logic: String,
+    /// A setting to vary, by its dotted key in the logic's TOML: KEY=V1,V2,... or KEY=LO..HI:N
+    /// (N values, both ends included; add :log for geometric spacing; KEY=LO..HI with
+    /// --sample lhs:N). Repeat for several keys.
+    #[arg(long, value_name = "KEY=VALUES", required = true)]
+    pub vary: Vec<String>,
+    /// grid (every combination) or lhs:N (a Latin-hypercube sample of N points).
+    #[arg(long, default_value = "grid")]
+    pub sample: String,
+    /// Encounters per set: llcem:N,opsuit:N (LLCEM is the importance-sampled llcem-close set).
+    #[arg(long, default_value = "llcem:2000,opsuit:2000")]
+    pub sets: String,
+    /// Equipage cases: eu (against unequipped intruders), ee (both equipped) or both.
+    #[arg(long, default_value = "eu")]
+    pub equipage: String,
+    /// Master seed of the sets, the flights, the bootstrap and the Latin hypercube.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output directory (created; rerunning with the same options resumes it).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Bootstrap resamples of each risk ratio's confidence interval.
+    #[arg(long, value_name = "N", default_value_t = 1000)]
+    pub bootstrap_resamples: usize,
+    /// Directory holding the MIT LL model files (else $CASX_MODEL_DIR, ../shared, the user cache,
+    /// then a download).
+    #[arg(long, value_name = "DIR")]
+    pub model_dir: Option<PathBuf>,
+}
+
+/// One progress bar per solve or flight on stderr (hidden when stderr is not a terminal), and a
+/// line per step.
+struct TerminalObserver {
+    bar: Mutex<Option<ProgressBar>>,
+    start: std::time::Instant,
+}
+
+impl TerminalObserver {
+    fn finish_bar(&self) {
+        if let Some(bar) = self.bar.lock().expect("progress lock").take() {
+            bar.finish_and_clear();
+        }
+    }
+    fn line(&self, what: &str) {
+        self.finish_bar();
+        eprintln!("[{:>6.1}s] {what}", self.start.elapsed().as_secs_f64());
+    }
+}
+
+impl StepObserver for TerminalObserver {
+    fn step(&self, what: &str) {
+        self.line(what);
+    }
+    fn reused(&self, what: &str) {
+        self.line(&format!("reusing {what}"));
+    }
+    fn warning(&self, what: &str) {
+        self.line(&format!("WARNING: {what}"));
+    }
+    fn progress(&self, done: u64, total: u64) {
+        let mut guard = self.bar.lock().expect("progress lock");
+        let bar = guard.get_or_insert_with(|| crate::progress::bar(total, ""));
+        bar.set_length(total);
+        bar.set_position(done);
+    }
+}
+
+/// A preset name, or a TOML file (a name ending in `.toml` or an existing file).
+pub(crate) fn load_logic(logic: &str) -> anyhow::Result<casx_logics::LogicConfig> {
+    let path = Path::new(logic);
+    if logic.ends_with(".toml") || path.is_file() {
+        Ok(casx_logics::LogicConfig::from_file(path)?)
+    } else {
+        Ok(casx_logics::presets::preset_config(logic)?)
+    }
+}
+
+/// Run `casx sweep`.
+pub fn run(args: SweepArgs) -> anyhow::Result<()> {
+    // Everything is parsed and checked before any work starts.
+    let options = SweepOptions {
+        logic_label: args.logic.clone(),
+        base: load_logic(&args.logic)?,
+        vary: args
+            .vary
+            .iter()
+            .map(|v| Vary::parse(v))
+            .collect::<Result<_, _>>()?,
+        sample: Sample::parse(&args.sample)?,
+        sets: SetSizes::parse(&args.sets)?,
+        equipage: EquipageChoice::parse(&args.equipage)?,
+        seed: args.seed,
+        out: args.out,
+        model_dir: args.model_dir,
+        bootstrap_resamples: args.bootstrap_resamples,
+    };
+    let (plan, _) = casx_sweep::SweepPlan::new(&options)?;
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = args.threads {
+        anyhow::ensure!(n >= 1, "--threads must be at least 1");
+        pool = pool.num_threads(n);
+    }
+    let pool = pool.build()?;
+    let observer = TerminalObserver {
+        bar: Mutex::new(None),
+        start: std::time::Instant::now(),
+    };
+    observer.line(&format!(
+        "sweep of {}: {} points, {} distinct tables, equipage {}",
+        plan.logic,
+        plan.points.len(),
+        plan.distinct_tables(),
+        plan.equipages.join("+")
+    ));
+    let outcome = pool.install(|| casx_sweep::run_sweep(&options, &observer))?;
+    observer.finish_bar();
+    println!(
+        "sweep done in {:.0} s ({} tables solved, {} flights made, the rest reused): {}",
+        observer.start.elapsed().as_secs_f64(),
+        outcome.tables_solved,
+        outcome.flights_made,
+        outcome.files.html.display()
+    );
+    for r in &outcome.results {
+        println!(
+            "  {} {} {:<40} risk ratio {}  alert rate {:.4}{}",
+            r.point.id,
+            r.equipage,
+            casx_sweep::settings::describe(&r.point.settings),
+            r.llcem
+                .risk_ratio
+                .map_or("-".to_string(), |v| format!("{v:.4}")),
+            r.opsuit.alert_rate,
+            if r.non_dominated { "  *" } else { "" }
+        );
+    }
+    Ok(())
+}

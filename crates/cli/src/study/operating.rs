@@ -1,0 +1,266 @@
+//! `casx study --operating-point default|paper|FILE.json[,FILE.json...]`: the study's logics at
+//! other settings, taken from sweeps (`casx sweep` writes `operating_points.json`).
+//!
+//! `paper` uses the sweeps shipped in the repository (`crates/sweep/operating-points/`, one file
+//! per logic, each with the command that made it) and picks, for each logic, the point whose
+//! OpSuit alert rate is nearest the paper's for that logic alone: the report then compares risk
+//! ratios with the paper's at (about) equal alert rates. A file names one logic's sweep; a logic
+//! without a file keeps its preset's settings.
+
+use anyhow::{Context, bail};
+use casx_metrics::report::{Block, ReportSection, ReportTable};
+use casx_sweep::OperatingPoints;
+use serde::{Deserialize, Serialize};
+
+use super::results::{ResultRow, find};
+
+/// Which settings the study's logics take.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum OperatingPointChoice {
+    /// The presets as they are.
+    Default,
+    /// The shipped sweeps' points nearest the paper's alert rates.
+    Paper,
+    /// These sweeps' files (`operating_points.json`), nearest the paper's alert rates.
+    Files(Vec<std::path::PathBuf>),
+}
+
+impl OperatingPointChoice {
+    /// Parses `default`, `paper` or a comma-separated list of files.
+    pub fn parse(text: &str) -> Self {
+        match text.trim() {
+            "default" => OperatingPointChoice::Default,
+            "paper" => OperatingPointChoice::Paper,
+            files => OperatingPointChoice::Files(
+                files
+                    .split(',')
+                    .map(str::trim)
+                    .filter(|f| !f.is_empty())
+                    .map(Into::into)
+                    .collect(),
+            ),
+        }
+    }
+}
+
+/// The point a logic of the study flies at, recorded in the plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ChosenPoint {
+    /// Logic kind (`speed`, `horizontal`, `vertical`).
+    pub kind: String,
+    /// Where the sweep came from (`built-in paper` or the file).
+    pub source: String,
+    /// The logic the sweep varied.
+    pub sweep_logic: String,
+    /// The command that made the sweep.
+    pub command: String,
+    /// The point's id in the sweep.
+    pub point: String,
+    /// Its settings.
+    pub settings: casx_sweep::Settings,
+    /// Its OpSuit alert rate in the sweep.
+    pub sweep_alert_rate: f64,
+    /// Its LLCEM risk ratio in the sweep.
+    pub sweep_risk_ratio: Option<f64>,
+}
+
+/// Resolves the choice into one point per logic kind it sets.
+pub fn choose(choice: &OperatingPointChoice) -> anyhow::Result<Vec<ChosenPoint>> {
+    let sources: Vec<(String, String)> = match choice {
+        OperatingPointChoice::Default => return Ok(Vec::new()),
+        OperatingPointChoice::Paper => casx_sweep::operating_points::PAPER
+            .iter()
+            .map(|(name, text)| (format!("built-in paper ({name})"), text.to_string()))
+            .collect(),
+        OperatingPointChoice::Files(files) => {
+            if files.is_empty() {
+                bail!("--operating-point: expected default, paper or FILE.json[,FILE.json...]");
+            }
+            files
+                .iter()
+                .map(|f| {
+                    let text = std::fs::read_to_string(f).with_context(|| {
+                        format!(
+                            "--operating-point: reading {} (expected default, paper or the operating_points.json of a casx sweep)",
+                            f.display()
+                        )
+                    })?;
+                    Ok((f.display().to_string(), text))
+                })
+                .collect::<anyhow::Result<_>>()?
+        }
+    };
+    let mut chosen: Vec<ChosenPoint> = Vec::new();
+    for (source, text) in sources {
+        let points = OperatingPoints::parse(&text, &source)?;
+        if chosen.iter().any(|c| c.kind == points.kind) {
+            bail!(
+                "--operating-point: two files set the {} logic ({source} and an earlier one)",
+                points.kind
+            );
+        }
+        let point = points.nearest_to_paper();
+        chosen.push(ChosenPoint {
+            kind: points.kind.clone(),
+            source,
+            sweep_logic: points.logic.clone(),
+            command: points.command.clone(),
+            point: point.id.clone(),
+            settings: point.settings.clone(),
+            sweep_alert_rate: point.opsuit_alert_rate,
+            sweep_risk_ratio: point.llcem_risk_ratio,
+        });
+    }
+    // Plan order: speed, horizontal, vertical (the study's slots).
+    chosen.sort_by_key(|c| {
+        ["speed", "horizontal", "vertical"]
+            .iter()
+            .position(|k| *k == c.kind)
+    });
+    Ok(chosen)
+}
+
+/// A preset's configuration with the chosen point of its kind applied (if any).
+pub fn configured(
+    preset: &str,
+    chosen: &[ChosenPoint],
+) -> anyhow::Result<casx_logics::LogicConfig> {
+    let config = casx_logics::presets::preset_config(preset)?;
+    match chosen.iter().find(|c| c.kind == config.kind().as_str()) {
+        Some(c) => casx_sweep::apply_settings(&config, &c.settings).with_context(|| {
+            format!(
+                "applying the operating point {} of {} to preset {preset}",
+                c.point, c.source
+            )
+        }),
+        None => Ok(config),
+    }
+}
+
+/// The report's section on the operating points: each logic's settings, the study's alert rate
+/// and risk ratio next to the paper's, equipped against unequipped.
+pub fn report_section(
+    chosen: &[ChosenPoint],
+    tables: &[String; 3],
+    rows: &[ResultRow],
+) -> Option<ReportSection> {
+    if chosen.is_empty() {
+        return None;
+    }
+    let mut table = ReportTable {
+        caption: "Each logic alone at its operating point, equipped against unequipped".into(),
+        header: [
+            "logic",
+            "settings (sweep point)",
+            "sweep's alert rate",
+            "alert rate",
+            "paper's alert rate",
+            "risk ratio",
+            "paper's risk ratio",
+            "risk ratio / paper's",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows: Vec::new(),
+    };
+    let mut notes = Vec::new();
+    for c in chosen {
+        let (logics, kind) = match c.kind.as_str() {
+            "speed" => ("S", casx_logics::LogicKind::Speed),
+            "horizontal" => ("H", casx_logics::LogicKind::Horizontal),
+            _ => ("V", casx_logics::LogicKind::Vertical),
+        };
+        let paper = casx_sweep::paper_point(kind, "eu")?;
+        let llcem = find(rows, "llcem", "eu", logics);
+        let opsuit = find(rows, "opsuit", "eu", logics);
+        let rr = llcem.and_then(|r| r.risk_ratio);
+        table.rows.push(vec![
+            logics.into(),
+            format!(
+                "{} ({} of {})",
+                casx_sweep::settings::describe(&c.settings),
+                c.point,
+                c.sweep_logic
+            ),
+            format!("{:.4}", c.sweep_alert_rate),
+            opsuit.map_or("-".into(), |r| format!("{:.4}", r.alert_rate)),
+            format!("{:.4}", paper.alert_rate),
+            rr.map_or("-".into(), |v| format!("{v:.4}")),
+            format!("{:.4}", paper.risk_ratio),
+            rr.map_or("-".into(), |v| format!("{:.2}", v / paper.risk_ratio)),
+        ]);
+        if let Some(preset) = tables.iter().find(|t| t.starts_with(c.kind.as_str()))
+            && *preset != c.sweep_logic
+        {
+            notes.push(format!(
+                "The {} point was chosen on a sweep of {} and is applied to {preset}: its alert rate here may differ from the sweep's.",
+                c.kind, c.sweep_logic
+            ));
+        }
+    }
+    let mut blocks = vec![Block::Paragraph(
+        "This study flies each logic below at the point of a settings sweep (casx sweep) whose OpSuit alert rate is \
+         nearest the paper's for that logic alone, so that its risk ratios are compared with the paper's at (about) \
+         equal alert rates rather than at the presets' operating points. Logics not listed keep their presets' settings."
+            .into(),
+    )];
+    blocks.push(Block::Table(table));
+    blocks.extend(notes.into_iter().map(Block::Paragraph));
+    blocks.extend(
+        chosen
+            .iter()
+            .map(|c| Block::Paragraph(format!("{} sweep ({}): {}", c.kind, c.source, c.command))),
+    );
+    Some(ReportSection {
+        heading: "At the paper's operating points".into(),
+        blocks,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paper_chooses_one_point_per_logic_nearest_the_papers_alert_rate() {
+        let chosen = choose(&OperatingPointChoice::parse("paper")).unwrap();
+        let kinds: Vec<&str> = chosen.iter().map(|c| c.kind.as_str()).collect();
+        assert_eq!(kinds, ["speed", "horizontal", "vertical"]);
+        for c in &chosen {
+            assert!(c.command.starts_with("casx sweep --logic "), "{c:?}");
+            let preset = format!("{}-quick", c.kind);
+            let config = configured(&preset, &chosen).unwrap();
+            for (key, value) in &c.settings {
+                // An online number at its default (0) is left out of the configuration's TOML.
+                let got = casx_sweep::settings::current_value(&config, key)
+                    .and_then(|v| v.as_f64())
+                    .unwrap_or(0.0);
+                assert_eq!(Some(got), value.as_f64(), "{preset} {key}");
+            }
+        }
+        assert!(
+            choose(&OperatingPointChoice::parse("default"))
+                .unwrap()
+                .is_empty()
+        );
+    }
+
+    #[test]
+    fn bad_files_are_refused() {
+        let err = choose(&OperatingPointChoice::parse("no-such.json"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("reading no-such.json"), "{err}");
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("v.json");
+        std::fs::write(&file, casx_sweep::operating_points::PAPER[2].1).unwrap();
+        let both = format!("{0},{0}", file.display());
+        let err = choose(&OperatingPointChoice::parse(&both))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("two files set the vertical logic"), "{err}");
+        let one = choose(&OperatingPointChoice::parse(&file.display().to_string())).unwrap();
+        assert_eq!(one.len(), 1);
+        assert_eq!(one[0].kind, "vertical");
+    }
+}

@@ -1,0 +1,414 @@
+//! casx-sweep: a logic's safety-versus-alerting trade-off, solved and flown over a grid or a
+//! Latin hypercube of its settings.
+//!
+//! [`run_sweep`] takes a logic configuration and `--vary` options ([`Vary`]), resolves them into
+//! a [`SweepPlan`] (every point's configuration validated before any work), solves one table per
+//! distinct solve configuration (named by [`casx_logics::LogicConfig::config_hash`]; points that
+//! differ only in `[online]` settings share it), generates the study's LLCEM (`llcem-close`) and
+//! OpSuit sets once, flies every point on the same encounters with the same seed (paired
+//! comparisons), and writes into the output directory:
+//!
+//! - `sweep.json`: the resolved plan (a directory holding another plan is refused);
+//! - `tables/`, `sets/`, `runs/<full hash>-<set>-<equipage>.csv`: the reusable intermediate files;
+//! - `sweep.csv`: one row per point and equipage case;
+//! - `frontier.svg`: risk ratio (log scale) against alert rate, the non-dominated points joined,
+//!   the paper's point for the logic drawn and labelled;
+//! - `sweep.html`: the figure, the table and how far the frontier is from the paper's point;
+//! - `operating_points.json`: the equipped-unequipped points, for `casx study --operating-point`.
+//!
+//! Every file is written to a temporary name and renamed when complete; a killed sweep rerun with
+//! the same options reuses every finished file and writes the same bytes. No output depends on
+//! the wall clock or the thread count.
+#![forbid(unsafe_code)]
+
+mod error;
+pub mod operating_points;
+mod output;
+mod plan;
+pub mod settings;
+pub mod store;
+
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use casx_encounters::{ModelLocator, SetReader};
+use casx_metrics::{
+    BootstrapConfig, DeviationScope, EncounterOutcome, alert_rate, alerts_at_start,
+    bootstrap_risk_ratio, induced_risk, path_deviation, weighted_p_nmac, weighted_p_nmac_nominal,
+};
+use casx_sim::{
+    EncounterRecord, Equipage, LogicSet, RecordWriter, SimConfig, TableLogic, read_records,
+    simulate_stream,
+};
+use serde::Serialize;
+
+pub use error::{Result, SweepError};
+pub use operating_points::{OperatingPoint, OperatingPoints};
+pub use output::paper_point;
+pub use plan::{
+    EquipageChoice, PLAN_VERSION, PlanPoint, PlanSet, Sample, SetSizes, SweepOptions, SweepPlan,
+};
+pub use settings::{SettingValue, Settings, Vary, VaryValues, apply_settings};
+pub use store::{Quiet, StepObserver};
+
+/// The metrics of one flight of a point (one set, one equipage case).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunMetrics {
+    /// Encounters flown.
+    pub encounters: u64,
+    /// Weighted P(NMAC | CAS).
+    pub p_nmac: f64,
+    /// Weighted P(NMAC | no CAS) of the same encounters.
+    pub p_nmac_nominal: f64,
+    /// Risk ratio (paper eq. 2); `None` when the set has no nominal risk.
+    pub risk_ratio: Option<f64>,
+    /// Bootstrap 95% CI, low end.
+    pub ci_low: Option<f64>,
+    /// Bootstrap 95% CI, high end.
+    pub ci_high: Option<f64>,
+    /// Induced risk (DEGAS definition).
+    pub induced_risk: Option<f64>,
+    /// Weighted fraction of encounters with an alert.
+    pub alert_rate: f64,
+    /// Weighted mean largest cross-track deviation over alerted encounters (ft).
+    pub cross_track_dev_mean_ft: Option<f64>,
+    /// Weighted mean largest vertical deviation over alerted encounters (ft).
+    pub vertical_dev_mean_ft: Option<f64>,
+    /// Weighted mean largest along-track deviation over alerted encounters (ft).
+    pub along_track_dev_mean_ft: Option<f64>,
+    /// Fraction of the alerted encounters alerting in the first 5 s of surveillance.
+    pub alerts_at_start: Option<f64>,
+}
+
+/// One point's results in one equipage case.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PointResult {
+    /// The point of the plan.
+    pub point: PlanPoint,
+    /// `eu` or `ee`.
+    pub equipage: String,
+    /// On the LLCEM set: the risk ratio.
+    pub llcem: RunMetrics,
+    /// On the OpSuit set: the alert rate and the path deviations.
+    pub opsuit: RunMetrics,
+    /// Whether no other point of the same equipage case has both a lower (or equal) alert rate
+    /// and a lower (or equal) risk ratio, one of them strictly.
+    pub non_dominated: bool,
+}
+
+/// What a sweep produced.
+#[derive(Debug, Clone)]
+pub struct SweepOutcome {
+    /// The plan.
+    pub plan: SweepPlan,
+    /// One result per point and equipage case, in plan order (`eu` first).
+    pub results: Vec<PointResult>,
+    /// Tables solved by this call (the others were reused).
+    pub tables_solved: usize,
+    /// Flights made by this call (the others were reused).
+    pub flights_made: usize,
+    /// The files written.
+    pub files: SweepFiles,
+}
+
+/// The output files of a sweep.
+#[derive(Debug, Clone)]
+pub struct SweepFiles {
+    /// `sweep.csv`.
+    pub csv: PathBuf,
+    /// `frontier.svg`.
+    pub frontier: PathBuf,
+    /// `sweep.html`.
+    pub html: PathBuf,
+    /// `sweep.json`.
+    pub plan: PathBuf,
+    /// `operating_points.json`.
+    pub operating_points: PathBuf,
+}
+
+/// The metrics crate's view of a simulation record.
+pub fn outcome(r: &EncounterRecord) -> EncounterOutcome {
+    EncounterOutcome {
+        id: r.id,
+        weight: r.weight,
+        p_nmac: r.p_nmac,
+        p_nmac_nominal: r.p_nmac_nominal,
+        nmac: r.nmac,
+        alerted: r.alerted,
+        alert_lead_s: if r.alerted {
+            Some(r.alert_lead_s.unwrap_or(0.0))
+        } else {
+            None
+        },
+        first_alert_s: if r.alerted { r.first_alert_s } else { None },
+        rel_heading_deg: r.rel_heading_deg,
+        min_hsep_ft: r.min_hsep_ft,
+        min_vsep_ft: r.min_vsep_ft,
+        advisory_changes: r.advisory_changes,
+        reversals: r.reversals,
+        strengthenings: r.strengthenings,
+        cross_track_dev_ft: r.cross_track_dev_ft,
+        vertical_dev_ft: r.vertical_dev_ft,
+        along_track_dev_ft: r.along_track_dev_ft,
+    }
+}
+
+/// The metrics of one flight; the bootstrap is seeded from the master seed, so every point's
+/// interval resamples the same encounters.
+pub fn run_metrics(records: &[EncounterRecord], seed: u64, resamples: usize) -> Result<RunMetrics> {
+    let outcomes: Vec<EncounterOutcome> = records.iter().map(outcome).collect();
+    let p_nmac = weighted_p_nmac(&outcomes)?;
+    let p_nmac_nominal = weighted_p_nmac_nominal(&outcomes)?;
+    let (risk_ratio, ci_low, ci_high, induced) = if p_nmac_nominal > 0.0 {
+        let estimate = bootstrap_risk_ratio(
+            &outcomes,
+            &BootstrapConfig {
+                seed,
+                resamples,
+                confidence: 0.95,
+            },
+        )?;
+        (
+            Some(estimate.risk_ratio),
+            Some(estimate.ci_low),
+            Some(estimate.ci_high),
+            Some(induced_risk(&outcomes)?),
+        )
+    } else {
+        (None, None, None, None)
+    };
+    let deviation = path_deviation(&outcomes, DeviationScope::AlertedOnly)?;
+    Ok(RunMetrics {
+        encounters: records.len() as u64,
+        p_nmac,
+        p_nmac_nominal,
+        risk_ratio,
+        ci_low,
+        ci_high,
+        induced_risk: induced,
+        alert_rate: alert_rate(&outcomes)?,
+        cross_track_dev_mean_ft: deviation.map(|d| d.cross_track_ft.mean),
+        vertical_dev_mean_ft: deviation.map(|d| d.vertical_ft.mean),
+        along_track_dev_mean_ft: deviation.map(|d| d.along_track_ft.mean),
+        alerts_at_start: alerts_at_start(&outcomes)?.map(|a| a.fraction),
+    })
+}
+
+/// Checks or writes `sweep.json` so that a directory only ever holds one plan's files.
+fn check_manifest(path: &Path, plan: &SweepPlan) -> Result<()> {
+    let json = |context: String| move |source| SweepError::Json { context, source };
+    if path.exists() {
+        let text = std::fs::read_to_string(path).map_err(|e| SweepError::io("reading", path, e))?;
+        let existing: SweepPlan =
+            serde_json::from_str(&text).map_err(|_| SweepError::Directory {
+                path: path.to_path_buf(),
+                reason: "is not a casx sweep plan; use a new --out directory".into(),
+            })?;
+        if &existing != plan {
+            return Err(SweepError::Directory {
+                path: path.parent().unwrap_or(Path::new(".")).to_path_buf(),
+                reason: format!(
+                    "holds a sweep with other options ({}); rerun it with the same options to resume it, or use a new --out directory",
+                    existing.command()
+                ),
+            });
+        }
+        return Ok(());
+    }
+    let text = serde_json::to_string_pretty(plan).map_err(json("the sweep plan".into()))?;
+    store::write_atomic(path, format!("{text}\n").as_bytes())
+}
+
+/// Flies (or reuses) one point on one set; returns its records.
+fn ensure_flight(
+    path: &Path,
+    set_path: &Path,
+    logic: &TableLogic,
+    equipage: &str,
+    seed: u64,
+    config: &SimConfig,
+    observer: &dyn StepObserver,
+    what: &str,
+) -> Result<(Vec<EncounterRecord>, bool)> {
+    if path.exists() {
+        observer.reused(what);
+        return Ok((read_records(path)?, false));
+    }
+    observer.step(&format!("flying {what}"));
+    let own = LogicSet::new([logic])?;
+    let intruder = if equipage == "ee" {
+        LogicSet::new([logic])?
+    } else {
+        LogicSet::default()
+    };
+    let reader = SetReader::open(set_path)?;
+    let total = reader.header().count;
+    let mut records = Vec::with_capacity(total as usize);
+    simulate_stream(
+        reader.map(|e| e.map_err(SweepError::from)),
+        0,
+        total,
+        Equipage {
+            own: &own,
+            intruder: &intruder,
+        },
+        config,
+        seed,
+        256,
+        &store::ProgressAdapter(observer),
+        |r: &EncounterRecord| -> Result<()> {
+            records.push(*r);
+            Ok(())
+        },
+    )?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let temp = tempfile::NamedTempFile::new_in(dir)
+        .map_err(|e| SweepError::io("creating a temporary file in", dir, e))?;
+    let mut writer =
+        RecordWriter::new(BufWriter::new(temp)).map_err(|e| SweepError::io("writing", path, e))?;
+    for r in &records {
+        writer
+            .write(r)
+            .map_err(|e| SweepError::io("writing", path, e))?;
+    }
+    let temp = writer
+        .finish()
+        .map_err(|e| SweepError::io("writing", path, e))?
+        .into_inner()
+        .map_err(|e| SweepError::io("writing", path, e.into_error()))?;
+    temp.persist(path)
+        .map_err(|e| SweepError::io("renaming the finished", path, e.error))?;
+    Ok((records, true))
+}
+
+/// Runs a sweep (see the crate documentation). Call it inside a rayon pool to bound its threads;
+/// the results do not depend on their number.
+pub fn run_sweep(options: &SweepOptions, observer: &dyn StepObserver) -> Result<SweepOutcome> {
+    let (plan, configs) = SweepPlan::new(options)?;
+    let root = &options.out;
+    let dirs: Vec<PathBuf> = ["", "tables", "sets", "runs"]
+        .iter()
+        .map(|sub| root.join(sub))
+        .collect();
+    for dir in &dirs {
+        std::fs::create_dir_all(dir).map_err(|e| SweepError::io("creating", dir, e))?;
+    }
+    let plan_path = root.join("sweep.json");
+    check_manifest(&plan_path, &plan)?;
+    store::remove_stale_temporaries(&dirs)?;
+
+    // Tables first, each distinct solve configuration once, in plan order.
+    let tables_dir = root.join("tables");
+    let mut table_paths: Vec<PathBuf> = Vec::new();
+    let mut tables_solved = 0;
+    for config in &configs {
+        let path = store::table_path(&tables_dir, &table_label(&plan.logic), config);
+        if !table_paths.contains(&path) {
+            let existed = path.exists();
+            store::ensure_table(&tables_dir, &table_label(&plan.logic), config, observer)?;
+            tables_solved += usize::from(!existed);
+            table_paths.push(path);
+        }
+    }
+
+    let locator = ModelLocator::standard(options.model_dir.as_deref());
+    let mut set_paths = Vec::new();
+    for set in &plan.sets {
+        set_paths.push(store::ensure_set(
+            &root.join("sets").join(format!("{}.casxe", set.name)),
+            &set.name,
+            &set.model,
+            set.encounters,
+            plan.seed,
+            &locator,
+            observer,
+        )?);
+    }
+
+    let sim = SimConfig {
+        belief_samples: plan.belief_samples,
+        ..SimConfig::default()
+    };
+    let mut results = Vec::new();
+    let mut flights_made = 0;
+    for equipage in &plan.equipages {
+        for (point, config) in plan.points.iter().zip(&configs) {
+            let table = store::table_path(&tables_dir, &table_label(&plan.logic), config);
+            let logic =
+                casx_logics::OnlineLogic::open(&table)?.with_online(config.online().clone())?;
+            let logic = TableLogic::new(logic);
+            let mut metrics = Vec::new();
+            for (set, set_path) in plan.sets.iter().zip(&set_paths) {
+                let path = root
+                    .join("runs")
+                    .join(format!("{}-{}-{equipage}.csv", point.full_hash, set.name));
+                let what = format!(
+                    "{} {} {equipage} ({})",
+                    point.id,
+                    set.name,
+                    settings::describe(&point.settings)
+                );
+                let (records, made) = ensure_flight(
+                    &path, set_path, &logic, equipage, plan.seed, &sim, observer, &what,
+                )?;
+                flights_made += usize::from(made);
+                metrics.push(run_metrics(&records, plan.seed, plan.bootstrap_resamples)?);
+            }
+            let opsuit = metrics.pop().expect("two sets");
+            let llcem = metrics.pop().expect("two sets");
+            results.push(PointResult {
+                point: point.clone(),
+                equipage: equipage.clone(),
+                llcem,
+                opsuit,
+                non_dominated: false,
+            });
+        }
+    }
+    output::mark_non_dominated(&mut results);
+    for r in &results {
+        for (set, m) in [("llcem", &r.llcem), ("opsuit", &r.opsuit)] {
+            if m.alerts_at_start
+                .is_some_and(|f| f > casx_metrics::ALERTS_AT_START_LIMIT)
+            {
+                observer.warning(&format!(
+                    "{} {set} {}: {:.1}% of the alerted encounters alert within {} s of the first surveillance report (limit {}%): these encounters begin inside the alerting region",
+                    r.point.id,
+                    r.equipage,
+                    100.0 * m.alerts_at_start.unwrap_or(0.0),
+                    casx_metrics::ALERT_AT_START_WINDOW_S,
+                    100.0 * casx_metrics::ALERTS_AT_START_LIMIT
+                ));
+            }
+        }
+    }
+    observer.step("writing sweep.csv, frontier.svg, sweep.html and operating_points.json");
+    let files = output::write_outputs(root, &plan, &results, options.base.kind())?;
+    Ok(SweepOutcome {
+        plan,
+        results,
+        tables_solved,
+        flights_made,
+        files: SweepFiles {
+            plan: plan_path,
+            ..files
+        },
+    })
+}
+
+/// The file-name label of the logic's tables: the preset name, or a file's stem.
+fn table_label(logic: &str) -> String {
+    let stem = Path::new(logic)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| logic.to_string());
+    stem.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
