@@ -89,4 +89,5 @@ def study(
     model_dir: Optional[_Path] = None,
     log: Optional[Callable[[str], Any]] = None,
     progress: _Progress = None,
+    operating_point: str = "default",
 ) -> Tuple[float, str]: ...

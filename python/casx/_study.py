@@ -90,11 +90,13 @@ def study(
     model_dir: Optional[PathLike] = None,
     log: Optional[Callable[[str], Any]] = None,
     progress: Any = None,
+    operating_point: str = "default",
 ) -> StudyResults:
     """Run the paper's study into ``out`` (``casx study``; the quick variant by default) and
     return its results (:func:`load_study`). Rerunning with the same options resumes it.
     ``log(text)`` hears each step, ``progress(done, total)`` (or a tqdm bar) the progress within
-    a step. Needs the MIT LL encounter-model files (see ``model_dir`` in
+    a step. ``operating_point`` is ``casx study --operating-point``: ``"default"``, ``"paper"`` or
+    comma-separated sweep files. Needs the MIT LL encounter-model files (see ``model_dir`` in
     :func:`casx.encounters.generate`)."""
     out = fspath(out, "out")
     _native.study(
@@ -108,5 +110,6 @@ def study(
         None if model_dir is None else fspath(model_dir, "model_dir"),
         log,
         progress_hook(progress),
+        str(operating_point),
     )
     return load_study(out)

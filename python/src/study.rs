@@ -42,7 +42,7 @@ impl StudyObserver for PyStudyObserver {
 
 /// Run the study into `out` (resuming it when it exists); returns (wall seconds, report path).
 #[pyfunction]
-#[pyo3(signature = (out, quick = true, n_llcem = None, n_opsuit = None, n_hovering = None, seed = 1, threads = None, model_dir = None, log = None, progress = None))]
+#[pyo3(signature = (out, quick = true, n_llcem = None, n_opsuit = None, n_hovering = None, seed = 1, threads = None, model_dir = None, log = None, progress = None, operating_point = "default"))]
 fn study(
     py: Python<'_>,
     out: PathBuf,
@@ -55,6 +55,7 @@ fn study(
     model_dir: Option<PathBuf>,
     log: Option<Py<PyAny>>,
     progress: Option<Py<PyAny>>,
+    operating_point: &str,
 ) -> PyResult<(f64, PathBuf)> {
     let options = StudyOptions {
         out,
@@ -65,6 +66,7 @@ fn study(
         seed,
         threads,
         model_dir,
+        operating_point: casx_cli::study::OperatingPointChoice::parse(operating_point),
     };
     let observer = PyStudyObserver {
         log,
