@@ -4,6 +4,7 @@
 
 mod cmd;
 mod progress;
+mod slurm;
 mod study;
 
 use clap::{Parser, Subcommand};

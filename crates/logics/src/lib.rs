@@ -6,6 +6,7 @@
 //! - [`presets`]: built-in configurations (`hcas-v6`, `vcas-dasc`, `speed`, ...).
 //! - [`speed`], [`horizontal`], [`vertical`]: the MDPs ([`SpeedMdp`], [`HorizontalMdp`],
 //!   [`VerticalMdp`]); [`LogicMdp`] is any of them.
+//! - [`sharded`]: the memory-bounded sharded solve of a logic (workers, assembly, plan).
 //! - [`online`]: load a solved table as a logic and query advisories over a belief.
 #![forbid(unsafe_code)]
 
@@ -15,6 +16,7 @@ pub mod error;
 pub mod horizontal;
 pub mod online;
 pub mod presets;
+pub mod sharded;
 pub mod speed;
 pub mod vertical;
 mod xu;

@@ -194,4 +194,12 @@ pub enum MdpError {
         /// Hash requested.
         expected: u64,
     },
+    /// A file of a sharded solve's work directory is missing, corrupted, or from another solve.
+    #[error("{}: {reason}", path.display())]
+    WorkFile {
+        /// The file (or directory).
+        path: PathBuf,
+        /// What is wrong and what to do.
+        reason: String,
+    },
 }

@@ -4,6 +4,8 @@
 //! - [`grid`]: rectilinear grids, multilinear interpolation (GridInterpolations.jl semantics).
 //! - [`model`]: the layered-MDP traits a logic implements.
 //! - [`solver`]: backward induction over tau layers into a [`table::QTable`].
+//! - [`sharded`]: the memory-bounded solve, one step and one shard per worker, over a work
+//!   directory (bitwise the same table as [`solver`]).
 //! - [`table`]: the Q-table file format (memory-mapped), `.npy` export.
 //! - [`policy`]: QMDP over a table, with action masks.
 //! - [`mod@bench`]: the throughput measurements behind `casx bench`.
@@ -20,6 +22,7 @@ pub mod policy;
 
 pub use error::MdpError;
 pub use grid::{Axis, Interpolants, RectilinearGrid};
+pub mod sharded;
 pub mod solver;
 pub mod table;
 

@@ -79,7 +79,7 @@ impl SolveOptions {
         }
     }
 
-    fn validate(&self) -> Result<(), MdpError> {
+    pub(crate) fn validate(&self) -> Result<(), MdpError> {
         let invalid = |option, reason: String| Err(MdpError::InvalidOption { option, reason });
         if self.tau_values.is_empty() {
             return invalid(
@@ -239,21 +239,21 @@ pub struct Solution {
 
 /// Rows of one chunk of consecutive states.
 #[derive(Debug)]
-struct Chunk {
-    first_state: usize,
-    states: usize,
+pub(crate) struct Chunk {
+    pub(crate) first_state: usize,
+    pub(crate) states: usize,
     /// Row `r`'s entries are `row_starts[r] .. row_starts[r + 1]`.
-    row_starts: Vec<u32>,
-    corners: Vec<u32>,
-    weights: Vec<f32>,
+    pub(crate) row_starts: Vec<u32>,
+    pub(crate) corners: Vec<u32>,
+    pub(crate) weights: Vec<f32>,
     /// Shared rows only: per-action offset added to every corner.
     offsets: ActionOffsets,
     /// Layer-0 rewards per (state, action), state-major, when cached (the warm start applies the
     /// layer-0 backup many times; rewards can be costly). Empty when not cached.
-    layer0_rewards: Vec<f64>,
+    pub(crate) layer0_rewards: Vec<f64>,
     /// Rewards of the layers from `Reward::reward_constant_from_layer()` on (when that is
     /// greater than 0), state-major. Empty when not cached.
-    steady_rewards: Vec<f64>,
+    pub(crate) steady_rewards: Vec<f64>,
 }
 
 #[derive(Debug)]
@@ -267,7 +267,7 @@ enum ActionOffsets {
 }
 
 impl Chunk {
-    fn bytes(&self) -> u64 {
+    pub(crate) fn bytes(&self) -> u64 {
         let offsets = match &self.offsets {
             ActionOffsets::None => 0,
             ActionOffsets::PerAction(v) | ActionOffsets::PerState(v) => v.len() * 8,
@@ -449,7 +449,7 @@ fn shared_action_offset(
 
 /// Which rewards the solver computes once and keeps (see [`SolveOptions::cache_rewards`]).
 #[derive(Debug, Clone, Copy)]
-struct RewardCache {
+pub(crate) struct RewardCache {
     /// Layer-0 rewards are cached (used by every warm-start iteration and layer 0).
     layer0: bool,
     /// Rewards are constant from layer 0 on, so the layer-0 cache serves every layer.
@@ -459,14 +459,14 @@ struct RewardCache {
 }
 
 #[derive(Debug, Clone, Copy)]
-enum RewardSource {
+pub(crate) enum RewardSource {
     Layer0,
     Steady,
     Compute,
 }
 
 impl RewardCache {
-    fn plan<M: LayeredMdp>(mdp: &M, options: &SolveOptions) -> Self {
+    pub(crate) fn plan<M: LayeredMdp>(mdp: &M, options: &SolveOptions) -> Self {
         let n_tau = options.tau_values.len();
         let constant_from = mdp
             .reward_constant_from_layer()
@@ -483,7 +483,7 @@ impl RewardCache {
         }
     }
 
-    fn source(self, tau_index: usize) -> RewardSource {
+    pub(crate) fn source(self, tau_index: usize) -> RewardSource {
         if self.layer0 && (tau_index == 0 || self.layer0_serves_all) {
             RewardSource::Layer0
         } else if self.steady_from.is_some_and(|k| tau_index >= k) {
@@ -499,7 +499,7 @@ impl RewardCache {
     }
 }
 
-fn build_chunk<M: LayeredMdp>(
+pub(crate) fn build_chunk<M: LayeredMdp>(
     mdp: &M,
     first_state: usize,
     states: usize,
@@ -578,7 +578,7 @@ fn build_chunk<M: LayeredMdp>(
     })
 }
 
-fn check_mdp<M: LayeredMdp>(mdp: &M) -> Result<(), MdpError> {
+pub(crate) fn check_mdp<M: LayeredMdp>(mdp: &M) -> Result<(), MdpError> {
     let grid = mdp.state_grid();
     if mdp.action_names().is_empty() {
         return Err(MdpError::InvalidMdp {
@@ -665,7 +665,70 @@ pub fn estimate_memory<M: LayeredMdp>(
     })
 }
 
+/// Back up the states of one chunk: `u_out[local] = max_a Q` and, when given, the chunk's Q rows
+/// into `q_out` (states x actions). The arithmetic of one state is sequential and depends only on
+/// `u_prev`, so the in-memory and the sharded solve share this function and agree bitwise.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn backup_chunk<M: LayeredMdp>(
+    mdp: &M,
+    reward_source: RewardSource,
+    chunk: &Chunk,
+    n_actions: usize,
+    tau_index: usize,
+    discount: f64,
+    u_prev: &[f64],
+    u_out: &mut [f64],
+    mut q_out: Option<&mut [f32]>,
+) {
+    let grid = mdp.state_grid();
+    let mut walker = GridWalker::new(grid, chunk.first_state);
+    let per_state_rows = if matches!(chunk.offsets, ActionOffsets::None) {
+        n_actions
+    } else {
+        1
+    };
+    for local in 0..chunk.states {
+        let mut best = f64::NEG_INFINITY;
+        for action in 0..n_actions {
+            let (row, offset) = match &chunk.offsets {
+                ActionOffsets::None => (local * per_state_rows + action, 0i64),
+                ActionOffsets::PerAction(o) => (local, o[action]),
+                ActionOffsets::PerState(o) => (local, o[local * n_actions + action]),
+            };
+            let range = chunk.row_starts[row] as usize..chunk.row_starts[row + 1] as usize;
+            let corners = &chunk.corners[range.clone()];
+            let weights = &chunk.weights[range];
+            let mut sum = 0.0f64;
+            if offset == 0 {
+                for (&c, &w) in corners.iter().zip(weights) {
+                    sum += f64::from(w) * u_prev[c as usize];
+                }
+            } else {
+                for (&c, &w) in corners.iter().zip(weights) {
+                    sum += f64::from(w) * u_prev[(i64::from(c) + offset) as usize];
+                }
+            }
+            let reward = match reward_source {
+                RewardSource::Layer0 => chunk.layer0_rewards[local * n_actions + action],
+                RewardSource::Steady => chunk.steady_rewards[local * n_actions + action],
+                RewardSource::Compute => mdp.reward(walker.coords(), action, tau_index),
+            };
+            let q = reward + discount * sum;
+            // NaN propagates (as Julia's `maximum`), so a broken reward is visible.
+            if !best.is_nan() && (q.is_nan() || q > best) {
+                best = q;
+            }
+            if let Some(q_out) = q_out.as_deref_mut() {
+                q_out[local * n_actions + action] = q as f32;
+            }
+        }
+        u_out[local] = best;
+        walker.advance();
+    }
+}
+
 /// One backup sweep of every chunk: `u_next = max_a Q`, and `Q` into `q_layer` when given.
+#[allow(clippy::too_many_arguments)]
 fn sweep<M: LayeredMdp>(
     mdp: &M,
     cache: RewardCache,
@@ -679,52 +742,18 @@ fn sweep<M: LayeredMdp>(
 ) {
     let n_actions = mdp.action_names().len();
     let reward_source = cache.source(tau_index);
-    let work = |chunk: &Chunk, u_out: &mut [f64], mut q_out: Option<&mut [f32]>| {
-        let grid = mdp.state_grid();
-        let mut walker = GridWalker::new(grid, chunk.first_state);
-        let per_state_rows = if matches!(chunk.offsets, ActionOffsets::None) {
-            n_actions
-        } else {
-            1
-        };
-        for local in 0..chunk.states {
-            let mut best = f64::NEG_INFINITY;
-            for action in 0..n_actions {
-                let (row, offset) = match &chunk.offsets {
-                    ActionOffsets::None => (local * per_state_rows + action, 0i64),
-                    ActionOffsets::PerAction(o) => (local, o[action]),
-                    ActionOffsets::PerState(o) => (local, o[local * n_actions + action]),
-                };
-                let range = chunk.row_starts[row] as usize..chunk.row_starts[row + 1] as usize;
-                let corners = &chunk.corners[range.clone()];
-                let weights = &chunk.weights[range];
-                let mut sum = 0.0f64;
-                if offset == 0 {
-                    for (&c, &w) in corners.iter().zip(weights) {
-                        sum += f64::from(w) * u_prev[c as usize];
-                    }
-                } else {
-                    for (&c, &w) in corners.iter().zip(weights) {
-                        sum += f64::from(w) * u_prev[(i64::from(c) + offset) as usize];
-                    }
-                }
-                let reward = match reward_source {
-                    RewardSource::Layer0 => chunk.layer0_rewards[local * n_actions + action],
-                    RewardSource::Steady => chunk.steady_rewards[local * n_actions + action],
-                    RewardSource::Compute => mdp.reward(walker.coords(), action, tau_index),
-                };
-                let q = reward + discount * sum;
-                // NaN propagates (as Julia's `maximum`), so a broken reward is visible.
-                if !best.is_nan() && (q.is_nan() || q > best) {
-                    best = q;
-                }
-                if let Some(q_out) = q_out.as_deref_mut() {
-                    q_out[local * n_actions + action] = q as f32;
-                }
-            }
-            u_out[local] = best;
-            walker.advance();
-        }
+    let work = |chunk: &Chunk, u_out: &mut [f64], q_out: Option<&mut [f32]>| {
+        backup_chunk(
+            mdp,
+            reward_source,
+            chunk,
+            n_actions,
+            tau_index,
+            discount,
+            u_prev,
+            u_out,
+            q_out,
+        );
     };
     match q_layer {
         Some(q_layer) => chunks

@@ -8,5 +8,6 @@ pub mod pilot_response;
 pub mod policy;
 pub mod simulate;
 pub mod solve;
+pub mod solve_sharded;
 pub mod study;
 pub mod table;

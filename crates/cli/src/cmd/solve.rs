@@ -9,14 +9,19 @@ use clap::Args;
 use indicatif::ProgressBar;
 
 /// Arguments of `casx solve`.
+///
+/// Modes: the in-memory solve (`--out FILE`, the default and fastest path); one sharded worker
+/// (`--shard I/N --layer K --work DIR`); the assembly of a sharded solve (`--assemble --work DIR
+/// --out FILE`); a resource plan (`--plan`); a whole sharded solve (`--work DIR --shards N --out
+/// FILE`, in this process with `--backend local`, or as Slurm job arrays with `--backend slurm`).
 #[derive(Debug, Args)]
 pub struct SolveArgs {
     /// A built-in preset (`casx logic list`) or a logic configuration file (`*.toml`).
     #[arg(long, value_name = "NAME|FILE.toml")]
     pub logic: String,
     /// The Q table file to write (written to a temporary name, renamed when complete).
-    #[arg(long, value_name = "FILE")]
-    pub out: PathBuf,
+    #[arg(long, value_name = "FILE", required_unless_present_any = ["shard", "plan"])]
+    pub out: Option<PathBuf>,
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -24,6 +29,53 @@ pub struct SolveArgs {
     /// available on this machine, from /proc/meminfo).
     #[arg(long, value_name = "GIB")]
     pub max_memory: Option<f64>,
+    /// The work directory of a sharded solve (step files, markers, job scripts).
+    #[arg(long, value_name = "DIR")]
+    pub work: Option<PathBuf>,
+    /// Run one sharded worker: shard I of N (0-based) of step `--layer`.
+    #[arg(long, value_name = "I/N", requires_all = ["layer", "work"], conflicts_with_all = ["assemble", "plan", "out"])]
+    pub shard: Option<String>,
+    /// The step a worker computes: 0 .. W-1 are the W warm-up iterations, W .. W+T-1 the T tau
+    /// layers (`--plan` lists them).
+    #[arg(long, value_name = "K", requires = "shard")]
+    pub layer: Option<usize>,
+    /// Join the finished layers of `--work` into the table `--out`.
+    #[arg(long, requires_all = ["work", "out"], conflicts_with = "plan")]
+    pub assemble: bool,
+    /// Print what a sharded solve needs (memory per worker, disk, core-hours, wall time for
+    /// `--shards` workers of `--threads` threads), from real backups of a sample of chunks.
+    #[arg(long)]
+    pub plan: bool,
+    /// Chunks timed by `--plan` (spread evenly over the grid).
+    #[arg(long, value_name = "N", default_value_t = 16)]
+    pub sample_chunks: usize,
+    /// Shards (workers) per step of a sharded solve.
+    #[arg(long, value_name = "N")]
+    pub shards: Option<usize>,
+    /// Where a whole sharded solve runs: `local` (in this process) or `slurm` (job arrays).
+    #[arg(long, value_name = "local|slurm", default_value = "local")]
+    pub backend: String,
+    /// Slurm: a TOML file of sbatch options (partition, account, time, mem, cpus_per_task, extra).
+    #[arg(long, value_name = "FILE.toml")]
+    pub sbatch_config: Option<PathBuf>,
+    /// Slurm: `--partition`.
+    #[arg(long)]
+    pub partition: Option<String>,
+    /// Slurm: `--account`.
+    #[arg(long)]
+    pub account: Option<String>,
+    /// Slurm: `--time` (e.g. 02:00:00).
+    #[arg(long)]
+    pub time: Option<String>,
+    /// Slurm: `--mem` per worker (e.g. 12G; default: the plan's worker memory).
+    #[arg(long)]
+    pub mem: Option<String>,
+    /// Slurm: `--cpus-per-task` (also each worker's threads; default 1).
+    #[arg(long)]
+    pub cpus_per_task: Option<usize>,
+    /// Slurm: wait until the assembly job has finished (`sbatch --wait`).
+    #[arg(long)]
+    pub wait: bool,
 }
 
 /// Progress bar over warm-up iterations and layers; a layer message with states per second.
@@ -66,12 +118,12 @@ fn rate(p: &LayerProgress) -> f64 {
     p.states as f64 / p.elapsed.as_secs_f64().max(1e-9)
 }
 
-fn gib(bytes: u64) -> f64 {
+pub(crate) fn gib(bytes: u64) -> f64 {
     bytes as f64 / (1u64 << 30) as f64
 }
 
 /// A `/proc` field in kB, as bytes.
-fn proc_kb(file: &str, key: &str) -> Option<u64> {
+pub(crate) fn proc_kb(file: &str, key: &str) -> Option<u64> {
     let text = std::fs::read_to_string(file).ok()?;
     let line = text.lines().find(|l| l.starts_with(key))?;
     let kb: u64 = line[key.len()..]
@@ -86,13 +138,26 @@ fn proc_kb(file: &str, key: &str) -> Option<u64> {
 /// Run `casx solve`.
 pub fn run(args: SolveArgs) -> anyhow::Result<()> {
     let config = casx_logics::presets::load(&args.logic)?;
+    anyhow::ensure!(
+        matches!(args.backend.as_str(), "local" | "slurm"),
+        "--backend must be `local` or `slurm`, got `{}`",
+        args.backend
+    );
+    if args.shard.is_some() || args.assemble || args.plan || args.work.is_some() {
+        return crate::cmd::solve_sharded::run(&args, &config);
+    }
+    anyhow::ensure!(
+        args.backend == "local",
+        "--backend slurm runs a sharded solve: give --work DIR and --shards N"
+    );
+    let out = args.out.clone().expect("clap requires --out");
     let max_memory_bytes = match args.max_memory {
         Some(g) if g.is_finite() && g > 0.0 => (g * (1u64 << 30) as f64) as u64,
         Some(g) => anyhow::bail!("--max-memory must be a positive number of GiB, got {g}"),
         None => proc_kb("/proc/meminfo", "MemAvailable:")
             .unwrap_or(casx_mdp::solver::SolveOptions::DEFAULT_MAX_MEMORY_BYTES),
     };
-    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty())
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty())
         && !dir.is_dir()
     {
         anyhow::bail!("output directory {} does not exist", dir.display());
@@ -123,15 +188,17 @@ pub fn run(args: SolveArgs) -> anyhow::Result<()> {
     observer.bar.finish_and_clear();
     let solution = result.with_context(|| {
         format!(
-            "logic `{}` needs about {:.2} GiB; run it on a machine with that much memory (or pass --max-memory)",
+            "logic `{}` needs about {:.2} GiB in memory; run it on a machine with that much memory (or pass --max-memory), or solve it sharded with bounded memory: `casx solve --logic {} --plan` for what it needs, then `casx solve --logic {} --work DIR --shards N --out FILE` (add `--backend slurm` for a cluster)",
             config.name(),
-            gib(estimate.total_bytes())
+            gib(estimate.total_bytes()),
+            args.logic,
+            args.logic
         )
     })?;
     solution
         .table
-        .write(&args.out)
-        .with_context(|| format!("writing {}", args.out.display()))?;
+        .write(&out)
+        .with_context(|| format!("writing {}", out.display()))?;
     let wall = start.elapsed().as_secs_f64();
     let peak = proc_kb("/proc/self/status", "VmHWM:")
         .map_or("unknown".to_string(), |b| format!("{:.2} GiB", gib(b)));
@@ -146,7 +213,7 @@ pub fn run(args: SolveArgs) -> anyhow::Result<()> {
         solution.stats.updates_per_second,
         solution.stats.threads,
         peak,
-        args.out.display()
+        out.display()
     );
     Ok(())
 }

@@ -16,7 +16,11 @@ pub(crate) struct MappedValues {
 impl MappedValues {
     /// Map `file` read-only.
     pub(crate) fn map_file(file: &File) -> std::io::Result<Mmap> {
-        // SAFETY: `Mmap::map` is unsafe because the mapped bytes may change (or vanish, SIGBUS)
+        // SAFETY (also for the work-directory files of a sharded solve, `crate::sharded`: a
+        // step's `values.f64` / `q.f32` are written in place by that step's workers, but a file is
+        // mapped only once every shard marker of its step exists, that is after every writer
+        // finished and synced; a worker whose marker exists never writes again, and a worker of
+        // another shard count is refused before it opens the file): `Mmap::map` is unsafe because the mapped bytes may change (or vanish, SIGBUS)
         // if another process modifies or truncates the file while it is mapped. casx never
         // modifies a table file in place: every write goes to a temporary file that is renamed
         // over the destination, which replaces the directory entry and leaves the mapped inode

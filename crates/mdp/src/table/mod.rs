@@ -34,7 +34,7 @@
 //! The payload starts on a 64-byte boundary, so a memory map (page-aligned) views it as `&[f32]`
 //! without copying.
 
-mod mapped;
+pub(crate) mod mapped;
 mod npy;
 
 use std::fs::File;
@@ -106,7 +106,7 @@ impl TableHeader {
             .checked_mul(self.n_actions())
     }
 
-    fn validate(&self) -> Result<(), String> {
+    pub(crate) fn validate(&self) -> Result<(), String> {
         if self.state_grid.dims() + 1 > MAX_AXES {
             return Err(format!(
                 "the state grid has {} axes; a table allows at most {} (tau is one more axis)",
@@ -320,52 +320,7 @@ impl QTable {
     /// Write the table to `path` (see the module docs for the format). The file is written to a
     /// temporary name in the destination directory and renamed when complete.
     pub fn write(&self, path: &Path) -> Result<(), MdpError> {
-        let io = |source| MdpError::Io {
-            path: path.to_path_buf(),
-            error: source,
-        };
-        let body = encode_body(&self.header);
-        let payload_offset = (PREAMBLE_LEN + body.len()).div_ceil(PAYLOAD_ALIGN) * PAYLOAD_ALIGN;
-        let values = self.values();
-        let mut payload_crc = crc32fast::Hasher::new();
-        for_each_le_block(values, |bytes| payload_crc.update(bytes));
-        let payload_crc = payload_crc.finalize();
-
-        let mut preamble = Vec::with_capacity(PREAMBLE_LEN);
-        preamble.extend_from_slice(MAGIC);
-        preamble.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
-        preamble.extend_from_slice(&0u32.to_le_bytes()); // header checksum, filled below
-        preamble.extend_from_slice(&(body.len() as u64).to_le_bytes());
-        preamble.extend_from_slice(&(payload_offset as u64).to_le_bytes());
-        preamble.extend_from_slice(&(values.len() as u64).to_le_bytes());
-        preamble.extend_from_slice(&payload_crc.to_le_bytes());
-        preamble.extend_from_slice(&VALUE_TYPE_F32.to_le_bytes());
-        debug_assert_eq!(preamble.len(), PREAMBLE_LEN);
-        let mut header_crc = crc32fast::Hasher::new();
-        header_crc.update(&preamble[16..]);
-        header_crc.update(&body);
-        preamble[12..16].copy_from_slice(&header_crc.finalize().to_le_bytes());
-
-        let dir = destination_dir(path);
-        let temp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
-        {
-            let mut out = BufWriter::with_capacity(1 << 20, temp.as_file());
-            out.write_all(&preamble).map_err(io)?;
-            out.write_all(&body).map_err(io)?;
-            out.write_all(&vec![0u8; payload_offset - PREAMBLE_LEN - body.len()])
-                .map_err(io)?;
-            let mut result = Ok(());
-            for_each_le_block(values, |bytes| {
-                if result.is_ok() {
-                    result = out.write_all(bytes);
-                }
-            });
-            result.map_err(io)?;
-            out.flush().map_err(io)?;
-        }
-        temp.as_file().sync_all().map_err(io)?;
-        temp.persist(path).map_err(|e| io(e.error))?;
-        Ok(())
+        write_parts(path, &self.header, &[self.values()])
     }
 
     /// Open a table file by memory map (no copy of the values). Checks, in order: magic, version,
@@ -432,6 +387,76 @@ impl QTable {
     }
 }
 
+/// Write a table file whose values are `parts` concatenated (for example one slice per tau layer,
+/// each memory-mapped from a sharded solve's work directory), without gathering them in memory.
+/// Same format, checks and temporary-file-and-rename as [`QTable::write`]: the bytes equal those
+/// of `QTable::new(header, parts.concat())?.write(path)`.
+pub fn write_parts(path: &Path, header: &TableHeader, parts: &[&[f32]]) -> Result<(), MdpError> {
+    header
+        .validate()
+        .map_err(|reason| MdpError::InvalidTable { reason })?;
+    let count: usize = parts.iter().map(|p| p.len()).sum();
+    if Some(count) != header.value_count() {
+        return Err(MdpError::InvalidTable {
+            reason: format!(
+                "{count} values for {} tau layers x {} states x {} actions",
+                header.n_tau(),
+                header.n_states(),
+                header.n_actions()
+            ),
+        });
+    }
+    let io = |source| MdpError::Io {
+        path: path.to_path_buf(),
+        error: source,
+    };
+    let body = encode_body(header);
+    let payload_offset = (PREAMBLE_LEN + body.len()).div_ceil(PAYLOAD_ALIGN) * PAYLOAD_ALIGN;
+    let mut payload_crc = crc32fast::Hasher::new();
+    for part in parts {
+        for_each_le_block(part, |bytes| payload_crc.update(bytes));
+    }
+    let payload_crc = payload_crc.finalize();
+
+    let mut preamble = Vec::with_capacity(PREAMBLE_LEN);
+    preamble.extend_from_slice(MAGIC);
+    preamble.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    preamble.extend_from_slice(&0u32.to_le_bytes()); // header checksum, filled below
+    preamble.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    preamble.extend_from_slice(&(payload_offset as u64).to_le_bytes());
+    preamble.extend_from_slice(&(count as u64).to_le_bytes());
+    preamble.extend_from_slice(&payload_crc.to_le_bytes());
+    preamble.extend_from_slice(&VALUE_TYPE_F32.to_le_bytes());
+    debug_assert_eq!(preamble.len(), PREAMBLE_LEN);
+    let mut header_crc = crc32fast::Hasher::new();
+    header_crc.update(&preamble[16..]);
+    header_crc.update(&body);
+    preamble[12..16].copy_from_slice(&header_crc.finalize().to_le_bytes());
+
+    let dir = destination_dir(path);
+    let temp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
+    {
+        let mut out = BufWriter::with_capacity(1 << 20, temp.as_file());
+        out.write_all(&preamble).map_err(io)?;
+        out.write_all(&body).map_err(io)?;
+        out.write_all(&vec![0u8; payload_offset - PREAMBLE_LEN - body.len()])
+            .map_err(io)?;
+        let mut result = Ok(());
+        for part in parts {
+            for_each_le_block(part, |bytes| {
+                if result.is_ok() {
+                    result = out.write_all(bytes);
+                }
+            });
+        }
+        result.map_err(io)?;
+        out.flush().map_err(io)?;
+    }
+    temp.as_file().sync_all().map_err(io)?;
+    temp.persist(path).map_err(|e| io(e.error))?;
+    Ok(())
+}
+
 /// The directory a file at `path` lives in (for its temporary sibling).
 pub(crate) fn destination_dir(path: &Path) -> &Path {
     match path.parent() {
@@ -460,7 +485,7 @@ fn put_str(out: &mut Vec<u8>, s: &str) {
     out.extend_from_slice(s.as_bytes());
 }
 
-fn encode_body(header: &TableHeader) -> Vec<u8> {
+pub(crate) fn encode_body(header: &TableHeader) -> Vec<u8> {
     let mut out = Vec::new();
     out.extend_from_slice(&header.logic_hash.to_le_bytes());
     let axes = header.state_grid.axes();

@@ -1,0 +1,393 @@
+//! The sharded solve through the real binary: bitwise equal to the in-memory solve for N = 1, 2,
+//! 3 and 7 shards, a killed worker rerun, and the errors on bad input (each names the file, and
+//! nothing partial is assembled).
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn casx(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_casx"))
+        .args(args)
+        .output()
+        .expect("run casx")
+}
+
+fn ok(args: &[&str]) -> Output {
+    let out = casx(args);
+    assert!(
+        out.status.success(),
+        "casx {args:?} failed:\n{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// The error text of a failing run.
+fn fails(args: &[&str]) -> String {
+    let out = casx(args);
+    assert!(!out.status.success(), "casx {args:?} should have failed");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn in_memory(logic: &str, dir: &Path) -> Vec<u8> {
+    let out = dir.join(format!("{logic}-memory.casxq"));
+    ok(&[
+        "solve",
+        "--logic",
+        logic,
+        "--out",
+        s(&out),
+        "--threads",
+        "2",
+    ]);
+    std::fs::read(out).unwrap()
+}
+
+fn sharded(logic: &str, n: usize, dir: &Path) -> Vec<u8> {
+    let work = dir.join(format!("{logic}-work-{n}"));
+    let out = dir.join(format!("{logic}-sharded-{n}.casxq"));
+    ok(&[
+        "solve",
+        "--logic",
+        logic,
+        "--work",
+        s(&work),
+        "--shards",
+        &n.to_string(),
+        "--out",
+        s(&out),
+        "--threads",
+        "2",
+    ]);
+    std::fs::read(out).unwrap()
+}
+
+#[test]
+fn sharded_tiny_presets_equal_the_in_memory_solve_bitwise() {
+    let dir = tempfile::TempDir::new().unwrap();
+    for logic in ["horizontal-tiny", "vertical-tiny"] {
+        let reference = in_memory(logic, dir.path());
+        for n in [1, 2, 3, 7] {
+            assert!(
+                sharded(logic, n, dir.path()) == reference,
+                "{logic}: the table of {n} shards differs from the in-memory solve"
+            );
+        }
+    }
+    let reference = in_memory("speed-tiny", dir.path());
+    assert!(sharded("speed-tiny", 3, dir.path()) == reference);
+}
+
+#[test]
+fn sharded_quick_preset_equals_the_in_memory_solve_bitwise() {
+    let dir = tempfile::TempDir::new().unwrap();
+    let reference = in_memory("vertical-quick", dir.path());
+    assert!(sharded("vertical-quick", 7, dir.path()) == reference);
+}
+
+#[test]
+fn a_killed_worker_is_rerun_and_bad_input_is_refused_naming_the_file() {
+    let dir = tempfile::TempDir::new().unwrap();
+    let logic = "horizontal-tiny";
+    let reference = in_memory(logic, dir.path());
+    let work = dir.path().join("work");
+    let out = dir.path().join("out.casxq");
+    // horizontal-tiny: 10 warm-up iterations and 21 tau layers.
+    let steps = 31;
+
+    // Bad shard indices.
+    for bad in ["3/3", "0/0", "x/2"] {
+        let err = fails(&[
+            "solve",
+            "--logic",
+            logic,
+            "--shard",
+            bad,
+            "--layer",
+            "0",
+            "--work",
+            s(&work),
+        ]);
+        assert!(err.contains("--shard"), "{err}");
+    }
+    let err = fails(&[
+        "solve",
+        "--logic",
+        logic,
+        "--shard",
+        "0/2",
+        "--layer",
+        "31",
+        "--work",
+        s(&work),
+    ]);
+    assert!(err.contains("31 steps") || err.contains("step 31"), "{err}");
+
+    // A worker of step 1 before step 0 is complete.
+    ok(&[
+        "solve",
+        "--logic",
+        logic,
+        "--shard",
+        "0/2",
+        "--layer",
+        "0",
+        "--work",
+        s(&work),
+    ]);
+    let err = fails(&[
+        "solve",
+        "--logic",
+        logic,
+        "--shard",
+        "0/2",
+        "--layer",
+        "1",
+        "--work",
+        s(&work),
+    ]);
+    assert!(err.contains("shard-0001-of-0002.done"), "{err}");
+    // Another shard count in a started step.
+    let err = fails(&[
+        "solve",
+        "--logic",
+        logic,
+        "--shard",
+        "1/3",
+        "--layer",
+        "0",
+        "--work",
+        s(&work),
+    ]);
+    assert!(err.contains("shard-0000-of-0002.done"), "{err}");
+    // The work directory of another logic.
+    let err = fails(&[
+        "solve",
+        "--logic",
+        "vertical-tiny",
+        "--shard",
+        "0/2",
+        "--layer",
+        "0",
+        "--work",
+        s(&work),
+    ]);
+    assert!(err.contains("manifest.txt"), "{err}");
+    ok(&[
+        "solve",
+        "--logic",
+        logic,
+        "--shard",
+        "1/2",
+        "--layer",
+        "0",
+        "--work",
+        s(&work),
+    ]);
+
+    let values = |step: usize| work.join(format!("step-{step:04}/values.f64"));
+    let marker =
+        |step: usize, i: usize| work.join(format!("step-{step:04}/shard-{i:04}-of-0002.done"));
+    let between = |step: usize| {
+        if step == 12 {
+            // A worker killed while writing: its bytes are partly garbage and it left no marker.
+            let mut bytes = std::fs::read(values(step)).unwrap();
+            for b in &mut bytes[..4096] {
+                *b = 0xa5;
+            }
+            std::fs::write(values(step), bytes).unwrap();
+            std::fs::remove_file(marker(step, 0)).unwrap();
+            let err = fails(&[
+                "solve",
+                "--logic",
+                logic,
+                "--assemble",
+                "--work",
+                s(&work),
+                "--out",
+                s(&out),
+            ]);
+            assert!(err.contains("shard-0000-of-0002.done"), "{err}");
+            assert!(!out.exists(), "nothing partial is assembled");
+            // Rerun the killed shard.
+            ok(&[
+                "solve",
+                "--logic",
+                logic,
+                "--shard",
+                "0/2",
+                "--layer",
+                &step.to_string(),
+                "--work",
+                s(&work),
+            ]);
+        }
+    };
+    for step in 1..steps {
+        for i in 0..2 {
+            ok(&[
+                "solve",
+                "--logic",
+                logic,
+                "--shard",
+                &format!("{i}/2"),
+                "--layer",
+                &step.to_string(),
+                "--work",
+                s(&work),
+                "--threads",
+                "1",
+            ]);
+        }
+        between(step);
+    }
+    ok(&[
+        "solve",
+        "--logic",
+        logic,
+        "--assemble",
+        "--work",
+        s(&work),
+        "--out",
+        s(&out),
+    ]);
+    assert!(std::fs::read(&out).unwrap() == reference, "after the rerun");
+
+    // Rerunning a finished shard recomputes it and finds the same bytes.
+    let again = ok(&[
+        "solve",
+        "--logic",
+        logic,
+        "--shard",
+        "1/2",
+        "--layer",
+        "20",
+        "--work",
+        s(&work),
+    ]);
+    assert!(String::from_utf8_lossy(&again.stdout).contains("the same bytes"));
+
+    // A layer solved twice with different bytes (here: a marker from another solve).
+    let m = marker(20, 1);
+    let text = std::fs::read_to_string(&m).unwrap();
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("values_crc32"))
+        .unwrap();
+    std::fs::write(&m, text.replace(line, "values_crc32 = 0x00000001")).unwrap();
+    let err = fails(&[
+        "solve",
+        "--logic",
+        logic,
+        "--shard",
+        "1/2",
+        "--layer",
+        "20",
+        "--work",
+        s(&work),
+    ]);
+    assert!(
+        err.contains("shard-0001-of-0002.done") && err.contains("different bytes"),
+        "{err}"
+    );
+    // ... which the assembly also refuses (the CRC no longer matches the file).
+    let out2 = dir.path().join("out2.casxq");
+    let err = fails(&[
+        "solve",
+        "--logic",
+        logic,
+        "--assemble",
+        "--work",
+        s(&work),
+        "--out",
+        s(&out2),
+    ]);
+    assert!(
+        err.contains("step-0020") && err.contains("corrupted"),
+        "{err}"
+    );
+    assert!(!out2.exists());
+    std::fs::write(&m, &text).unwrap();
+
+    // A corrupted Q file and a truncated one.
+    let q = work.join("step-0030/q.f32");
+    let good = std::fs::read(&q).unwrap();
+    let mut bad = good.clone();
+    bad[100] ^= 1;
+    std::fs::write(&q, &bad).unwrap();
+    let err = fails(&[
+        "solve",
+        "--logic",
+        logic,
+        "--assemble",
+        "--work",
+        s(&work),
+        "--out",
+        s(&out2),
+    ]);
+    assert!(
+        err.contains("step-0030/q.f32") && err.contains("corrupted"),
+        "{err}"
+    );
+    std::fs::write(&q, &good[..good.len() - 4]).unwrap();
+    let err = fails(&[
+        "solve",
+        "--logic",
+        logic,
+        "--assemble",
+        "--work",
+        s(&work),
+        "--out",
+        s(&out2),
+    ]);
+    assert!(
+        err.contains("step-0030/q.f32") && err.contains("bytes, expected"),
+        "{err}"
+    );
+    // A missing layer file.
+    std::fs::remove_file(&q).unwrap();
+    let err = fails(&[
+        "solve",
+        "--logic",
+        logic,
+        "--assemble",
+        "--work",
+        s(&work),
+        "--out",
+        s(&out2),
+    ]);
+    assert!(err.contains("step-0030/q.f32"), "{err}");
+    assert!(!out2.exists(), "nothing partial is assembled");
+}
+
+#[test]
+fn plan_reports_memory_disk_and_time_from_measured_backups() {
+    let out = ok(&[
+        "solve",
+        "--logic",
+        "speed-tiny",
+        "--plan",
+        "--shards",
+        "4",
+        "--threads",
+        "1",
+        "--sample-chunks",
+        "2",
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    for want in [
+        "15 steps",
+        "measured: 2 chunks",
+        "memory per worker",
+        "disk: work directory",
+        "core-hours",
+        "4 workers x 1 threads",
+    ] {
+        assert!(text.contains(want), "missing `{want}` in:\n{text}");
+    }
+}
