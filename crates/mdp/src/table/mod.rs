@@ -34,6 +34,7 @@
 //! The payload starts on a 64-byte boundary, so a memory map (page-aligned) views it as `&[f32]`
 //! without copying.
 
+pub mod f16;
 pub(crate) mod mapped;
 mod npy;
 
