@@ -6,7 +6,7 @@ use clap::Args;
 #[derive(Debug, Args)]
 pub struct BenchArgs {
     /// Print one JSON object (keys `interp_3d_ns`, `interp_5d_ns`, `interp_6d_ns`,
-    /// `backup_updates_per_s_per_core`, ...) instead of text.
+    /// `backup_updates_per_s_per_core`, `streaming_updates_per_s_per_core`, ...) instead of text.
     #[arg(long)]
     pub json: bool,
     /// A fast run (a few seconds): fewer lookups and repeats, a smaller backup grid.
@@ -23,6 +23,13 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         "wall"
     };
     let b = &report.backup;
+    // The sharded solve's streaming backup (rows built per chunk and step) against the in-memory
+    // backup (rows built once), side by side on the same chunks of the `speed` preset.
+    let streaming_logic = if args.quick { "speed-quick" } else { "speed" };
+    let config = casx_logics::presets::load(streaming_logic)?;
+    let (sample, _) = casx_logics::sharded::plan(&config, if args.quick { 4 } else { 16 }, 1)?;
+    let in_memory_rate = sample.updates_per_state / sample.backup_seconds_per_state;
+    let streaming_rate = sample.updates_per_state / sample.streaming_seconds_per_state();
     if args.json {
         let out = serde_json::json!({
             "interp_3d_ns": report.interp_3d.median_ns,
@@ -48,6 +55,12 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             "backup_successors": b.successors,
             "backup_entries_per_row": b.entries_per_row,
             "backup_structure_seconds": b.structure_seconds,
+            "streaming_logic": streaming_logic,
+            "streaming_sample_states": sample.states,
+            "streaming_updates_per_s_per_core": streaming_rate,
+            "streaming_in_memory_updates_per_s_per_core": in_memory_rate,
+            "streaming_to_in_memory_ratio": streaming_rate / in_memory_rate,
+            "streaming_clock": "wall",
             "clock": clock,
             "quick": args.quick,
         });
@@ -85,6 +98,13 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     println!(
         "  {:.3e} successor-corner updates per second per core ({:.1} ns per state and layer)",
         b.median_updates_per_s, b.median_ns_per_state
+    );
+    println!(
+        "streaming backup ({streaming_logic}, {} states, 1 thread, wall clock): {:.3e} updates/s per core, in-memory backup of the same rows {:.3e} ({:.1}%)",
+        sample.states,
+        streaming_rate,
+        in_memory_rate,
+        100.0 * streaming_rate / in_memory_rate
     );
     Ok(())
 }
