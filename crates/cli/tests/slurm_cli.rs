@@ -170,4 +170,41 @@ fn slurm_backend_solves_a_tiny_logic_bitwise_as_the_local_solve() {
         std::fs::read(&table).unwrap() == std::fs::read(&local).unwrap(),
         "the Slurm table differs from the local solve"
     );
+
+    // A failing task stops the chain (the later jobs are cancelled, `--kill-on-invalid-dep`)
+    // and the submitter reports the task's error: here a foreign file where step 0's markers go.
+    let bad_work = dir.path().join("bad-work");
+    std::fs::create_dir_all(bad_work.join("step-0000")).unwrap();
+    std::fs::write(
+        bad_work.join("step-0000/shard-0000-of-0003.done"),
+        "garbage\n",
+    )
+    .unwrap();
+    let bad_table = dir.path().join("bad.casxq");
+    let out = run_with_deadline(
+        &[
+            "solve",
+            "--logic",
+            s(&logic),
+            "--backend",
+            "slurm",
+            "--work",
+            s(&bad_work),
+            "--shards",
+            "3",
+            "--sbatch-config",
+            s(&sbatch),
+            "--out",
+            s(&bad_table),
+            "--wait",
+        ],
+        Duration::from_secs(300),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "a failed chain must fail: {err}");
+    assert!(
+        err.contains("shard-0000-of-0003.done") && err.contains("not a shard marker"),
+        "{err}"
+    );
+    assert!(!bad_table.exists());
 }

@@ -34,6 +34,13 @@ pub fn setup(config: &LogicConfig) -> Result<(LogicMdp, SolveOptions, TableHeade
     Ok((mdp, options, header))
 }
 
+/// Create the work directory of a sharded solve of `config`, or check that it is this solve's.
+pub fn prepare(config: &LogicConfig, work: &Path) -> Result<()> {
+    let (_, options, header) = setup(config)?;
+    sharded::prepare_work_dir(&header, &options, work)
+        .map_err(mdp_err(config, "preparing the work directory of"))
+}
+
 /// Run one worker: `shard` of step `step` in the work directory `work`.
 pub fn solve_shard<O: ShardObserver>(
     config: &LogicConfig,

@@ -154,12 +154,24 @@ fn work_err(path: &Path, reason: impl Into<String>) -> MdpError {
     }
 }
 
+fn perms(temp: &tempfile::NamedTempFile, path: &Path) -> Result<std::fs::Permissions, MdpError> {
+    Ok(temp
+        .as_file()
+        .metadata()
+        .map_err(io_err(path))?
+        .permissions())
+}
+
 /// Write `text` to `path` through a temporary sibling and a rename.
 fn write_atomic(path: &Path, text: &str, no_clobber: bool) -> Result<bool, MdpError> {
     let io = io_err(path);
     let dir = crate::table::destination_dir(path);
     let mut temp = tempfile::NamedTempFile::new_in(dir).map_err(&io)?;
     temp.write_all(text.as_bytes()).map_err(&io)?;
+    // Readable by the other users of a shared work directory (tempfile creates 0600).
+    let mut p = perms(&temp, path)?;
+    std::os::unix::fs::PermissionsExt::set_mode(&mut p, 0o644);
+    temp.as_file().set_permissions(p).map_err(&io)?;
     temp.as_file().sync_all().map_err(&io)?;
     if no_clobber {
         match temp.persist_noclobber(path) {
@@ -171,6 +183,18 @@ fn write_atomic(path: &Path, text: &str, no_clobber: bool) -> Result<bool, MdpEr
         temp.persist(path).map_err(|e| io(e.error))?;
         Ok(true)
     }
+}
+
+/// Create the work directory `work` and its manifest, or check that an existing manifest
+/// describes this solve (an error names the manifest and the first line that differs). Every
+/// worker does this; a submitter calls it first so that a wrong directory fails before any job.
+pub fn prepare_work_dir(
+    header: &TableHeader,
+    options: &SolveOptions,
+    work: &Path,
+) -> Result<(), MdpError> {
+    options.validate()?;
+    ensure_manifest(work, header, options)
 }
 
 /// Create the work directory's manifest, or check that the existing one describes this solve.

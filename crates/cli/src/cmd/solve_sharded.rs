@@ -216,6 +216,20 @@ fn plan(args: &SolveArgs, config: &LogicConfig, threads: usize) -> anyhow::Resul
     Ok(())
 }
 
+/// The first `error:` line in the job logs (in file-name order: the earliest step first).
+fn first_error(logs: &Path) -> Option<(PathBuf, String)> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(logs)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    files.sort();
+    files.into_iter().find_map(|path| {
+        let text = std::fs::read_to_string(&path).ok()?;
+        let line = text.lines().find(|l| l.starts_with("error:"))?.to_string();
+        Some((path, line))
+    })
+}
+
 /// The `--logic` argument as the job scripts must give it: a preset name as is, a file by its
 /// absolute path.
 fn logic_argument(logic: &str) -> anyhow::Result<String> {
@@ -258,7 +272,7 @@ fn submit(
         let (_, plan) = casx_logics::sharded::plan(config, 2, cpus)?;
         options.mem = Some(format!("{}M", plan.worker_memory_bytes.div_ceil(1 << 20)));
     }
-    std::fs::create_dir_all(work).with_context(|| format!("creating {}", work.display()))?;
+    casx_logics::sharded::prepare(config, work)?;
     let work = std::fs::canonicalize(work)?;
     let out = absolute(out)?;
     let scripts_dir = work.join("slurm");
@@ -312,13 +326,17 @@ fn submit(
     std::fs::write(scripts_dir.join("jobs.txt"), ids.join("\n") + "\n")
         .with_context(|| format!("writing {}", scripts_dir.join("jobs.txt").display()))?;
     if args.wait {
-        anyhow::ensure!(
-            out.is_file(),
-            "the assembly job {} finished but {} does not exist (see {})",
-            ids.last().expect("jobs"),
-            out.display(),
-            logs.join("assemble.log").display()
-        );
+        if !out.is_file() {
+            anyhow::bail!(
+                "the Slurm chain ended without {} (the assembly job {} was cancelled or failed){}",
+                out.display(),
+                ids.last().expect("jobs"),
+                first_error(&logs).map_or(String::new(), |(log, line)| format!(
+                    ": {} says `{line}`",
+                    log.display()
+                ))
+            );
+        }
         println!(
             "solved {} on Slurm: {steps} job arrays x {shards} tasks + assembly in {:.1} s -> {}",
             config.name(),
