@@ -283,8 +283,11 @@ struct RowBuilder {
     samples: Vec<SuccessorSample>,
     other: Vec<SuccessorSample>,
     interp: Interpolants,
-    /// (corner, order of appearance, weight).
-    entries: Vec<(u32, u32, f32)>,
+    /// Merged (corner, weight) entries of the row being built, in order of first appearance.
+    entries: Vec<(u32, f32)>,
+    /// Open-addressing index from corner to its slot in `entries` (`u32::MAX` = empty); a power
+    /// of two at least twice the row's raw entry count.
+    slots: Vec<u32>,
 }
 
 impl RowBuilder {
@@ -295,6 +298,7 @@ impl RowBuilder {
             other: Vec::with_capacity(32),
             interp: Interpolants::new(),
             entries: Vec::with_capacity(1024),
+            slots: vec![u32::MAX; 1024],
         }
     }
 
@@ -311,6 +315,8 @@ impl RowBuilder {
         self.entries.clear();
         let dims = grid.dims();
         let mut total_weight = 0.0;
+        // Raw (unmerged) entries so far: bounds the merged count, so sizes the index.
+        let mut raw = 0usize;
         for (k, sample) in self.samples.iter().enumerate() {
             if !(sample.weight >= 0.0 && sample.weight.is_finite()) {
                 return Err(MdpError::InvalidMdp {
@@ -335,10 +341,31 @@ impl RowBuilder {
                 });
             }
             grid.interpolants(&sample.point, &mut self.interp);
+            let needed = 2 * (raw + self.interp.len());
+            if needed > self.slots.len() {
+                grow_slots(&mut self.slots, &self.entries, needed.next_power_of_two());
+            }
+            let mask = self.slots.len() - 1;
             for (index, w) in self.interp.iter() {
-                let order = self.entries.len() as u32;
-                self.entries
-                    .push((index as u32, order, (w * sample.weight) as f32));
+                raw += 1;
+                let corner = index as u32;
+                let w = (w * sample.weight) as f32;
+                // Duplicate corners add their f32 weights in order of appearance, as before
+                // the sort (the Julia solvers' `sparse()` semantics).
+                let mut h = (corner.wrapping_mul(0x9E37_79B9) >> 7) as usize & mask;
+                loop {
+                    let slot = self.slots[h];
+                    if slot == u32::MAX {
+                        self.slots[h] = self.entries.len() as u32;
+                        self.entries.push((corner, w));
+                        break;
+                    }
+                    if self.entries[slot as usize].0 == corner {
+                        self.entries[slot as usize].1 += w;
+                        break;
+                    }
+                    h = (h + 1) & mask;
+                }
             }
         }
         if total_weight > 1.0 + 1e-6 {
@@ -348,26 +375,39 @@ impl RowBuilder {
                 ),
             });
         }
-        // (corner, order) keys are unique, so the unstable sort is deterministic; equal corners
-        // stay in order of appearance and their f32 weights are added in that order.
-        self.entries
-            .sort_unstable_by_key(|&(corner, order, _)| (corner, order));
-        let before = corners.len();
-        let mut i = 0;
-        while i < self.entries.len() {
-            let corner = self.entries[i].0;
-            let mut w = self.entries[i].2;
-            i += 1;
-            while i < self.entries.len() && self.entries[i].0 == corner {
-                w += self.entries[i].2;
-                i += 1;
+        // Clear the index (only the slots this row used), then sort the merged entries by
+        // corner: corners are unique now, so the unstable sort is deterministic.
+        let mask = self.slots.len() - 1;
+        for &(corner, _) in &self.entries {
+            let mut h = (corner.wrapping_mul(0x9E37_79B9) >> 7) as usize & mask;
+            while self.slots[h] != u32::MAX {
+                self.slots[h] = u32::MAX;
+                h = (h + 1) & mask;
             }
+        }
+        self.entries.sort_unstable_by_key(|&(corner, _)| corner);
+        let before = corners.len();
+        for &(corner, w) in &self.entries {
             if w != 0.0 {
                 corners.push(corner);
                 weights.push(w);
             }
         }
         Ok(corners.len() - before)
+    }
+}
+
+/// Replace the corner index `slots` by one of `len` slots, re-indexing `entries` (the merged
+/// entries of the row so far).
+fn grow_slots(slots: &mut Vec<u32>, entries: &[(u32, f32)], len: usize) {
+    *slots = vec![u32::MAX; len];
+    let mask = len - 1;
+    for (i, &(corner, _)) in entries.iter().enumerate() {
+        let mut h = (corner.wrapping_mul(0x9E37_79B9) >> 7) as usize & mask;
+        while slots[h] != u32::MAX {
+            h = (h + 1) & mask;
+        }
+        slots[h] = i as u32;
     }
 }
 
