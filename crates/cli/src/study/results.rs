@@ -77,32 +77,8 @@ pub const RESULT_COLUMNS: &str = "set,equipage,logics,encounters,p_nmac,risk_rat
 p_nmac_nominal,induced_risk,nmac_count,alert_lead_median_s,cross_track_dev_mean_ft,vertical_dev_mean_ft,\
 along_track_dev_mean_ft,changes_per_alert,reversals_per_alert,alerts_at_start,alerts_at_start_unweighted";
 
-/// The metrics crate's view of a simulation record.
-pub fn outcome(r: &EncounterRecord) -> EncounterOutcome {
-    EncounterOutcome {
-        id: r.id,
-        weight: r.weight,
-        p_nmac: r.p_nmac,
-        p_nmac_nominal: r.p_nmac_nominal,
-        nmac: r.nmac,
-        alerted: r.alerted,
-        alert_lead_s: if r.alerted {
-            Some(r.alert_lead_s.unwrap_or(0.0))
-        } else {
-            None
-        },
-        first_alert_s: if r.alerted { r.first_alert_s } else { None },
-        rel_heading_deg: r.rel_heading_deg,
-        min_hsep_ft: r.min_hsep_ft,
-        min_vsep_ft: r.min_vsep_ft,
-        advisory_changes: r.advisory_changes,
-        reversals: r.reversals,
-        strengthenings: r.strengthenings,
-        cross_track_dev_ft: r.cross_track_dev_ft,
-        vertical_dev_ft: r.vertical_dev_ft,
-        along_track_dev_ft: r.along_track_dev_ft,
-    }
-}
+/// The metrics crate's view of a simulation record (one definition, shared with the sweep).
+pub use casx_sweep::outcome;
 
 fn row(
     plan: &StudyPlan,
