@@ -219,45 +219,11 @@ pub(crate) fn write_atomic(path: &Path, contents: &[u8]) -> anyhow::Result<()> {
     Ok(casx_sweep::store::write_atomic(path, contents)?)
 }
 
-/// Reports what the study is doing (the CLI's terminal is one observer).
-pub trait StudyObserver: Sync {
-    /// A step starts (`what` is a short description).
-    fn step(&self, what: &str) {
-        let _ = what;
-    }
-    /// A step was skipped because its output exists.
-    fn reused(&self, what: &str) {
-        let _ = what;
-    }
-    /// Progress within the current step.
-    fn progress(&self, done: u64, total: u64) {
-        let _ = (done, total);
-    }
-    /// Something in the results a reader must know about (also written into the report).
-    fn warning(&self, what: &str) {
-        let _ = what;
-    }
-}
+/// Reports what the study is doing (the CLI's terminal is one observer): the same trait as the
+/// shared store's and the sweep's, so one observer serves tables, sets, flights and warnings.
+pub use casx_sweep::StepObserver as StudyObserver;
 
 struct ProgressAdapter<'a>(&'a dyn StudyObserver);
-
-/// The study's observer as the shared store's (tables and sets are solved and generated there).
-struct StoreObserver<'a>(&'a dyn StudyObserver);
-
-impl casx_sweep::StepObserver for StoreObserver<'_> {
-    fn step(&self, what: &str) {
-        self.0.step(what);
-    }
-    fn reused(&self, what: &str) {
-        self.0.reused(what);
-    }
-    fn progress(&self, done: u64, total: u64) {
-        self.0.progress(done, total);
-    }
-    fn warning(&self, what: &str) {
-        self.0.warning(what);
-    }
-}
 
 impl RunObserver for ProgressAdapter<'_> {
     fn progress(&self, done: u64, total: u64) {
@@ -297,7 +263,7 @@ fn ensure_table(
     config: &casx_logics::LogicConfig,
     observer: &dyn StudyObserver,
 ) -> anyhow::Result<PathBuf> {
-    casx_sweep::store::ensure_table(&layout.tables(), preset, config, &StoreObserver(observer))
+    casx_sweep::store::ensure_table(&layout.tables(), preset, config, observer)
         .with_context(|| format!("solving preset {preset}"))
 }
 
@@ -318,7 +284,7 @@ fn ensure_set(
         n,
         seed,
         locator,
-        &StoreObserver(observer),
+        observer,
     )?)
 }
 
