@@ -415,3 +415,184 @@ fn progress_goes_to_a_log_as_plain_lines() {
         "terminal control codes: {err:?}"
     );
 }
+
+#[test]
+fn a_trace_replays_each_traced_flight_second_by_second() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("h.csv");
+    simulate(&out, "H", &["--trace", "0,7,29"]);
+    let records = std::fs::read_to_string(&out).unwrap();
+    let header: Vec<&str> = records.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let trace = std::fs::read_to_string(dir.path().join("h.trace.csv")).unwrap();
+    let theader: Vec<&str> = trace.lines().next().unwrap().split(',').collect();
+    let tcol = |name: &str| theader.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = trace
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    let mut traced = 0;
+    for index in ["0", "7", "29"] {
+        let record: Vec<&str> = records
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .find(|r| r[col("index")] == index)
+            .unwrap();
+        let steps: Vec<&Vec<&str>> = rows.iter().filter(|r| r[0] == index).collect();
+        assert!(steps.len() > 20, "encounter {index}: {} steps", steps.len());
+        for (k, step) in steps.iter().enumerate() {
+            assert_eq!(step[tcol("t_s")], k.to_string(), "one row a second from 0");
+            // Only the horizontal dimension is equipped; the intruder is not.
+            assert!(!step[tcol("own_horizontal_adv")].is_empty());
+            assert!(step[tcol("own_vertical_adv")].is_empty());
+            assert!(step[tcol("int_horizontal_adv")].is_empty());
+        }
+        // The first second with an advisory in force is the record's first alert.
+        let first_alert = steps
+            .iter()
+            .find(|s| s[tcol("own_horizontal_adv")] != "COC")
+            .map(|s| s[tcol("t_s")].parse::<f64>().unwrap());
+        let recorded = record[col("first_alert_s")];
+        match first_alert {
+            Some(t) => assert_eq!(recorded.parse::<f64>().unwrap(), t, "encounter {index}"),
+            None => assert!(recorded.is_empty(), "encounter {index}"),
+        }
+        traced += usize::from(first_alert.is_some());
+        // The record's minimum separation is monitored between the seconds too: never above the
+        // trace's, and within one second of flight of it.
+        let trace_min = steps
+            .iter()
+            .map(|s| s[tcol("hsep_ft")].parse::<f64>().unwrap())
+            .fold(f64::INFINITY, f64::min);
+        let min_hsep: f64 = record[col("min_hsep_ft")].parse().unwrap();
+        assert!(min_hsep <= trace_min + 1e-6, "{min_hsep} > {trace_min}");
+        assert!(trace_min - min_hsep < 1000.0, "{min_hsep} vs {trace_min}");
+    }
+    assert!(
+        traced > 0,
+        "no traced encounter alerted: the check above could not fail"
+    );
+    // The CSV is the run without a trace, byte for byte.
+    let plain = dir.path().join("plain.csv");
+    simulate(&plain, "H", &[]);
+    assert_eq!(records, std::fs::read_to_string(&plain).unwrap());
+}
+
+#[test]
+fn the_pilot_delay_is_an_input_and_is_recorded() {
+    let dir = tempfile::tempdir().unwrap();
+    let classic = dir.path().join("classic.csv");
+    let prompt = dir.path().join("prompt.csv");
+    simulate(&classic, "H", &[]);
+    simulate(&prompt, "H", &["--pilot-delay", "0,0"]);
+    let summary = |name: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join(name)).unwrap()).unwrap()
+    };
+    assert_eq!(summary("classic.summary.json")["run"]["pilot_delay"], "5,3");
+    assert_eq!(summary("prompt.summary.json")["run"]["pilot_delay"], "0,0");
+    // A prompt pilot flies a different path: the records differ.
+    assert_ne!(
+        std::fs::read_to_string(&classic).unwrap(),
+        std::fs::read_to_string(&prompt).unwrap()
+    );
+    let (_, tables, set) = fixture();
+    let o = dir.path().join("x.csv");
+    for (bad, expected) in [
+        ("5", "FIRST,SUBSEQUENT"),
+        ("-1,3", "first delay `-1`"),
+        ("5,soon", "subsequent delay `soon`"),
+    ] {
+        let err = run_err(&[
+            "simulate",
+            "--encounters",
+            set.to_str().unwrap(),
+            "--own",
+            "H",
+            "--tables",
+            tables.to_str().unwrap(),
+            "--out",
+            o.to_str().unwrap(),
+            &format!("--pilot-delay={bad}"),
+        ]);
+        assert!(
+            err.contains("--pilot-delay") && err.contains(expected),
+            "{bad}: {err}"
+        );
+    }
+    let err = run_err(&[
+        "simulate",
+        "--encounters",
+        set.to_str().unwrap(),
+        "--own",
+        "H",
+        "--tables",
+        tables.to_str().unwrap(),
+        "--out",
+        o.to_str().unwrap(),
+        "--trace",
+        "30",
+    ]);
+    assert!(
+        err.contains("--trace") && err.contains("30 encounters"),
+        "{err}"
+    );
+    assert!(!o.exists(), "nothing is written for a bad input");
+}
+
+#[test]
+fn online_settings_can_be_changed_for_a_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let quiet = dir.path().join("quiet.csv");
+    simulate(
+        &quiet,
+        "H",
+        &["--online", "horizontal.alert_threshold=1000"],
+    );
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("quiet.summary.json")).unwrap(),
+    )
+    .unwrap();
+    // No first alert can beat COC by 1000: nothing alerts (the head-on set alerts without it).
+    assert_eq!(summary["alert_rate"].as_f64().unwrap(), 0.0, "{summary}");
+    assert_eq!(
+        summary["run"]["online_overrides"][0],
+        "horizontal.alert_threshold=1000"
+    );
+    let plain = dir.path().join("plain.csv");
+    simulate(&plain, "H", &[]);
+    let plain: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("plain.summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(plain["alert_rate"].as_f64().unwrap() > 0.5, "{plain}");
+    let (_, tables, set) = fixture();
+    let o = dir.path().join("x.csv");
+    for (bad, expected) in [
+        ("horizontal.no_such_setting=1", "no_such_setting"),
+        ("vertical.alert_threshold=0", "no vertical logic"),
+        (
+            "horizontal.first_alert_lead_s=-1",
+            "online.first_alert_lead_s",
+        ),
+        ("lateral.alert_threshold=0", "not a dimension"),
+        ("horizontal-alert_threshold", "DIM.KEY=VALUE"),
+    ] {
+        let err = run_err(&[
+            "simulate",
+            "--encounters",
+            set.to_str().unwrap(),
+            "--own",
+            "H",
+            "--tables",
+            tables.to_str().unwrap(),
+            "--out",
+            o.to_str().unwrap(),
+            "--online",
+            bad,
+        ]);
+        assert!(err.contains(expected), "{bad}: {err}");
+    }
+    assert!(!o.exists());
+}

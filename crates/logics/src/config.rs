@@ -184,6 +184,15 @@ pub struct OnlineConfig {
     /// has the measurement).
     #[serde(default, skip_serializing_if = "is_false")]
     pub look_ahead_gate: bool,
+    /// A first alert (previous advisory COC) is decided on the belief projected this many
+    /// seconds ahead along straight lines (s; 0, the default, decides on the belief as it is).
+    /// The tables' one-step response lag has the ownship fly an advisory one step after it is
+    /// issued, but a pilot starts a first advisory only after a delay (5 s for the classic
+    /// pilot). Deciding at the state the aircraft will be in when the table's lag ends (the
+    /// delay less one time step ahead) compares alerting now with waiting as the response will
+    /// really unfold (docs/decisions/logics.md has the measurement).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub first_alert_lead_s: f64,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -221,6 +230,16 @@ impl OnlineConfig {
             return Err(v.err(
                 "online.similar_intruder_speeds",
                 "vertical logics have no intruder-speed axis".into(),
+            ));
+        }
+        if !(self.first_alert_lead_s.is_finite() && (0.0..=60.0).contains(&self.first_alert_lead_s))
+        {
+            return Err(v.err(
+                "online.first_alert_lead_s",
+                format!(
+                    "must be a number of seconds in 0..=60, got {}",
+                    self.first_alert_lead_s
+                ),
             ));
         }
         if !(self.alert_threshold.is_finite() && self.alert_threshold >= 0.0) {

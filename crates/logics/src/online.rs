@@ -83,6 +83,21 @@ pub struct RelativeState {
 }
 
 impl RelativeState {
+    /// The state `dt_s` seconds on, both aircraft flying straight at their current horizontal
+    /// and vertical velocities (the relative frame stays the ownship's: its heading does not
+    /// change).
+    pub fn projected(&self, dt_s: f64) -> Self {
+        let x = self.r_ft * self.theta_rad.cos()
+            + (self.v_int_fps * self.psi_rad.cos() - self.v_own_fps) * dt_s;
+        let y = self.r_ft * self.theta_rad.sin() + self.v_int_fps * self.psi_rad.sin() * dt_s;
+        Self {
+            r_ft: x.hypot(y),
+            theta_rad: y.atan2(x),
+            h_ft: self.h_ft + (self.int_vertical_rate_fps - self.own_vertical_rate_fps) * dt_s,
+            ..*self
+        }
+    }
+
     /// Time until the vertical separation falls below 100 ft (s): 0 if it already is, `None`
     /// when the aircraft do not close vertically.
     pub fn vertical_tau_s(&self) -> Option<f64> {
@@ -526,13 +541,34 @@ impl OnlineLogic {
         prev: usize,
         out: &mut [f64],
     ) -> Result<f64> {
+        self.q_values_alerting(belief, prev, f64::INFINITY, out)
+    }
+
+    /// [`Self::q_values`] for an alert that has been in force for `alerting_s` seconds (since
+    /// the previous advisory left COC; ignored when `prev` is COC), which sets how far ahead the
+    /// belief is projected ([`Self::response_lead_s`]).
+    pub fn q_values_alerting(
+        &self,
+        belief: &[(f64, RelativeState)],
+        prev: usize,
+        alerting_s: f64,
+        out: &mut [f64],
+    ) -> Result<f64> {
         self.check_query(belief, prev, out.len())?;
         out.iter_mut().for_each(|q| *q = 0.0);
         let mut sample_q = [0.0f64; 64];
         let sample_q = &mut sample_q[..self.n_actions()];
         let (mut total, mut threat) = (0.0, 0.0);
+        let lead = self.response_lead_s(prev, alerting_s);
         for (w, s) in belief {
             total += w;
+            let projected;
+            let s = if lead > 0.0 {
+                projected = s.projected(lead);
+                &projected
+            } else {
+                s
+            };
             let Some(tau) = self.tau_s(s) else { continue };
             if !self.state_q(s, prev, tau, sample_q) {
                 continue;
@@ -548,23 +584,39 @@ impl OnlineLogic {
         Ok(if total > 0.0 { threat / total } else { 0.0 })
     }
 
+    /// How far ahead (s) a decision with previous advisory `prev` looks at the belief:
+    /// `online.first_alert_lead_s` for a first alert (`prev` COC); for an alert in force for
+    /// `alerting_s` seconds, what is left of that lead (the pilot has not started yet, so the
+    /// table's lag still ends that far ahead); 0 once it has run out.
+    pub fn response_lead_s(&self, prev: usize, alerting_s: f64) -> f64 {
+        let lead = self.online.first_alert_lead_s;
+        if prev == 0 {
+            lead
+        } else {
+            (lead - alerting_s).max(0.0)
+        }
+    }
+
     /// Whether some state within `bounds` may be a threat to this logic. `false` means every such
     /// state is *no threat* by the rules of [`Self::tau_s`], so the advisory is COC whatever the
     /// belief: beyond the last tau layer, or (with `online.look_ahead_gate`) closest approach
     /// beyond the look-ahead, or (vertical) a range the closure cannot cover within the last
     /// layer. It is conservative: `true` says nothing.
     pub fn may_threaten(&self, bounds: &BeliefBounds) -> bool {
+        // A first alert looks `lead` seconds ahead: every time to go is that much shorter.
+        let lead = self.online.first_alert_lead_s;
         match self.dimension() {
             Dimension::Speed | Dimension::Horizontal => {
-                if bounds.vertical_tau_min_s > self.tau_max {
+                if bounds.vertical_tau_min_s - lead > self.tau_max {
                     return false;
                 }
                 !(self.online.look_ahead_gate
-                    && bounds.tcpa_min_s > self.tau_max + self.look_ahead_s)
+                    && bounds.tcpa_min_s - lead > self.tau_max + self.look_ahead_s)
             }
             // tau = (r - 500 ft) / closure, and the closure is at most the speed sum.
             Dimension::Vertical => {
-                bounds.r_min_ft - HORIZONTAL_NMAC_FT <= self.tau_max * bounds.speed_sum_max_fps
+                bounds.r_min_ft - HORIZONTAL_NMAC_FT
+                    <= (self.tau_max + lead) * bounds.speed_sum_max_fps
             }
         }
     }
@@ -661,9 +713,21 @@ impl OnlineLogic {
         prev: usize,
         mask: Option<&[bool]>,
     ) -> Result<usize> {
+        self.advise_alerting(belief, prev, f64::INFINITY, mask)
+    }
+
+    /// [`Self::advise`] for an alert in force for `alerting_s` seconds (see
+    /// [`Self::q_values_alerting`]); [`Self::advise`] is this with the alert long established.
+    pub fn advise_alerting(
+        &self,
+        belief: &[(f64, RelativeState)],
+        prev: usize,
+        alerting_s: f64,
+        mask: Option<&[bool]>,
+    ) -> Result<usize> {
         let mut q = [0.0f64; 64];
         let q = &mut q[..self.n_actions()];
-        let threat = self.q_values(belief, prev, q)?;
+        let threat = self.q_values_alerting(belief, prev, alerting_s, q)?;
         if let Some(mask) = mask
             && mask.len() != q.len()
         {
@@ -814,6 +878,50 @@ pub fn advisories_of(config: &LogicConfig) -> Vec<Advisory> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn projection_by_hand() {
+        // Head-on at 10,000 ft, 200 + 300 ft/s closing, intruder 400 ft above descending
+        // 10 ft/s while the ownship climbs 5 ft/s: 4 s on, 8,000 ft and 340 ft.
+        let s = RelativeState {
+            r_ft: 10_000.0,
+            theta_rad: 0.0,
+            psi_rad: std::f64::consts::PI,
+            v_own_fps: 200.0,
+            v_int_fps: 300.0,
+            h_ft: 400.0,
+            own_vertical_rate_fps: 5.0,
+            int_vertical_rate_fps: -10.0,
+        };
+        let p = s.projected(4.0);
+        assert!((p.r_ft - 8_000.0).abs() < 1e-9, "{}", p.r_ft);
+        assert!(p.theta_rad.abs() < 1e-9);
+        assert!((p.h_ft - 340.0).abs() < 1e-12);
+        assert_eq!(
+            (p.psi_rad, p.v_own_fps, p.v_int_fps),
+            (s.psi_rad, 200.0, 300.0)
+        );
+        // Both times to go shrink by the lead.
+        let tau = |x: &RelativeState| x.vertical_tau_s().unwrap();
+        assert!((tau(&s) - tau(&p) - 4.0).abs() < 1e-9);
+        let h = |x: &RelativeState| x.horizontal_tau_s().unwrap();
+        assert!((h(&s) - h(&p) - 4.0).abs() < 1e-9);
+        // A crossing target, abeam on the left, moving right across the nose:
+        // bearing and range follow the straight line.
+        let c = RelativeState {
+            r_ft: 5_000.0,
+            theta_rad: std::f64::consts::FRAC_PI_2,
+            psi_rad: -std::f64::consts::FRAC_PI_2,
+            v_own_fps: 100.0,
+            v_int_fps: 100.0,
+            ..Default::default()
+        };
+        let p = c.projected(10.0);
+        // (0, 5000) + 10 s x (-100, -100) = (-1000, 4000).
+        assert!((p.r_ft - 1000f64.hypot(4000.0)).abs() < 1e-9);
+        assert!((p.theta_rad - 4000f64.atan2(-1000.0)).abs() < 1e-12);
+        assert_eq!(c.projected(0.0), c);
+    }
 
     #[test]
     fn vertical_tau_by_hand() {

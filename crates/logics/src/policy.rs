@@ -4,7 +4,9 @@
 //!
 //! With the online settings ([`OnlineLogic::policy`] with `raw = false`) a row is looked up as the
 //! online logic looks up one belief sample: overflow scaling, the similar-speed blend, and the
-//! alert threshold on a first alert (`prev_adv` COC). A `tau_s` beyond the last layer, or a speed
+//! alert threshold on a first alert (`prev_adv` COC), which with `online.first_alert_lead_s` is
+//! looked up at the state projected that far ahead along straight lines (and `tau_s` shortened by
+//! as much, down to 0). A `tau_s` beyond the last layer, or a speed
 //! or horizontal range beyond the last range cut, is no threat: the advisory is COC and the Q
 //! values are the plain lookup (the last layer for tau). `raw = true` is the plain lookup and
 //! argmax of the table alone (COC beyond the last tau layer).
@@ -165,7 +167,19 @@ impl OnlineLogic {
     /// The advisory and the Q values (`q`, one per action) of one query row (see the module
     /// docs); `raw` skips the `[online]` settings.
     pub fn policy(&self, query: &PolicyQuery, raw: bool, q: &mut [f64]) -> usize {
-        let (state, tau, prev) = (&query.state, query.tau_s, query.prev);
+        let (mut state, mut tau, prev) = (query.state, query.tau_s, query.prev);
+        // A first alert is decided where the aircraft will be when the response starts.
+        // A row with an advisory in force is read as an alert long established.
+        let lead = if raw {
+            0.0
+        } else {
+            self.response_lead_s(prev, f64::INFINITY)
+        };
+        if lead > 0.0 {
+            state = state.projected(lead);
+            tau = (tau - lead).max(0.0);
+        }
+        let state = &state;
         let threat = !raw && self.state_q(state, prev, tau, q);
         if !threat {
             let mut coords = [0.0; MAX_AXES];

@@ -550,3 +550,59 @@ fn an_advisory_in_force_is_kept_while_any_sample_is_a_threat() {
         0
     );
 }
+
+#[test]
+fn a_first_alert_is_decided_at_the_projected_state() {
+    let plain = horizontal();
+    let lead = 4.0;
+    let leading = solved("horizontal-tiny")
+        .with_online(casx_logics::OnlineConfig {
+            first_alert_lead_s: lead,
+            ..Default::default()
+        })
+        .unwrap();
+    // Level, converging, 300 ft apart vertically and closing 20 ft/s: tau 10 s now, 6 s ahead.
+    let states = [
+        RelativeState {
+            h_ft: 300.0,
+            int_vertical_rate_fps: -20.0,
+            ..co_altitude(6000.0, 0.1, -PI + 0.1, 200.0, 200.0)
+        },
+        co_altitude(2500.0, 0.3, -PI + 0.4, 150.0, 250.0),
+        co_altitude(9000.0, -0.5, 2.5, 200.0, 100.0),
+    ];
+    let mut compared = 0;
+    for s in states {
+        let ahead = s.projected(lead);
+        // From COC: the belief as it will be when the table's lag ends.
+        assert_eq!(q(&leading, s, 0), q(plain, ahead, 0), "{s:?}");
+        assert_eq!(advise(&leading, s, 0), advise(plain, ahead, 0), "{s:?}");
+        // An alert long established: the belief as it is.
+        for prev in 1..plain.n_actions() {
+            assert_eq!(q(&leading, s, prev), q(plain, s, prev), "{s:?} prev {prev}");
+        }
+        // An alert 1 s old (the pilot has not started): what is left of the lead, 3 s.
+        let mut q_young = vec![0.0; plain.n_actions()];
+        leading
+            .q_values_alerting(&[(1.0, s)], 1, 1.0, &mut q_young)
+            .unwrap();
+        assert_eq!(q_young, q(plain, s.projected(lead - 1.0), 1), "{s:?}");
+        compared += usize::from(q(plain, ahead, 0) != q(plain, s, 0));
+    }
+    // The projection changed what the table was asked: the comparisons above could fail.
+    assert!(compared > 0);
+    assert_eq!(leading.response_lead_s(0, 0.0), lead);
+    assert_eq!(leading.response_lead_s(2, 1.5), lead - 1.5);
+    assert_eq!(leading.response_lead_s(2, 10.0), 0.0);
+    // Out-of-range leads are refused, naming the setting.
+    for bad in [-1.0, f64::NAN, 61.0] {
+        let err = solved("horizontal-tiny")
+            .with_online(casx_logics::OnlineConfig {
+                first_alert_lead_s: bad,
+                ..Default::default()
+            })
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("online.first_alert_lead_s"), "{bad}: {err}");
+    }
+}

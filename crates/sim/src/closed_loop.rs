@@ -207,10 +207,31 @@ pub struct EncounterRun {
     pub intruder_alerts: AlertStats,
 }
 
+/// One second of a traced encounter ([`simulate_encounter_traced`]): the true states at the
+/// start of the second and the advisories each aircraft's system has in force for it, by
+/// dimension (speed, horizontal, vertical; `None` when the aircraft has no logic there).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TraceStep {
+    /// Time (s since the encounter's start).
+    pub t_s: f64,
+    /// The ownship's true state.
+    pub own: AircraftState,
+    /// The intruder's true state.
+    pub intruder: AircraftState,
+    /// The ownship's nominal (no CAS) state at the same time.
+    pub own_nominal: AircraftState,
+    /// The ownship's advisories in force, by dimension.
+    pub own_advisories: [Option<String>; 3],
+    /// The intruder's advisories in force, by dimension.
+    pub intruder_advisories: [Option<String>; 3],
+}
+
 #[derive(Debug, Clone, Copy)]
 struct DimensionState {
     current: usize,
     issued_at_s: f64,
+    /// When the alert in force began (its first advisory after COC).
+    alert_began_s: f64,
 }
 
 /// One equipped aircraft's collision avoidance system.
@@ -236,6 +257,18 @@ struct System<'a, L> {
 type Leaders = [Option<(usize, Sense)>; 3];
 
 impl<L: AdvisoryLogic> System<'_, L> {
+    /// The names of the advisories in force, by dimension.
+    fn advisory_names(&self) -> [Option<String>; 3] {
+        let mut names = [None, None, None];
+        for d in Dimension::ALL {
+            if let Some(logic) = self.logics.get(d) {
+                names[d.slot()] =
+                    Some(logic.advisories()[self.dims[d.slot()].current].name.clone());
+            }
+        }
+        names
+    }
+
     /// Measure, track, build the belief, query every logic; returns the advisories in force.
     fn decide(
         &mut self,
@@ -327,9 +360,13 @@ impl<L: AdvisoryLogic> System<'_, L> {
                     }
                     _ => ALL_ACTIONS,
                 };
-                let next = logic.advise(&self.belief, state.current, mask)?;
+                let alerting_s = t_s - state.alert_began_s;
+                let next = logic.advise_alerting(&self.belief, state.current, alerting_s, mask)?;
                 let next = if next < infos.len() { next } else { 0 };
                 if next != state.current {
+                    if state.current == 0 {
+                        state.alert_began_s = t_s;
+                    }
                     record_change(&mut self.stats, d, infos, state.current, next, t_s);
                     state.current = next;
                     state.issued_at_s = t_s;
@@ -628,6 +665,23 @@ pub fn simulate_encounter<L: AdvisoryLogic>(
     config: &SimConfig,
     seed: u64,
 ) -> Result<EncounterRun, SimError> {
+    simulate_encounter_traced(encounter, index, equipage, config, seed, None)
+}
+
+/// [`simulate_encounter`], also appending one [`TraceStep`] per second of the flight with CAS to
+/// `trace` when it is given (nothing for an encounter where neither aircraft is equipped). The
+/// run is the same bit for bit with or without a trace.
+///
+/// # Errors
+/// As [`simulate_encounter`].
+pub fn simulate_encounter_traced<L: AdvisoryLogic>(
+    encounter: &Encounter,
+    index: u64,
+    equipage: Equipage<'_, L>,
+    config: &SimConfig,
+    seed: u64,
+    mut trace: Option<&mut Vec<TraceStep>>,
+) -> Result<EncounterRun, SimError> {
     check_encounter(encounter)?;
     let own_perf = config
         .own_performance
@@ -670,6 +724,7 @@ pub fn simulate_encounter<L: AdvisoryLogic>(
             dims: [DimensionState {
                 current: 0,
                 issued_at_s: 0.0,
+                alert_began_s: 0.0,
             }; 3],
             pilot,
             surveillance_rng: stream_rng(seed, id, tags[0]),
@@ -724,6 +779,20 @@ pub fn simulate_encounter<L: AdvisoryLogic>(
             }
             if let Some(sys) = int_system.as_mut() {
                 sys.decide(1, t, &intruder, &own, config, &mut leaders)?;
+            }
+            if let Some(trace) = trace.as_deref_mut() {
+                let names = |sys: &Option<System<'_, L>>| {
+                    sys.as_ref()
+                        .map_or([None, None, None], System::advisory_names)
+                };
+                trace.push(TraceStep {
+                    t_s: t,
+                    own,
+                    intruder,
+                    own_nominal: own_nominal[k],
+                    own_advisories: names(&own_system),
+                    intruder_advisories: names(&int_system),
+                });
             }
             let own_nominal_cmd: &Command = &encounter.own.commands[k];
             let int_nominal_cmd: &Command = &encounter.intruder.commands[k];

@@ -29,7 +29,8 @@ pub mod tables;
 pub mod tracker;
 
 pub use closed_loop::{
-    AlertStats, AltimetryMode, EncounterRun, Equipage, SimConfig, simulate_encounter,
+    AlertStats, AltimetryMode, EncounterRun, Equipage, SimConfig, TraceStep, simulate_encounter,
+    simulate_encounter_traced,
 };
 pub use error::SimError;
 pub use logic::{

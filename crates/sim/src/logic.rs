@@ -107,6 +107,23 @@ pub trait AdvisoryLogic: Sync {
         mask: ActionMask,
     ) -> Result<usize, SimError>;
 
+    /// [`Self::advise`] knowing that the previous advisory (not COC) has been in force for
+    /// `alerting_s` seconds since the alert began: a logic that plans around the pilot's
+    /// response delay uses it (`online.first_alert_lead_s`). The default ignores it.
+    ///
+    /// # Errors
+    /// As [`Self::advise`].
+    fn advise_alerting(
+        &self,
+        belief: &[(f64, RelativeState)],
+        previous: usize,
+        alerting_s: f64,
+        mask: ActionMask,
+    ) -> Result<usize, SimError> {
+        let _ = alerting_s;
+        self.advise(belief, previous, mask)
+    }
+
     /// How long an issued advisory is held before the logic is asked to change it (s): the
     /// table's time step (10 s for the speed logic, 1 s for the others).
     fn hold_s(&self) -> f64 {
@@ -143,6 +160,16 @@ impl<L: AdvisoryLogic + ?Sized> AdvisoryLogic for &L {
         mask: ActionMask,
     ) -> Result<usize, SimError> {
         (**self).advise(belief, previous, mask)
+    }
+
+    fn advise_alerting(
+        &self,
+        belief: &[(f64, RelativeState)],
+        previous: usize,
+        alerting_s: f64,
+        mask: ActionMask,
+    ) -> Result<usize, SimError> {
+        (**self).advise_alerting(belief, previous, alerting_s, mask)
     }
 
     fn hold_s(&self) -> f64 {

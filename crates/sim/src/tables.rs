@@ -121,6 +121,11 @@ impl TableLogic {
     pub fn inner(&self) -> &casx_logics::OnlineLogic {
         &self.inner
     }
+
+    /// Unwrap the logic (to change its online settings and wrap it again).
+    pub fn into_inner(self) -> casx_logics::OnlineLogic {
+        self.inner
+    }
 }
 
 impl AdvisoryLogic for TableLogic {
@@ -138,6 +143,16 @@ impl AdvisoryLogic for TableLogic {
         previous: usize,
         mask: ActionMask,
     ) -> Result<usize, SimError> {
+        self.advise_alerting(belief, previous, f64::INFINITY, mask)
+    }
+
+    fn advise_alerting(
+        &self,
+        belief: &[(f64, RelativeState)],
+        previous: usize,
+        alerting_s: f64,
+        mask: ActionMask,
+    ) -> Result<usize, SimError> {
         let n = self.infos.len();
         let full = if n >= 64 {
             ALL_ACTIONS
@@ -145,13 +160,15 @@ impl AdvisoryLogic for TableLogic {
             (1u64 << n) - 1
         };
         let result = if mask & full == full {
-            self.inner.advise(belief, previous, None)
+            self.inner
+                .advise_alerting(belief, previous, alerting_s, None)
         } else {
             let mut allowed = [false; 64];
             for (i, a) in allowed.iter_mut().enumerate().take(n) {
                 *a = mask & (1 << i) != 0;
             }
-            self.inner.advise(belief, previous, Some(&allowed[..n]))
+            self.inner
+                .advise_alerting(belief, previous, alerting_s, Some(&allowed[..n]))
         };
         result.map_err(|e| SimError::Query {
             dimension: self.dimension.name(),

@@ -135,6 +135,8 @@ pub fn run(args: MergeArgs) -> anyhow::Result<()> {
         altimetry: String::new(),
         coordination: false,
         track_initiation_reports: 0,
+        pilot_delay: String::new(),
+        online_overrides: vec![],
         tables: vec![],
     });
     let mut at_start = casx_metrics::AlertsAtStartCounter::default();

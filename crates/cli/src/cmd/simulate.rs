@@ -54,6 +54,86 @@ pub struct SimulateArgs {
     /// queried; 1 queries on the first report.
     #[arg(long, value_name = "N", default_value_t = SimConfig::default().track_initiation_reports)]
     pub track_initiation: u32,
+    /// The pilot's response delays: `FIRST,SUBSEQUENT` in seconds (fixed; the default is the
+    /// classic ACAS X pilot, `5,3`), or `markov` (VerticalCAS's geometric delays, means 5 s and
+    /// 3 s). For sensitivity studies: the logics' tables are solved for their own response model.
+    #[arg(long, value_name = "FIRST,SUBSEQUENT|markov", default_value = "5,3")]
+    pub pilot_delay: String,
+    /// Also write the second-by-second flights of these encounters (their `index` column,
+    /// comma-separated) to `<stem>.trace.csv`: true states, the ownship's nominal path and the
+    /// advisories in force.
+    #[arg(long, value_name = "INDEX,...", value_delimiter = ',')]
+    pub trace: Vec<u64>,
+    /// Change one online setting of a dimension's table for this run: `DIM.KEY=VALUE`, with DIM
+    /// `speed`, `horizontal` or `vertical` and KEY a setting of its `[online]` section (for
+    /// example `horizontal.alert_threshold=0.02`). Repeat for several. The table is not changed.
+    #[arg(long = "online", value_name = "DIM.KEY=VALUE")]
+    pub online: Vec<String>,
+}
+
+/// Apply the `--online` overrides to the loaded tables.
+fn apply_online_overrides(
+    tables: [Option<TableLogic>; 3],
+    overrides: &[String],
+) -> anyhow::Result<[Option<TableLogic>; 3]> {
+    let mut tables = tables;
+    for text in overrides {
+        let parsed = text.split_once('=').and_then(|(path, value)| {
+            let (dim, key) = path.split_once('.')?;
+            Some((dim.trim(), key.trim(), value.trim()))
+        });
+        let Some((dim, key, value)) = parsed else {
+            bail!(
+                "--online `{text}`: expected DIM.KEY=VALUE, for example horizontal.alert_threshold=0.02"
+            );
+        };
+        let Some(dimension) = casx_sim::Dimension::ALL
+            .into_iter()
+            .find(|d| d.name() == dim)
+        else {
+            bail!("--online `{text}`: `{dim}` is not a dimension (speed, horizontal or vertical)");
+        };
+        let Some(logic) = tables[dimension.slot()].take() else {
+            bail!("--online `{text}`: no {dim} logic is flown in this run");
+        };
+        let inner = logic.into_inner();
+        let mut section = toml::Table::try_from(inner.online())?;
+        let value: toml::Value = format!("v = {value}")
+            .parse::<toml::Table>()
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .with_context(|| format!("--online `{text}`: `{value}` is not a TOML value"))?;
+        section.insert(key.to_owned(), value);
+        let online: casx_logics::OnlineConfig = section
+            .try_into()
+            .map_err(|e| anyhow::anyhow!("--online `{text}`: {}", e.message()))?;
+        let inner = inner
+            .with_online(online)
+            .with_context(|| format!("--online `{text}`"))?;
+        tables[dimension.slot()] = Some(TableLogic::new(inner));
+    }
+    Ok(tables)
+}
+
+/// Parse `--pilot-delay`.
+fn parse_pilot_delay(text: &str) -> anyhow::Result<casx_dynamics::DelayModel> {
+    if text.trim() == "markov" {
+        return Ok(casx_dynamics::DelayModel::MARKOV);
+    }
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let [first, subsequent] = parts.as_slice() else {
+        bail!("--pilot-delay: expected `FIRST,SUBSEQUENT` (seconds) or `markov`, got `{text}`");
+    };
+    let seconds = |name: &str, value: &str| -> anyhow::Result<f64> {
+        match value.parse::<f64>() {
+            Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+            _ => bail!("--pilot-delay: the {name} delay `{value}` is not a number of seconds >= 0"),
+        }
+    };
+    Ok(casx_dynamics::DelayModel::Fixed {
+        first_s: seconds("first", first)?,
+        subsequent_s: seconds("subsequent", subsequent)?,
+    })
 }
 
 /// `--altimetry` values.
@@ -105,8 +185,18 @@ pub struct RunInfo {
     /// Reports before a track is established.
     #[serde(default)]
     pub track_initiation_reports: u32,
+    /// The pilot's response delays, as `--pilot-delay` takes them.
+    #[serde(default = "classic_pilot_delay")]
+    pub pilot_delay: String,
+    /// The `--online` overrides.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub online_overrides: Vec<String>,
     /// The tables used, by dimension.
     pub tables: Vec<String>,
+}
+
+fn classic_pilot_delay() -> String {
+    "5,3".to_owned()
 }
 
 struct Bar(indicatif::ProgressBar);
@@ -131,6 +221,88 @@ pub fn summary_path(csv: &Path) -> PathBuf {
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "simulation".into());
     csv.with_file_name(format!("{stem}.summary.json"))
+}
+
+/// The trace file of a simulation CSV: `<stem>.trace.csv` beside it.
+pub fn trace_path(csv: &Path) -> PathBuf {
+    let stem = csv
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "simulation".into());
+    csv.with_file_name(format!("{stem}.trace.csv"))
+}
+
+/// Fly the `--trace` encounters again, recording every second (the same run bit for bit as in
+/// the CSV), and write `<stem>.trace.csv`.
+fn write_trace(
+    args: &SimulateArgs,
+    equipage: Equipage<'_, &TableLogic>,
+    config: &SimConfig,
+) -> anyhow::Result<()> {
+    let reader = SetReader::open(&args.encounters)
+        .with_context(|| format!("opening encounter set {}", args.encounters.display()))?;
+    let mut text = String::from(
+        "index,t_s,own_x_ft,own_y_ft,own_h_ft,own_speed_fps,own_heading_deg,own_vertical_rate_fps,\
+int_x_ft,int_y_ft,int_h_ft,int_speed_fps,int_heading_deg,int_vertical_rate_fps,\
+own_nominal_x_ft,own_nominal_y_ft,own_nominal_h_ft,hsep_ft,vsep_ft,\
+own_speed_adv,own_horizontal_adv,own_vertical_adv,int_speed_adv,int_horizontal_adv,int_vertical_adv\n",
+    );
+    let last = args.trace.iter().copied().max().unwrap_or(0);
+    for (index, encounter) in reader.enumerate().take(last as usize + 1) {
+        let index = index as u64;
+        let encounter = encounter?;
+        if !args.trace.contains(&index) {
+            continue;
+        }
+        let mut steps = Vec::new();
+        casx_sim::simulate_encounter_traced(
+            &encounter,
+            index,
+            equipage,
+            config,
+            args.seed,
+            Some(&mut steps),
+        )?;
+        let adv = |a: &Option<String>| a.clone().unwrap_or_default();
+        for s in &steps {
+            let (o, i, n) = (&s.own, &s.intruder, &s.own_nominal);
+            text.push_str(&format!(
+                "{index},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+                s.t_s,
+                o.x_ft,
+                o.y_ft,
+                o.h_ft,
+                o.ground_speed_fps,
+                o.heading_rad.to_degrees(),
+                o.vertical_rate_fps,
+                i.x_ft,
+                i.y_ft,
+                i.h_ft,
+                i.ground_speed_fps,
+                i.heading_rad.to_degrees(),
+                i.vertical_rate_fps,
+                n.x_ft,
+                n.y_ft,
+                n.h_ft,
+                (i.x_ft - o.x_ft).hypot(i.y_ft - o.y_ft),
+                (i.h_ft - o.h_ft).abs(),
+                adv(&s.own_advisories[0]),
+                adv(&s.own_advisories[1]),
+                adv(&s.own_advisories[2]),
+                adv(&s.intruder_advisories[0]),
+                adv(&s.intruder_advisories[1]),
+                adv(&s.intruder_advisories[2]),
+            ));
+        }
+    }
+    let path = trace_path(&args.out);
+    write_atomically(&path, text.as_bytes())?;
+    println!(
+        "wrote the trace of {} encounters to {}",
+        args.trace.len(),
+        path.display()
+    );
+    Ok(())
 }
 
 /// Write `bytes` atomically to `path` (temporary file in the same directory, then rename).
@@ -216,12 +388,22 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
         },
         coordination: !args.no_coordination,
         track_initiation_reports: args.track_initiation,
+        pilot: casx_dynamics::PilotConfig {
+            delay: parse_pilot_delay(&args.pilot_delay)?,
+            ..casx_dynamics::PilotConfig::classic()
+        },
         ..SimConfig::default()
     };
     config.validate()?;
     let reader = SetReader::open(&args.encounters)
         .with_context(|| format!("opening encounter set {}", args.encounters.display()))?;
     let set_count = reader.header().count;
+    if let Some(&bad) = args.trace.iter().find(|&&i| i >= set_count) {
+        bail!(
+            "--trace: encounter index {bad} is not in {} (it has {set_count} encounters, indices 0..{set_count})",
+            args.encounters.display()
+        );
+    }
     let mut wanted = own_sel;
     for d in int_sel.dimensions() {
         wanted.active[d.slot()] = true;
@@ -234,7 +416,9 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
                 args.intruder
             );
         };
-        load_tables(dir, wanted)?
+        apply_online_overrides(load_tables(dir, wanted)?, &args.online)?
+    } else if let Some(text) = args.online.first() {
+        bail!("--online `{text}`: no logic is flown in this run");
     } else {
         [None, None, None]
     };
@@ -302,6 +486,10 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     tmp.persist(&args.out)
         .with_context(|| format!("renaming into {}", args.out.display()))?;
 
+    if !args.trace.is_empty() {
+        write_trace(&args, equipage, &config)?;
+    }
+
     let dims_used: Vec<String> = casx_sim::Dimension::ALL
         .iter()
         .filter_map(|d| {
@@ -328,6 +516,8 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
             altimetry: format!("{:?}", config.altimetry).to_lowercase(),
             coordination: config.coordination,
             track_initiation_reports: config.track_initiation_reports,
+            pilot_delay: args.pilot_delay.trim().to_owned(),
+            online_overrides: args.online.clone(),
             tables: dims_used,
         },
     };
