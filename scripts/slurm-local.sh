@@ -53,6 +53,10 @@ AccountingStorageType=accounting_storage/none
 SelectType=select/cons_tres
 SelectTypeParameters=CR_Core_Memory
 SchedulerType=sched/backfill
+# The tests run many jobs of a second or less (casx study --tiny --backend slurm): schedule them
+# without delay. Measured on 2 CPUs, 20 array tasks of `true` end in 25 s with Slurm's defaults
+# and in 10 s with these.
+SchedulerParameters=batch_sched_delay=0,sched_min_interval=0
 ReturnToService=2
 StateSaveLocation=$STATE/ctld
 SlurmdSpoolDir=$STATE/d

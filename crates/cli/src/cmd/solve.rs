@@ -55,24 +55,9 @@ pub struct SolveArgs {
     /// Where a whole sharded solve runs: `local` (in this process) or `slurm` (job arrays).
     #[arg(long, value_name = "local|slurm", default_value = "local")]
     pub backend: String,
-    /// Slurm: a TOML file of sbatch options (partition, account, time, mem, cpus_per_task, extra).
-    #[arg(long, value_name = "FILE.toml")]
-    pub sbatch_config: Option<PathBuf>,
-    /// Slurm: `--partition`.
-    #[arg(long)]
-    pub partition: Option<String>,
-    /// Slurm: `--account`.
-    #[arg(long)]
-    pub account: Option<String>,
-    /// Slurm: `--time` (e.g. 02:00:00).
-    #[arg(long)]
-    pub time: Option<String>,
-    /// Slurm: `--mem` per worker (e.g. 12G; default: the plan's worker memory).
-    #[arg(long)]
-    pub mem: Option<String>,
-    /// Slurm: `--cpus-per-task` (also each worker's threads; default 1).
-    #[arg(long)]
-    pub cpus_per_task: Option<usize>,
+    /// Slurm: the sbatch options (`--mem` default: the plan's worker memory).
+    #[command(flatten)]
+    pub sbatch: crate::slurm::SbatchFlags,
     /// Slurm: wait until the assembly job has finished (`sbatch --wait`).
     #[arg(long)]
     pub wait: bool,

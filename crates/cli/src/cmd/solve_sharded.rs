@@ -255,18 +255,7 @@ fn submit(
     out: &Path,
     shards: usize,
 ) -> anyhow::Result<()> {
-    let mut options = match &args.sbatch_config {
-        Some(path) => SbatchOptions::from_file(path)?,
-        None => SbatchOptions::default(),
-    }
-    .overridden_by(SbatchOptions {
-        partition: args.partition.clone(),
-        account: args.account.clone(),
-        time: args.time.clone(),
-        mem: args.mem.clone(),
-        cpus_per_task: args.cpus_per_task,
-        extra: Vec::new(),
-    });
+    let mut options = args.sbatch.options()?;
     let cpus = options.cpus_per_task.unwrap_or(1);
     if options.mem.is_none() {
         let (_, plan) = casx_logics::sharded::plan(config, 2, cpus)?;
@@ -314,7 +303,12 @@ fn submit(
         &assemble_options,
         &command,
     )?);
-    let submit_sh = slurm::write_submit_script(&scripts_dir, &scripts)?;
+    let chain: Vec<(slurm::JobScript, Vec<usize>)> = scripts
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (s.clone(), i.checked_sub(1).into_iter().collect()))
+        .collect();
+    let submit_sh = slurm::write_submit_script(&scripts_dir, &chain)?;
     eprintln!(
         "{} job scripts in {} (resubmit with {})",
         scripts.len(),
