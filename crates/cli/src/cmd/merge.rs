@@ -25,10 +25,16 @@ struct ShardFile {
     body: String,
 }
 
-/// Run `casx merge`.
-pub fn run(args: MergeArgs) -> anyhow::Result<()> {
+/// Joins simulation CSV files of consecutive index ranges (in any order) into the text of the
+/// one file an unsharded run writes; returns it and its number of rows. Refuses a file that is
+/// not a simulation CSV, rows out of order, and shards that leave a gap or overlap.
+pub fn join_shard_files(paths: &[PathBuf]) -> anyhow::Result<(String, u64)> {
+    join(&read_shards(paths)?)
+}
+
+fn read_shards(paths: &[PathBuf]) -> anyhow::Result<Vec<ShardFile>> {
     let mut files = Vec::new();
-    for path in &args.shards {
+    for path in paths {
         let text =
             std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
         let (header, body) = text.split_once('\n').unwrap_or((text.as_str(), ""));
@@ -72,15 +78,20 @@ pub fn run(args: MergeArgs) -> anyhow::Result<()> {
             body: body.to_string(),
         });
     }
+    Ok(files)
+}
+
+fn join(files: &[ShardFile]) -> anyhow::Result<(String, u64)> {
+    let mut sorted: Vec<&ShardFile> = files.iter().collect();
     // Order by first index (empty shards anywhere); check the shards tile 0..n with no gap.
-    files.sort_by_key(|f| f.first_index.unwrap_or(0));
+    sorted.sort_by_key(|f| f.first_index.unwrap_or(0));
     let mut next = 0u64;
     let mut merged = String::with_capacity(
-        files.iter().map(|f| f.body.len()).sum::<usize>() + CSV_HEADER.len() + 1,
+        sorted.iter().map(|f| f.body.len()).sum::<usize>() + CSV_HEADER.len() + 1,
     );
     merged.push_str(CSV_HEADER);
     merged.push('\n');
-    for f in &files {
+    for f in &sorted {
         if let Some(first) = f.first_index {
             if first != next {
                 bail!(
@@ -92,6 +103,13 @@ pub fn run(args: MergeArgs) -> anyhow::Result<()> {
         }
         merged.push_str(&f.body);
     }
+    Ok((merged, next))
+}
+
+/// Run `casx merge`.
+pub fn run(args: MergeArgs) -> anyhow::Result<()> {
+    let files = read_shards(&args.shards)?;
+    let (merged, next) = join(&files)?;
     // The shards' summaries (when present) say how large the set is and how it was flown.
     let mut run: Option<RunInfo> = None;
     for f in &files {
