@@ -60,6 +60,7 @@ fn study(
     let options = StudyOptions {
         out,
         quick,
+        tiny: false,
         n_llcem,
         n_opsuit,
         n_hovering,

@@ -3,10 +3,13 @@
 use std::path::PathBuf;
 use std::sync::Mutex;
 
-use clap::Args;
+use anyhow::Context;
+use clap::{Args, ValueEnum};
 use indicatif::ProgressBar;
 
-use crate::study::{StudyObserver, StudyOptions};
+use crate::slurm::SbatchFlags;
+use crate::study::slurm::SlurmBackend;
+use crate::study::{StudyObserver, StudyOptions, StudyTask};
 
 /// Arguments of `casx study`.
 #[derive(Debug, Args)]
@@ -15,8 +18,12 @@ pub struct StudyArgs {
     #[arg(long, value_name = "DIR", default_value = "casx-study")]
     pub out: PathBuf,
     /// The quick variant: smaller tables and sets (about 1 minute on 2 cores).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "tiny")]
     pub quick: bool,
+    /// The tiny variant: the tiny presets and a few hundred encounters per set, a check of the
+    /// machinery whose numbers mean nothing (seconds).
+    #[arg(long)]
+    pub tiny: bool,
     /// LLCEM encounters (importance-sampled `llcem-close`).
     #[arg(long, value_name = "N")]
     pub n_llcem: Option<u64>,
@@ -45,6 +52,42 @@ pub struct StudyArgs {
         default_value = "default"
     )]
     pub operating_point: String,
+    /// Where the steps run: `local` (in this process) or `slurm` (a job per table and set, a job
+    /// array per run, then the assembly; scripts in DIR/slurm).
+    #[arg(long, value_enum, default_value_t = Backend::Local)]
+    pub backend: Backend,
+    /// Slurm: simulation tasks per run (each flies a contiguous share of the set; a merge job
+    /// joins them).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub shards: u64,
+    /// Slurm: follow the jobs until all have ended, with progress lines, and fail naming a
+    /// failed task (without it: print the job ids and return).
+    #[arg(long)]
+    pub wait: bool,
+    /// Slurm: the sbatch options of every job.
+    #[command(flatten)]
+    pub sbatch: SbatchFlags,
+    /// Run one step of the study on its own, as the Slurm jobs do: table:PRESET, set:NAME,
+    /// run:RUN (e.g. run:llcem-eu-svh, with --shard I/N for one shard), merge:RUN (with
+    /// --shards N) or assemble.
+    #[arg(long, value_name = "STEP", conflicts_with = "wait")]
+    pub task: Option<String>,
+    /// With `--task run:RUN`: fly shard I of N (into DIR/runs/shards/RUN/I-of-N.csv).
+    #[arg(long, value_name = "I/N", requires = "task")]
+    pub shard: Option<String>,
+    /// With `--task assemble`: when the study began (seconds since the Unix epoch; the Slurm
+    /// submission's), for the report's wall time.
+    #[arg(long, value_name = "SECONDS", requires = "task")]
+    pub started_at: Option<u64>,
+}
+
+/// Where `casx study` runs its steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Backend {
+    /// In this process.
+    Local,
+    /// As Slurm jobs.
+    Slurm,
 }
 
 /// One progress bar per step on stderr (hidden when stderr is not a terminal), and a line per
@@ -94,6 +137,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
     let options = StudyOptions {
         out: args.out,
         quick: args.quick,
+        tiny: args.tiny,
         n_llcem: args.n_llcem,
         n_opsuit: args.n_opsuit,
         n_hovering: args.n_hovering,
@@ -102,17 +146,55 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         model_dir: args.model_dir,
         operating_point: crate::study::OperatingPointChoice::parse(&args.operating_point),
     };
+    let observer = TerminalObserver {
+        bar: Mutex::new(None),
+        start: std::time::Instant::now(),
+    };
+    if args.backend == Backend::Slurm {
+        anyhow::ensure!(
+            args.task.is_none(),
+            "--task runs one step here; it does not go with --backend slurm"
+        );
+        return slurm(&options, &args.sbatch, args.shards, args.wait, &observer);
+    }
+    anyhow::ensure!(
+        !args.wait && args.sbatch == SbatchFlags::default(),
+        "--wait and the sbatch options go with --backend slurm"
+    );
+    anyhow::ensure!(
+        args.shards == 1
+            || args
+                .task
+                .as_deref()
+                .is_some_and(|t| t.starts_with("merge:")),
+        "--shards goes with --backend slurm (or --task merge:RUN)"
+    );
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(n) = options.threads {
         anyhow::ensure!(n >= 1, "--threads must be at least 1");
         pool = pool.num_threads(n);
     }
     let pool = pool.build()?;
-    let observer = TerminalObserver {
-        bar: Mutex::new(None),
-        start: std::time::Instant::now(),
+    let outcome = match &args.task {
+        Some(text) => {
+            let task = StudyTask::parse(
+                text,
+                args.shard.as_deref(),
+                Some(args.shards),
+                args.started_at,
+            )?;
+            let outcome = pool.install(|| crate::study::run_task(&options, &task, &observer))?;
+            observer.finish_bar();
+            match outcome {
+                Some(outcome) => outcome,
+                None => {
+                    println!("study step {text} done");
+                    return Ok(());
+                }
+            }
+        }
+        None => pool.install(|| crate::study::run(&options, &observer))?,
     };
-    let outcome = pool.install(|| crate::study::run(&options, &observer))?;
     observer.finish_bar();
     println!(
         "study done in {:.0} s: {}",
@@ -132,5 +214,58 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
             );
         }
     }
+    Ok(())
+}
+
+/// `--backend slurm`: submit, then follow the jobs (`--wait`) or say how to.
+fn slurm(
+    options: &StudyOptions,
+    flags: &SbatchFlags,
+    shards: u64,
+    wait: bool,
+    observer: &TerminalObserver,
+) -> anyhow::Result<()> {
+    let backend = SlurmBackend {
+        shards,
+        sbatch: flags.options()?,
+        casx: std::env::current_exe().context("locating the casx binary")?,
+        workdir: std::env::current_dir().context("reading the working directory")?,
+    };
+    let submission = crate::study::slurm::submit(options, &backend, observer)?;
+    let tasks: usize = submission.jobs.iter().map(|j| j.array.unwrap_or(1)).sum();
+    let ids: Vec<&str> = submission.jobs.iter().map(|j| j.id.as_str()).collect();
+    let out = submission
+        .scripts_dir
+        .parent()
+        .expect("the scripts are in the study directory");
+    // The full list is in jobs.txt: a study is about a hundred jobs.
+    observer.step(&format!(
+        "submitted {} jobs ({tasks} tasks), ids {} .. {} (the assembly), listed in {}",
+        submission.jobs.len(),
+        ids.first().expect("the assembly job is always submitted"),
+        submission.assemble().id,
+        submission.scripts_dir.join("jobs.txt").display()
+    ));
+    if !wait {
+        println!(
+            "submitted the study to Slurm: {} jobs, the last ({}, the assembly) writes {}",
+            submission.jobs.len(),
+            submission.assemble().id,
+            out.join("report.html").display(),
+        );
+        let jobs_txt = submission.scripts_dir.join("jobs.txt");
+        println!(
+            "follow them with: squeue -j $(cut -d' ' -f1 {} | paste -sd, -)",
+            jobs_txt.display()
+        );
+        println!("logs: {}", submission.scripts_dir.join("logs").display());
+        return Ok(());
+    }
+    crate::study::slurm::wait(&submission, observer)?;
+    println!(
+        "study done on Slurm in {:.0} s: {}",
+        observer.start.elapsed().as_secs_f64(),
+        out.join("report.html").display()
+    );
     Ok(())
 }

@@ -13,11 +13,16 @@
 //! Every file is written to a temporary name and renamed when complete, so an interrupted study
 //! leaves only complete files; rerunning it with the same options skips every file that exists.
 //! `study.json` records the options; rerunning with other options in the same directory is refused.
+//!
+//! Each step can also run on its own ([`run_task`], `casx study --task`): that is what the
+//! Slurm backend's jobs run ([`slurm`]), one job per table and set, a job array per run, and a
+//! last job that assembles the results through the same path as a local run.
 
 mod operating;
 mod profile;
 mod report;
 mod results;
+pub mod slurm;
 
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
@@ -26,8 +31,8 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use casx_encounters::{ModelLocator, SetReader};
 use casx_sim::{
-    EncounterRecord, Equipage, LogicSelection, LogicSet, RecordWriter, RunObserver, SimConfig,
-    TableLogic, read_records, simulate_stream,
+    EncounterRecord, Equipage, LogicSelection, LogicSet, RecordWriter, RunObserver, Shard,
+    SimConfig, TableLogic, read_records, simulate_stream,
 };
 use serde::{Deserialize, Serialize};
 
@@ -47,6 +52,9 @@ pub struct StudyOptions {
     pub out: PathBuf,
     /// The quick variant (smaller tables and sets).
     pub quick: bool,
+    /// The tiny variant (the tiny presets, a few hundred encounters: a check of the machinery,
+    /// its numbers mean nothing).
+    pub tiny: bool,
     /// LLCEM encounters (`None`: the variant's default).
     pub n_llcem: Option<u64>,
     /// OpSuit encounters.
@@ -70,6 +78,9 @@ pub struct StudyPlan {
     pub version: u32,
     /// Quick variant.
     pub quick: bool,
+    /// Tiny variant (absent from the plans of the other variants, which stay as they were).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub tiny: bool,
     /// Master seed.
     pub seed: u64,
     /// The table presets, one per dimension: speed, horizontal, vertical.
@@ -93,10 +104,27 @@ pub struct StudyPlan {
 
 const PLAN_VERSION: u32 = 1;
 
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
 impl StudyPlan {
     /// The plan for the options (the defaults live here, documented in docs/decisions/study.md).
     pub fn new(options: &StudyOptions) -> anyhow::Result<Self> {
-        let (tables, n_llcem, n_opsuit, n_hovering, resamples, cell) = if options.quick {
+        if options.quick && options.tiny {
+            bail!("--quick and --tiny are two variants: choose one");
+        }
+        let (tables, n_llcem, n_opsuit, n_hovering, resamples, cell) = if options.tiny {
+            // Small enough for a CI run through Slurm on 2 cores (docs/decisions/study.md).
+            (
+                ["speed-tiny", "horizontal-tiny", "vertical-tiny"],
+                300,
+                300,
+                200,
+                50,
+                1.0,
+            )
+        } else if options.quick {
             (
                 ["speed-quick", "horizontal-quick", "vertical-quick"],
                 2_000,
@@ -148,6 +176,7 @@ impl StudyPlan {
         Ok(Self {
             version: PLAN_VERSION,
             quick: options.quick,
+            tiny: options.tiny,
             seed: options.seed,
             tables: tables.map(String::from),
             logic_hashes,
@@ -180,13 +209,18 @@ impl Layout {
     /// Delete the temporary files an interrupted run left behind: every output is written to a
     /// temporary name (`.tmp` and 6 characters, the `tempfile` pattern) and renamed when
     /// complete, and a killed process cannot remove its own. Called only once the directory is
-    /// known to hold this study (after the manifest check), and only in the study's own
-    /// directories. Two studies writing into one directory at the same time are not supported.
+    /// known to hold this study (after the manifest check), only in the study's own directories,
+    /// and never by a step run on its own (`--task`): the steps of one Slurm submission write
+    /// into the directory at the same time. Two studies writing into one directory at the same
+    /// time are not supported.
     fn remove_stale_temporaries(&self) -> anyhow::Result<()> {
-        let dirs: Vec<PathBuf> = ["", "tables", "sets", "runs", "figures"]
+        let mut dirs: Vec<PathBuf> = ["", "tables", "sets", "runs", "figures"]
             .iter()
             .map(|sub| self.root.join(sub))
             .collect();
+        if let Ok(entries) = std::fs::read_dir(self.shards_root()) {
+            dirs.extend(entries.filter_map(|e| e.ok().map(|e| e.path())));
+        }
         Ok(casx_sweep::store::remove_stale_temporaries(&dirs)?)
     }
 
@@ -196,10 +230,17 @@ impl Layout {
     fn set(&self, name: &str) -> PathBuf {
         self.root.join("sets").join(format!("{name}.casxe"))
     }
-    fn run(&self, set: &str, equipage: &str, logics: &str) -> PathBuf {
-        self.root
-            .join("runs")
-            .join(format!("{set}-{equipage}-{}.csv", run_tag(logics)))
+    fn run(&self, key: &RunKey) -> PathBuf {
+        self.root.join("runs").join(format!("{}.csv", key.stem()))
+    }
+    fn shards_root(&self) -> PathBuf {
+        self.root.join("runs").join("shards")
+    }
+    /// `runs/shards/<run>/<I>-of-<N>.csv`: one shard of a run flown by a Slurm array task.
+    fn run_shard(&self, key: &RunKey, shard: Shard) -> PathBuf {
+        self.shards_root()
+            .join(key.stem())
+            .join(format!("{}-of-{}.csv", shard.index, shard.count))
     }
     pub(crate) fn file(&self, name: &str) -> PathBuf {
         self.root.join(name)
@@ -212,6 +253,52 @@ fn run_tag(logics: &str) -> String {
         return "none".into();
     }
     logics.split('+').map(|p| p.to_ascii_lowercase()).collect()
+}
+
+/// One simulation of the plan: a set flown with a logic set in one equipage case.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunKey {
+    /// The set's name (`llcem`, `opsuit`, `hovering`).
+    pub set: String,
+    /// `eu` or `ee`.
+    pub equipage: &'static str,
+    /// One of [`LOGIC_SETS`].
+    pub logics: &'static str,
+}
+
+impl RunKey {
+    /// The run's file stem, `<set>-<equipage>-<tag>` (`llcem-eu-svh`); also its name in
+    /// `casx study --task run:<stem>`.
+    pub fn stem(&self) -> String {
+        format!("{}-{}-{}", self.set, self.equipage, run_tag(self.logics))
+    }
+
+    /// The table slots (speed, horizontal, vertical) the run flies with.
+    pub fn table_slots(&self) -> anyhow::Result<[bool; 3]> {
+        let selection: LogicSelection = self.logics.parse()?;
+        Ok(casx_sim::Dimension::ALL.map(|d| selection.has(d)))
+    }
+}
+
+/// Every run of the plan, in the study's order.
+pub fn plan_runs(plan: &StudyPlan) -> Vec<RunKey> {
+    let mut runs = Vec::new();
+    for (set, _, _) in &plan.sets {
+        for logics in LOGIC_SETS {
+            for equipage in EQUIPAGES {
+                // The unequipped baseline is the same in both equipage cases: fly it once.
+                if logics == "none" && equipage == "ee" {
+                    continue;
+                }
+                runs.push(RunKey {
+                    set: set.clone(),
+                    equipage,
+                    logics,
+                });
+            }
+        }
+    }
+    runs
 }
 
 /// Writes `contents` to `path` through a temporary file in the same directory.
@@ -255,15 +342,68 @@ fn check_manifest(layout: &Layout, plan: &StudyPlan) -> anyhow::Result<()> {
     write_atomic(&path, serde_json::to_string_pretty(plan)?.as_bytes())
 }
 
-/// Solves (or reuses) the table of a preset's configuration (its settings at the study's
-/// operating point); returns its path, `tables/<preset>-<hash>.casxq`.
+/// The plan and the directory, checked against each other (`study.json`).
+pub(crate) struct Prepared {
+    plan: StudyPlan,
+    layout: Layout,
+}
+
+/// Resolves the plan, creates the directory and checks (or writes) its manifest; removes the
+/// temporaries of an interrupted run when `remove_temporaries`.
+fn prepare(options: &StudyOptions, remove_temporaries: bool) -> anyhow::Result<Prepared> {
+    let plan = StudyPlan::new(options)?;
+    let layout = Layout::create(&options.out)?;
+    check_manifest(&layout, &plan)?;
+    if remove_temporaries {
+        layout.remove_stale_temporaries()?;
+    }
+    Ok(Prepared { plan, layout })
+}
+
+/// What a step does when an input it needs is not there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Missing {
+    /// Make it (the local run).
+    Make,
+    /// Fail, naming it: the job that makes it did not finish (a Slurm job's inputs).
+    Refuse,
+}
+
+fn require(path: &Path, missing: Missing, what: &str) -> anyhow::Result<()> {
+    if missing == Missing::Refuse && !path.exists() {
+        bail!(
+            "{what} {} is missing: the step that makes it has not finished",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// The path of a table slot's file, `tables/<preset>-<hash>.casxq`, and its configuration.
+fn table_file(
+    prepared: &Prepared,
+    slot: usize,
+) -> anyhow::Result<(PathBuf, casx_logics::LogicConfig)> {
+    let preset = &prepared.plan.tables[slot];
+    let config = operating::configured(preset, &prepared.plan.operating_points)?;
+    Ok((
+        casx_sweep::store::table_path(&prepared.layout.tables(), preset, &config),
+        config,
+    ))
+}
+
+/// Solves (or reuses) the table of a slot's preset at the study's operating point; returns its
+/// path.
 fn ensure_table(
-    layout: &Layout,
-    preset: &str,
-    config: &casx_logics::LogicConfig,
+    prepared: &Prepared,
+    slot: usize,
+    missing: Missing,
     observer: &dyn StudyObserver,
 ) -> anyhow::Result<PathBuf> {
-    casx_sweep::store::ensure_table(&layout.tables(), preset, config, observer)
+    let preset = &prepared.plan.tables[slot];
+    let (path, config) = table_file(prepared, slot)?;
+    require(&path, missing, "table")?;
+    casx_sweep::store::ensure_table(&prepared.layout.tables(), preset, &config, observer)
         .with_context(|| format!("solving preset {preset}"))
 }
 
@@ -288,58 +428,127 @@ fn ensure_set(
     )?)
 }
 
-/// The loaded tables, one per dimension slot (speed, horizontal, vertical).
+/// The plan's set `name`, made (or reused, or refused when missing) in the layout.
+fn ensure_plan_set(
+    prepared: &Prepared,
+    options: &StudyOptions,
+    name: &str,
+    missing: Missing,
+    observer: &dyn StudyObserver,
+) -> anyhow::Result<PathBuf> {
+    let (_, model, n) = prepared
+        .plan
+        .sets
+        .iter()
+        .find(|(set, _, _)| set == name)
+        .with_context(|| format!("the study has no set {name}"))?;
+    require(&prepared.layout.set(name), missing, "set")?;
+    let locator = ModelLocator::standard(options.model_dir.as_deref());
+    ensure_set(
+        &prepared.layout,
+        name,
+        model,
+        *n,
+        prepared.plan.seed,
+        &locator,
+        observer,
+    )
+}
+
+/// The opened tables, by dimension slot (speed, horizontal, vertical); a run on its own opens
+/// only the ones it flies with.
 struct Tables {
-    slots: [TableLogic; 3],
+    slots: [Option<TableLogic>; 3],
 }
 
 impl Tables {
+    /// Opens the tables of the `wanted` slots (solving the missing ones, or refusing them).
+    fn open(
+        prepared: &Prepared,
+        wanted: [bool; 3],
+        missing: Missing,
+        observer: &dyn StudyObserver,
+    ) -> anyhow::Result<Self> {
+        let mut slots: [Option<TableLogic>; 3] = [None, None, None];
+        for (slot, want) in ["speed", "horizontal", "vertical"].into_iter().enumerate() {
+            if !wanted[slot] {
+                continue;
+            }
+            let path = ensure_table(prepared, slot, missing, observer)?;
+            // The table is named by its solve-only hash; the preset's online settings apply on
+            // top.
+            let preset = &prepared.plan.tables[slot];
+            let online = operating::configured(preset, &prepared.plan.operating_points)?
+                .online()
+                .clone();
+            let logic = casx_logics::OnlineLogic::open(&path)
+                .and_then(|l| l.with_online(online))
+                .with_context(|| format!("opening {}", path.display()))?;
+            let table = TableLogic::new(logic);
+            let got = casx_sim::AdvisoryLogic::dimension(&table).name();
+            if got != want {
+                bail!("the {want} preset solved into a {got} table");
+            }
+            slots[slot] = Some(table);
+        }
+        Ok(Self { slots })
+    }
+
     fn logic_set(&self, logics: &str) -> anyhow::Result<LogicSet<&TableLogic>> {
         let selection: LogicSelection = logics.parse()?;
-        let chosen = self
-            .slots
-            .iter()
-            .filter(|t| selection.has(casx_sim::AdvisoryLogic::dimension(*t)));
+        let mut chosen = Vec::new();
+        for d in selection.dimensions() {
+            chosen.push(
+                self.slots[d.slot()]
+                    .as_ref()
+                    .with_context(|| format!("the {} table is not open", d.name()))?,
+            );
+        }
         Ok(LogicSet::new(chosen)?)
+    }
+
+    fn all(&self) -> anyhow::Result<[&TableLogic; 3]> {
+        let [Some(s), Some(h), Some(v)] = &self.slots else {
+            bail!("the alerting profile needs all three tables");
+        };
+        Ok([s, h, v])
     }
 }
 
-/// Simulates (or reuses) one run; returns its records.
-fn ensure_run(
-    layout: &Layout,
-    set: &str,
+/// Flies the encounters `range` of a set in one run's equipage; returns their records.
+fn fly(
+    key: &RunKey,
     set_path: &Path,
-    equipage: &str,
-    logics: &str,
+    range: Option<Shard>,
     tables: &Tables,
     config: &SimConfig,
     seed: u64,
     observer: &dyn StudyObserver,
 ) -> anyhow::Result<Vec<EncounterRecord>> {
-    let path = layout.run(set, equipage, logics);
-    if path.exists() {
-        observer.reused(&format!("run {set} {equipage} {logics}"));
-        return Ok(read_records(&path)?);
-    }
-    observer.step(&format!("simulating {set} {equipage} {logics}"));
-    let own = tables.logic_set(logics)?;
+    let own = tables.logic_set(key.logics)?;
     let unequipped: LogicSet<&TableLogic> = LogicSet::default();
-    let intruder = if equipage == "ee" {
-        tables.logic_set(logics)?
+    let intruder = if key.equipage == "ee" {
+        tables.logic_set(key.logics)?
     } else {
         LogicSet::default()
     };
-    let intruder = if logics == "none" {
+    let intruder = if key.logics == "none" {
         &unequipped
     } else {
         &intruder
     };
     let reader = SetReader::open(set_path)?;
-    let total = reader.header().count;
+    let range = range.unwrap_or(Shard::WHOLE).range(reader.header().count);
+    let total = range.end - range.start;
     let mut records = Vec::with_capacity(total as usize);
+    // Every encounter's random streams come from the master seed and its index, so a shard's
+    // records are the whole run's records of its range.
     simulate_stream(
-        reader.map(|e| e.map_err(anyhow::Error::from)),
-        0,
+        reader
+            .skip(range.start as usize)
+            .take(total as usize)
+            .map(|e| e.map_err(anyhow::Error::from)),
+        range.start,
         total,
         Equipage {
             own: &own,
@@ -354,15 +563,68 @@ fn ensure_run(
             Ok(())
         },
     )?;
+    anyhow::ensure!(
+        records.len() as u64 == total,
+        "{} ended after {} of the {total} encounters of {}",
+        set_path.display(),
+        records.len(),
+        key.stem()
+    );
+    Ok(records)
+}
+
+/// Writes records as a simulation CSV (temporary name, then rename).
+fn write_records(path: &Path, records: &[EncounterRecord]) -> anyhow::Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let temp = tempfile::NamedTempFile::new_in(dir)?;
     let mut writer = RecordWriter::new(BufWriter::new(temp))?;
-    for r in &records {
+    for r in records {
         writer.write(r)?;
     }
     let temp = writer.finish()?.into_inner().map_err(|e| e.into_error())?;
-    temp.persist(&path)
+    temp.persist(path)
         .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+fn sim_config(plan: &StudyPlan) -> SimConfig {
+    SimConfig {
+        belief_samples: plan.belief_samples,
+        ..SimConfig::default()
+    }
+}
+
+/// Simulates (or reuses) one run; returns its records.
+fn ensure_run(
+    prepared: &Prepared,
+    key: &RunKey,
+    set_path: &Path,
+    tables: &Tables,
+    missing: Missing,
+    observer: &dyn StudyObserver,
+) -> anyhow::Result<Vec<EncounterRecord>> {
+    let path = prepared.layout.run(key);
+    let what = format!("run {} {} {}", key.set, key.equipage, key.logics);
+    if path.exists() {
+        observer.reused(&what);
+        return Ok(read_records(&path)?);
+    }
+    require(&path, missing, "run")?;
+    observer.step(&format!(
+        "simulating {} {} {}",
+        key.set, key.equipage, key.logics
+    ));
+    let plan = &prepared.plan;
+    let records = fly(
+        key,
+        set_path,
+        None,
+        tables,
+        &sim_config(plan),
+        plan.seed,
+        observer,
+    )?;
+    write_records(&path, &records)?;
     Ok(records)
 }
 
@@ -395,103 +657,65 @@ pub struct StudyOutcome {
 /// Runs the whole study.
 pub fn run(options: &StudyOptions, observer: &dyn StudyObserver) -> anyhow::Result<StudyOutcome> {
     let start = Instant::now();
-    let plan = StudyPlan::new(options)?;
-    let layout = Layout::create(&options.out)?;
-    check_manifest(&layout, &plan)?;
-    layout.remove_stale_temporaries()?;
+    let prepared = prepare(options, true)?;
+    execute(&prepared, options, Missing::Make, start, observer)
+}
 
-    let table_paths = plan
-        .tables
-        .iter()
-        .map(|preset| {
-            let config = operating::configured(preset, &plan.operating_points)?;
-            ensure_table(&layout, preset, &config, observer)
-        })
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    // The table is named by its solve-only hash; the preset's online settings apply on top.
-    let slots = table_paths
-        .iter()
-        .zip(&plan.tables)
-        .map(|(p, preset)| {
-            let online = operating::configured(preset, &plan.operating_points)?
-                .online()
-                .clone();
-            let logic = casx_logics::OnlineLogic::open(p)
-                .and_then(|l| l.with_online(online))
-                .with_context(|| format!("opening {}", p.display()))?;
-            Ok(TableLogic::new(logic))
-        })
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    let [speed, horizontal, vertical]: [TableLogic; 3] = slots
-        .try_into()
-        .map_err(|_| anyhow::anyhow!("expected three tables"))?;
-    for (table, want) in [
-        (&speed, "speed"),
-        (&horizontal, "horizontal"),
-        (&vertical, "vertical"),
-    ] {
-        let got = casx_sim::AdvisoryLogic::dimension(table).name();
-        if got != want {
-            bail!("the {want} preset solved into a {got} table");
-        }
-    }
-    let tables = Tables {
-        slots: [speed, horizontal, vertical],
-    };
-
-    let locator = ModelLocator::standard(options.model_dir.as_deref());
+/// Every step in order: tables, sets, runs, then the results from the runs' files.
+fn execute(
+    prepared: &Prepared,
+    options: &StudyOptions,
+    missing: Missing,
+    start: Instant,
+    observer: &dyn StudyObserver,
+) -> anyhow::Result<StudyOutcome> {
+    let plan = &prepared.plan;
+    let layout = &prepared.layout;
+    let tables = Tables::open(prepared, [true; 3], missing, observer)?;
     let mut set_paths = Vec::new();
-    for (name, model, n) in &plan.sets {
-        set_paths.push(ensure_set(
-            &layout, name, model, *n, plan.seed, &locator, observer,
-        )?);
+    for (name, _, _) in &plan.sets {
+        set_paths.push(ensure_plan_set(prepared, options, name, missing, observer)?);
     }
-
-    let config = SimConfig {
-        belief_samples: plan.belief_samples,
-        ..SimConfig::default()
-    };
     let mut runs = Vec::new();
-    for ((set, _, _), set_path) in plan.sets.iter().zip(&set_paths) {
-        for logics in LOGIC_SETS {
-            for equipage in EQUIPAGES {
-                // The unequipped baseline is the same in both equipage cases: fly it once.
-                if logics == "none" && equipage == "ee" {
-                    continue;
-                }
-                let records = ensure_run(
-                    &layout, set, set_path, equipage, logics, &tables, &config, plan.seed, observer,
-                )?;
-                runs.push((
-                    (set.clone(), equipage.to_string(), logics.to_string()),
-                    records,
-                ));
-            }
-        }
+    for key in plan_runs(plan) {
+        let set_path = &set_paths[plan
+            .sets
+            .iter()
+            .position(|(name, _, _)| *name == key.set)
+            .expect("a run's set is in the plan")];
+        let records = ensure_run(prepared, &key, set_path, &tables, missing, observer)?;
+        runs.push((
+            (
+                key.set.clone(),
+                key.equipage.to_string(),
+                key.logics.to_string(),
+            ),
+            records,
+        ));
     }
     let runs = RunRecords { runs };
 
     observer.step("computing metrics");
-    let rows = results::result_rows(&plan, &runs)?;
+    let rows = results::result_rows(plan, &runs)?;
     let warnings = results::alerts_at_start_warnings(&rows);
     for w in &warnings {
         observer.warning(w);
     }
-    results::write_results(&layout, &rows)?;
+    results::write_results(layout, &rows)?;
     let histograms = results::hovering_histograms(&runs)?;
-    results::write_histograms(&layout, &histograms)?;
+    results::write_histograms(layout, &histograms)?;
     let pilot = results::pilot_response(&rows)?;
-    results::write_pilot_response(&layout, &pilot)?;
+    results::write_pilot_response(layout, &pilot)?;
 
     observer.step("alerting profile");
-    let profile = profile::alerting_profile(&tables.slots, plan.profile_cell_nm, plan.seed)?;
-    profile::write_profile(&layout, &profile)?;
+    let profile = profile::alerting_profile(tables.all()?, plan.profile_cell_nm, plan.seed)?;
+    profile::write_profile(layout, &profile)?;
 
     observer.step("writing the report");
     let wall_s = start.elapsed().as_secs_f64();
     let report = report::write_report(
-        &layout,
-        &plan,
+        layout,
+        plan,
         &rows,
         &histograms,
         &profile,
@@ -499,12 +723,217 @@ pub fn run(options: &StudyOptions, observer: &dyn StudyObserver) -> anyhow::Resu
         &warnings,
         wall_s,
     )?;
-    results::write_summary(&layout, &plan, &rows, &pilot, wall_s)?;
+    results::write_summary(layout, plan, &rows, &pilot, wall_s)?;
     Ok(StudyOutcome {
         rows,
         wall_s,
         report,
     })
+}
+
+/// One step of the plan on its own (`casx study --task`), as a Slurm job runs it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StudyTask {
+    /// Solve (or check) the table of a preset of the plan (`table:<preset>`).
+    Table(String),
+    /// Generate (or check) a set (`set:<name>`).
+    Set(String),
+    /// Fly a run (`run:<stem>`), or one shard of it into `runs/shards/<stem>/` (`--shard I/N`).
+    Run {
+        /// The run's stem (`llcem-eu-svh`).
+        stem: String,
+        /// The shard, or the whole run.
+        shard: Option<Shard>,
+    },
+    /// Join a run's `shards` shard files into its run file (`merge:<stem>`, `--shards N`).
+    Merge {
+        /// The run's stem.
+        stem: String,
+        /// How many shards it was flown in.
+        shards: u64,
+    },
+    /// The results, figures and report from the finished steps' files (`assemble`); a missing
+    /// table, set or run is an error, not made here.
+    Assemble {
+        /// When the study began (`--started-at`, the Slurm submission's time): the report's wall
+        /// time counts from it rather than from this step's start.
+        started_at: Option<std::time::SystemTime>,
+    },
+}
+
+impl StudyTask {
+    /// Parses `--task` (with `--shard` for a run, `--shards` for a merge and `--started-at`,
+    /// seconds since the Unix epoch, for the assembly).
+    pub fn parse(
+        text: &str,
+        shard: Option<&str>,
+        shards: Option<u64>,
+        started_at: Option<u64>,
+    ) -> anyhow::Result<Self> {
+        let (kind, name) = text.split_once(':').unwrap_or((text, ""));
+        let named = |what: &str| -> anyhow::Result<String> {
+            anyhow::ensure!(
+                !name.is_empty(),
+                "--task {kind}:NAME: the {what} is missing"
+            );
+            Ok(name.to_string())
+        };
+        let task = match kind {
+            "table" => StudyTask::Table(named("preset")?),
+            "set" => StudyTask::Set(named("set")?),
+            "run" => StudyTask::Run {
+                stem: named("run")?,
+                shard: shard
+                    .map(|s| s.parse::<Shard>().context("--shard"))
+                    .transpose()?,
+            },
+            "merge" => StudyTask::Merge {
+                stem: named("run")?,
+                shards: shards.context("--task merge:RUN needs --shards N")?,
+            },
+            "assemble" => StudyTask::Assemble {
+                started_at: started_at
+                    .map(|s| std::time::UNIX_EPOCH + std::time::Duration::from_secs(s)),
+            },
+            _ => bail!(
+                "--task `{text}`: expected table:PRESET, set:NAME, run:RUN [--shard I/N], merge:RUN --shards N or assemble"
+            ),
+        };
+        if shard.is_some() && !matches!(task, StudyTask::Run { .. }) {
+            bail!("--shard goes with --task run:RUN");
+        }
+        Ok(task)
+    }
+}
+
+fn find_run(plan: &StudyPlan, stem: &str) -> anyhow::Result<RunKey> {
+    let runs = plan_runs(plan);
+    runs.iter()
+        .find(|k| k.stem() == stem)
+        .cloned()
+        .with_context(|| {
+            format!(
+                "the study has no run {stem} (its runs: {})",
+                runs.iter().map(RunKey::stem).collect::<Vec<_>>().join(", ")
+            )
+        })
+}
+
+/// Runs one step of the plan on its own; the inputs it needs must exist (the Slurm backend
+/// starts it after the jobs that make them). Returns the study's outcome for [`StudyTask::Assemble`].
+pub fn run_task(
+    options: &StudyOptions,
+    task: &StudyTask,
+    observer: &dyn StudyObserver,
+) -> anyhow::Result<Option<StudyOutcome>> {
+    let start = Instant::now();
+    // No removal of temporaries: the other steps of the submission are writing theirs.
+    let prepared = prepare(options, false)?;
+    let plan = &prepared.plan;
+    match task {
+        StudyTask::Table(preset) => {
+            let slot = plan
+                .tables
+                .iter()
+                .position(|p| p == preset)
+                .with_context(|| {
+                    format!(
+                        "the study has no table {preset} (its tables: {})",
+                        plan.tables.join(", ")
+                    )
+                })?;
+            ensure_table(&prepared, slot, Missing::Make, observer)?;
+        }
+        StudyTask::Set(name) => {
+            ensure_plan_set(&prepared, options, name, Missing::Make, observer)?;
+        }
+        StudyTask::Run { stem, shard } => {
+            let key = find_run(plan, stem)?;
+            let set_path =
+                ensure_plan_set(&prepared, options, &key.set, Missing::Refuse, observer)?;
+            let tables = Tables::open(&prepared, key.table_slots()?, Missing::Refuse, observer)?;
+            match shard {
+                None => {
+                    ensure_run(&prepared, &key, &set_path, &tables, Missing::Make, observer)?;
+                }
+                Some(shard) => {
+                    let path = prepared.layout.run_shard(&key, *shard);
+                    let dir = path.parent().expect("a shard file has a directory");
+                    std::fs::create_dir_all(dir)
+                        .with_context(|| format!("creating {}", dir.display()))?;
+                    observer.step(&format!(
+                        "simulating {} {} {} shard {shard}",
+                        key.set, key.equipage, key.logics
+                    ));
+                    let records = fly(
+                        &key,
+                        &set_path,
+                        Some(*shard),
+                        &tables,
+                        &sim_config(plan),
+                        plan.seed,
+                        observer,
+                    )?;
+                    write_records(&path, &records)?;
+                }
+            }
+        }
+        StudyTask::Merge { stem, shards } => {
+            let key = find_run(plan, stem)?;
+            merge_shards(&prepared, &key, *shards, observer)?;
+        }
+        StudyTask::Assemble { started_at } => {
+            let ago = started_at
+                .and_then(|t| t.elapsed().ok())
+                .unwrap_or_default();
+            let start = start.checked_sub(ago).unwrap_or(start);
+            return execute(&prepared, options, Missing::Refuse, start, observer).map(Some);
+        }
+    }
+    Ok(None)
+}
+
+/// Joins a run's shard files into its run file (the bytes of the run flown whole, `casx
+/// merge`'s join), then removes them.
+fn merge_shards(
+    prepared: &Prepared,
+    key: &RunKey,
+    shards: u64,
+    observer: &dyn StudyObserver,
+) -> anyhow::Result<()> {
+    anyhow::ensure!(shards >= 1, "--shards must be at least 1");
+    let path = prepared.layout.run(key);
+    let set_path = prepared.layout.set(&key.set);
+    let files: Vec<PathBuf> = (0..shards)
+        .map(|index| {
+            prepared.layout.run_shard(
+                key,
+                Shard {
+                    index,
+                    count: shards,
+                },
+            )
+        })
+        .collect();
+    observer.step(&format!("merging {} shards of {}", shards, key.stem()));
+    let (text, rows) = crate::cmd::merge::join_shard_files(&files)?;
+    let count = SetReader::open(&set_path)?.header().count;
+    anyhow::ensure!(
+        rows == count,
+        "the {shards} shards of {} hold {rows} encounters but {} has {count}",
+        key.stem(),
+        set_path.display()
+    );
+    write_atomic(&path, text.as_bytes())?;
+    let dir = prepared.shards_dir(key);
+    std::fs::remove_dir_all(&dir).with_context(|| format!("removing {}", dir.display()))?;
+    Ok(())
+}
+
+impl Prepared {
+    fn shards_dir(&self, key: &RunKey) -> PathBuf {
+        self.layout.shards_root().join(key.stem())
+    }
 }
 
 #[cfg(test)]
@@ -556,6 +985,7 @@ mod tests {
         let options = StudyOptions {
             out: "unused".into(),
             quick: true,
+            tiny: false,
             n_llcem: None,
             n_opsuit: None,
             n_hovering: None,

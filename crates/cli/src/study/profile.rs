@@ -43,7 +43,7 @@ fn centers(lo: f64, hi: f64, cell: f64) -> Vec<f64> {
 
 /// Computes the profile for the tables in slot order (speed, horizontal, vertical).
 pub fn alerting_profile(
-    tables: &[TableLogic; 3],
+    tables: [&TableLogic; 3],
     cell_nm: f64,
     seed: u64,
 ) -> anyhow::Result<AlertingProfile> {

@@ -278,7 +278,13 @@ pub fn write_report(
         intro: vec![
             format!(
                 "{} run, seed {}, {:.0} s wall time. Tables: {}. Sets: {}.",
-                if plan.quick { "Quick" } else { "Default" },
+                if plan.tiny {
+                    "Tiny"
+                } else if plan.quick {
+                    "Quick"
+                } else {
+                    "Default"
+                },
                 plan.seed,
                 wall_s,
                 plan.tables.join(", "),
