@@ -132,20 +132,27 @@ impl StudyObserver for TerminalObserver {
     }
 }
 
+impl StudyArgs {
+    /// The study's options (what the plan is made from).
+    pub fn options(&self) -> StudyOptions {
+        StudyOptions {
+            out: self.out.clone(),
+            quick: self.quick,
+            tiny: self.tiny,
+            n_llcem: self.n_llcem,
+            n_opsuit: self.n_opsuit,
+            n_hovering: self.n_hovering,
+            seed: self.seed,
+            threads: self.threads,
+            model_dir: self.model_dir.clone(),
+            operating_point: crate::study::OperatingPointChoice::parse(&self.operating_point),
+        }
+    }
+}
+
 /// Run `casx study`.
 pub fn run(args: StudyArgs) -> anyhow::Result<()> {
-    let options = StudyOptions {
-        out: args.out,
-        quick: args.quick,
-        tiny: args.tiny,
-        n_llcem: args.n_llcem,
-        n_opsuit: args.n_opsuit,
-        n_hovering: args.n_hovering,
-        seed: args.seed,
-        threads: args.threads,
-        model_dir: args.model_dir,
-        operating_point: crate::study::OperatingPointChoice::parse(&args.operating_point),
-    };
+    let options = args.options();
     let observer = TerminalObserver {
         bar: Mutex::new(None),
         start: std::time::Instant::now(),
@@ -268,4 +275,62 @@ fn slurm(
         out.join("report.html").display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::StudyArgs;
+    use crate::study::{StudyOptions, StudyPlan};
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Command {
+        #[command(flatten)]
+        study: StudyArgs,
+    }
+
+    /// The options a Slurm job's command line gives.
+    fn reparsed(options: &StudyOptions) -> StudyOptions {
+        let mut args = crate::study::slurm::study_arguments(options).unwrap();
+        // `study` is the subcommand's name; the wrapper parses the arguments after it.
+        args[0] = "casx".into();
+        Command::try_parse_from(args).unwrap().study.options()
+    }
+
+    #[test]
+    fn a_jobs_arguments_give_the_submitters_plan() {
+        let dir = tempfile::tempdir().unwrap();
+        let base = StudyOptions {
+            out: dir.path().join("study"),
+            quick: false,
+            tiny: true,
+            n_llcem: Some(7),
+            n_opsuit: None,
+            n_hovering: Some(3),
+            seed: 5,
+            threads: None,
+            model_dir: Some("models".into()),
+            operating_point: crate::study::OperatingPointChoice::Paper,
+        };
+        for options in [
+            base.clone(),
+            StudyOptions {
+                quick: true,
+                tiny: false,
+                n_llcem: None,
+                operating_point: crate::study::OperatingPointChoice::Default,
+                ..base.clone()
+            },
+        ] {
+            let again = reparsed(&options);
+            assert_eq!(
+                StudyPlan::new(&again).unwrap(),
+                StudyPlan::new(&options).unwrap()
+            );
+            assert_eq!(again.out, options.out);
+            // A relative model directory is made absolute: the jobs start elsewhere.
+            let model_dir = again.model_dir.unwrap();
+            assert!(model_dir.is_absolute() && model_dir.ends_with("models"));
+        }
+    }
 }

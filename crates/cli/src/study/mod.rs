@@ -1008,6 +1008,48 @@ mod tests {
     }
 
     #[test]
+    fn a_task_is_parsed_with_its_shard_or_refused_naming_the_forms() {
+        use super::StudyTask;
+        use casx_sim::Shard;
+        assert_eq!(
+            StudyTask::parse("run:llcem-eu-svh", Some("1/3"), None, None).unwrap(),
+            StudyTask::Run {
+                stem: "llcem-eu-svh".into(),
+                shard: Some(Shard { index: 1, count: 3 })
+            }
+        );
+        assert_eq!(
+            StudyTask::parse("merge:hovering-ee-s", None, Some(4), None).unwrap(),
+            StudyTask::Merge {
+                stem: "hovering-ee-s".into(),
+                shards: 4
+            }
+        );
+        assert_eq!(
+            StudyTask::parse("table:speed", None, None, None).unwrap(),
+            StudyTask::Table("speed".into())
+        );
+        for (text, shard, expected) in [
+            ("simulate:x", None, "expected table:PRESET"),
+            ("table:", None, "the preset is missing"),
+            ("set:llcem", Some("0/2"), "--shard goes with --task run:RUN"),
+            ("run:llcem-eu-s", Some("2/2"), "--shard"),
+        ] {
+            let err = format!(
+                "{:#}",
+                StudyTask::parse(text, shard, None, None).unwrap_err()
+            );
+            assert!(err.contains(expected), "{text}: {err}");
+        }
+        assert!(
+            StudyTask::parse("merge:llcem-eu-s", None, None, None)
+                .unwrap_err()
+                .to_string()
+                .contains("needs --shards N")
+        );
+    }
+
+    #[test]
     fn only_temporary_files_of_the_tempfile_pattern_are_removed() {
         let dir = tempfile::tempdir().unwrap();
         let layout = Layout::create(dir.path()).unwrap();

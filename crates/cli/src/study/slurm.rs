@@ -104,7 +104,7 @@ impl Submission {
 }
 
 /// The `casx study` arguments that give the plan of `options` (the jobs' common arguments).
-fn study_arguments(options: &StudyOptions) -> anyhow::Result<Vec<String>> {
+pub(crate) fn study_arguments(options: &StudyOptions) -> anyhow::Result<Vec<String>> {
     let mut args = vec![
         "study".to_string(),
         "--out".into(),
@@ -593,4 +593,89 @@ pub fn wait(submission: &Submission, observer: &dyn StudyObserver) -> anyhow::Re
             )
         }
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::study::{OperatingPointChoice, StudyOptions, prepare, table_file};
+
+    fn names(jobs: &[PlannedJob], indices: &[usize]) -> Vec<String> {
+        indices.iter().map(|&i| jobs[i].name.clone()).collect()
+    }
+
+    #[test]
+    fn the_graph_has_a_job_per_missing_step_and_each_waits_for_its_inputs() {
+        let dir = tempfile::tempdir().unwrap();
+        let options = StudyOptions {
+            out: dir.path().join("study"),
+            quick: false,
+            tiny: true,
+            n_llcem: None,
+            n_opsuit: None,
+            n_hovering: None,
+            seed: 1,
+            threads: None,
+            model_dir: None,
+            operating_point: OperatingPointChoice::Default,
+        };
+        let prepared = prepare(&options, true).unwrap();
+        let jobs = plan_jobs(&prepared, 2).unwrap();
+        // 3 tables, 3 sets, 45 runs of two shards each with their merges, the assembly.
+        assert_eq!(jobs.len(), 3 + 3 + 45 * 2 + 1);
+        let find = |jobs: &[PlannedJob], name: &str| {
+            jobs.iter()
+                .find(|j| j.name == name)
+                .unwrap_or_else(|| panic!("no job {name}"))
+                .after
+                .clone()
+        };
+        assert_eq!(
+            names(&jobs, &find(&jobs, "run-llcem-ee-vh")),
+            ["set-llcem", "table-horizontal-tiny", "table-vertical-tiny"]
+        );
+        assert_eq!(
+            names(&jobs, &find(&jobs, "run-opsuit-eu-none")),
+            ["set-opsuit"]
+        );
+        assert_eq!(
+            names(&jobs, &find(&jobs, "merge-llcem-ee-vh")),
+            ["run-llcem-ee-vh"]
+        );
+        let run = jobs.iter().find(|j| j.name == "run-llcem-ee-vh").unwrap();
+        assert_eq!((run.array, run.task.as_str()), (Some(2), "run:llcem-ee-vh"));
+        let assemble = jobs.last().unwrap();
+        assert_eq!(assemble.name, "assemble");
+        assert_eq!(assemble.after.len(), jobs.len() - 1);
+
+        // A step whose file exists is not submitted, and nothing waits for it; unsharded runs
+        // have no merge.
+        let (vertical, _) = table_file(&prepared, 2).unwrap();
+        std::fs::write(&vertical, b"solved elsewhere").unwrap();
+        std::fs::write(prepared.layout.set("llcem"), b"generated elsewhere").unwrap();
+        std::fs::write(
+            prepared.layout.run(&crate::study::RunKey {
+                set: "opsuit".into(),
+                equipage: "eu",
+                logics: "none",
+            }),
+            b"flown elsewhere",
+        )
+        .unwrap();
+        let jobs = plan_jobs(&prepared, 1).unwrap();
+        assert_eq!(jobs.len(), 2 + 2 + 44 + 1);
+        assert_eq!(
+            names(&jobs, &find(&jobs, "run-llcem-ee-vh")),
+            ["table-horizontal-tiny"]
+        );
+        assert!(jobs.iter().all(|j| j.name != "run-opsuit-eu-none"));
+        assert!(jobs.iter().all(|j| !j.name.starts_with("merge-")));
+        assert_eq!(
+            jobs.iter()
+                .find(|j| j.name == "run-llcem-ee-vh")
+                .unwrap()
+                .array,
+            None
+        );
+    }
 }
