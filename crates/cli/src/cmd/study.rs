@@ -162,6 +162,10 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
             args.task.is_none(),
             "--task runs one step here; it does not go with --backend slurm"
         );
+        anyhow::ensure!(
+            args.threads.is_none(),
+            "--threads is the local run's; on Slurm each job has --cpus-per-task threads"
+        );
         return slurm(&options, &args.sbatch, args.shards, args.wait, &observer);
     }
     anyhow::ensure!(

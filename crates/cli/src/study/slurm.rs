@@ -437,11 +437,13 @@ enum Ended {
     Cancelled,
 }
 
-/// The first `error:` line of a log (what `casx` prints when it fails).
+/// The first `error:` line of a log (what `casx` prints when it fails), else its last line (what
+/// the shell or Slurm said: a failed `cd`, `slurmstepd: error: ... oom_kill`).
 fn error_line(log: &Path) -> Option<String> {
     let text = std::fs::read_to_string(log).ok()?;
     text.lines()
         .find(|l| l.starts_with("error:"))
+        .or_else(|| text.lines().rev().find(|l| !l.trim().is_empty()))
         .map(|l| l.to_string())
 }
 
@@ -567,7 +569,7 @@ pub fn wait(submission: &Submission, observer: &dyn StudyObserver) -> anyhow::Re
                     "{} {state}: {} says `{}`",
                     job.label(*task),
                     log.display(),
-                    error_line(&log).unwrap_or_else(|| "no error line".into())
+                    error_line(&log).unwrap_or_else(|| "nothing".into())
                 ));
             }
         }
@@ -602,6 +604,31 @@ mod tests {
 
     fn names(jobs: &[PlannedJob], indices: &[usize]) -> Vec<String> {
         indices.iter().map(|&i| jobs[i].name.clone()).collect()
+    }
+
+    #[test]
+    fn a_logs_error_line_is_casxs_or_else_its_last_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let log = dir.path().join("run.log");
+        std::fs::write(
+            &log,
+            "[   0.0s] simulating\nerror: writing x: Is a directory\ndone\n",
+        )
+        .unwrap();
+        assert_eq!(
+            error_line(&log).as_deref(),
+            Some("error: writing x: Is a directory")
+        );
+        std::fs::write(
+            &log,
+            "progress: 3/10\nslurmstepd: error: Detected 1 oom_kill event\n\n",
+        )
+        .unwrap();
+        assert_eq!(
+            error_line(&log).as_deref(),
+            Some("slurmstepd: error: Detected 1 oom_kill event")
+        );
+        assert_eq!(error_line(&dir.path().join("absent.log")), None);
     }
 
     #[test]
