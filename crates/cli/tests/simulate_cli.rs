@@ -83,6 +83,25 @@ fn simulate(out: &Path, own: &str, extra: &[&str]) {
     run_ok(&args);
 }
 
+/// `casx simulate` of the fixture's set with the H table and `extra` arguments, which must fail:
+/// its standard error.
+fn simulate_h_err(out: &Path, extra: &[&str]) -> String {
+    let (_, tables, set) = fixture();
+    let mut args = vec![
+        "simulate",
+        "--encounters",
+        set.to_str().unwrap(),
+        "--own",
+        "H",
+        "--tables",
+        tables.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    run_err(&args)
+}
+
 #[test]
 fn writes_csv_and_summary() {
     let dir = tempfile::tempdir().unwrap();
@@ -497,43 +516,19 @@ fn the_pilot_delay_is_an_input_and_is_recorded() {
         std::fs::read_to_string(&classic).unwrap(),
         std::fs::read_to_string(&prompt).unwrap()
     );
-    let (_, tables, set) = fixture();
     let o = dir.path().join("x.csv");
     for (bad, expected) in [
         ("5", "FIRST,SUBSEQUENT"),
         ("-1,3", "first delay `-1`"),
         ("5,soon", "subsequent delay `soon`"),
     ] {
-        let err = run_err(&[
-            "simulate",
-            "--encounters",
-            set.to_str().unwrap(),
-            "--own",
-            "H",
-            "--tables",
-            tables.to_str().unwrap(),
-            "--out",
-            o.to_str().unwrap(),
-            &format!("--pilot-delay={bad}"),
-        ]);
+        let err = simulate_h_err(&o, &[&format!("--pilot-delay={bad}")]);
         assert!(
             err.contains("--pilot-delay") && err.contains(expected),
             "{bad}: {err}"
         );
     }
-    let err = run_err(&[
-        "simulate",
-        "--encounters",
-        set.to_str().unwrap(),
-        "--own",
-        "H",
-        "--tables",
-        tables.to_str().unwrap(),
-        "--out",
-        o.to_str().unwrap(),
-        "--trace",
-        "30",
-    ]);
+    let err = simulate_h_err(&o, &["--trace", "30"]);
     assert!(
         err.contains("--trace") && err.contains("30 encounters"),
         "{err}"
@@ -567,7 +562,6 @@ fn online_settings_can_be_changed_for_a_run() {
     )
     .unwrap();
     assert!(plain["alert_rate"].as_f64().unwrap() > 0.5, "{plain}");
-    let (_, tables, set) = fixture();
     let o = dir.path().join("x.csv");
     for (bad, expected) in [
         ("horizontal.no_such_setting=1", "no_such_setting"),
@@ -579,19 +573,7 @@ fn online_settings_can_be_changed_for_a_run() {
         ("lateral.alert_threshold=0", "not a dimension"),
         ("horizontal-alert_threshold", "DIM.KEY=VALUE"),
     ] {
-        let err = run_err(&[
-            "simulate",
-            "--encounters",
-            set.to_str().unwrap(),
-            "--own",
-            "H",
-            "--tables",
-            tables.to_str().unwrap(),
-            "--out",
-            o.to_str().unwrap(),
-            "--online",
-            bad,
-        ]);
+        let err = simulate_h_err(&o, &["--online", bad]);
         assert!(err.contains(expected), "{bad}: {err}");
     }
     assert!(!o.exists());
