@@ -131,17 +131,27 @@ impl OperatingPoints {
 }
 
 /// The sweeps shipped in the repository (`crates/sweep/operating-points/*.json`, each the
-/// `operating_points.json` of the `casx sweep` command it records), one per logic, for `casx
-/// study --operating-point paper`. docs/decisions/study.md says how they were chosen.
-pub const PAPER: [(&str, &str); 3] = [
+/// `operating_points.json` of the `casx sweep` command it records), one per logic preset (the
+/// default and the quick presets), for `casx study --operating-point paper`, which takes for each
+/// logic the sweep of the preset it flies. docs/decisions/study.md says how they were chosen.
+pub const PAPER: [(&str, &str); 6] = [
     ("speed", include_str!("../operating-points/speed.json")),
     (
         "horizontal",
         include_str!("../operating-points/horizontal.json"),
     ),
+    ("vertical", include_str!("../operating-points/vertical.json")),
     (
-        "vertical",
-        include_str!("../operating-points/vertical.json"),
+        "speed-quick",
+        include_str!("../operating-points/speed-quick.json"),
+    ),
+    (
+        "horizontal-quick",
+        include_str!("../operating-points/horizontal-quick.json"),
+    ),
+    (
+        "vertical-quick",
+        include_str!("../operating-points/vertical-quick.json"),
     ),
 ];
 

@@ -160,7 +160,7 @@ impl StudyPlan {
                 options.n_hovering.unwrap_or(n_hovering),
             ),
         ];
-        let operating_points = operating::choose(&options.operating_point)?;
+        let operating_points = operating::choose(&options.operating_point, &tables)?;
         let mut logic_hashes: [String; 3] = Default::default();
         for (hash, preset) in logic_hashes.iter_mut().zip(tables) {
             *hash = format!(

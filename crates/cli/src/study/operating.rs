@@ -64,14 +64,31 @@ pub struct ChosenPoint {
     pub sweep_risk_ratio: Option<f64>,
 }
 
-/// Resolves the choice into one point per logic kind it sets.
-pub fn choose(choice: &OperatingPointChoice) -> anyhow::Result<Vec<ChosenPoint>> {
+/// Resolves the choice into one point per logic kind it sets; `presets` are the presets the
+/// study flies, whose own shipped sweeps `paper` takes (another preset of a kind takes the
+/// default preset's sweep).
+pub fn choose(
+    choice: &OperatingPointChoice,
+    presets: &[&str],
+) -> anyhow::Result<Vec<ChosenPoint>> {
     let sources: Vec<(String, String)> = match choice {
         OperatingPointChoice::Default => return Ok(Vec::new()),
-        OperatingPointChoice::Paper => casx_sweep::operating_points::PAPER
-            .iter()
-            .map(|(name, text)| (format!("built-in paper ({name})"), text.to_string()))
-            .collect(),
+        OperatingPointChoice::Paper => {
+            let shipped = casx_sweep::operating_points::PAPER;
+            ["speed", "horizontal", "vertical"]
+                .iter()
+                .map(|kind| {
+                    let own = presets
+                        .iter()
+                        .find(|p| p.starts_with(kind))
+                        .and_then(|p| shipped.iter().find(|(name, _)| name == p));
+                    let (name, text) = own
+                        .or_else(|| shipped.iter().find(|(name, _)| name == kind))
+                        .expect("a shipped sweep of every default preset");
+                    (format!("built-in paper ({name})"), text.to_string())
+                })
+                .collect()
+        }
         OperatingPointChoice::Files(files) => {
             if files.is_empty() {
                 bail!("--operating-point: expected default, paper or FILE.json[,FILE.json...]");
@@ -223,23 +240,42 @@ mod tests {
 
     #[test]
     fn paper_chooses_one_point_per_logic_nearest_the_papers_alert_rate() {
-        let chosen = choose(&OperatingPointChoice::parse("paper")).unwrap();
-        let kinds: Vec<&str> = chosen.iter().map(|c| c.kind.as_str()).collect();
-        assert_eq!(kinds, ["speed", "horizontal", "vertical"]);
-        for c in &chosen {
-            assert!(c.command.starts_with("casx sweep --logic "), "{c:?}");
-            let preset = format!("{}-quick", c.kind);
-            let config = configured(&preset, &chosen).unwrap();
-            for (key, value) in &c.settings {
-                // An online number at its default (0) is left out of the configuration's TOML.
-                let got = casx_sweep::settings::current_value(&config, key)
-                    .and_then(|v| v.as_f64())
-                    .unwrap_or(0.0);
-                assert_eq!(Some(got), value.as_f64(), "{preset} {key}");
+        for suffix in ["", "-quick"] {
+            let presets: Vec<String> = ["speed", "horizontal", "vertical"]
+                .iter()
+                .map(|k| format!("{k}{suffix}"))
+                .collect();
+            let presets: Vec<&str> = presets.iter().map(String::as_str).collect();
+            let chosen = choose(&OperatingPointChoice::parse("paper"), &presets).unwrap();
+            let kinds: Vec<&str> = chosen.iter().map(|c| c.kind.as_str()).collect();
+            assert_eq!(kinds, ["speed", "horizontal", "vertical"]);
+            for (c, preset) in chosen.iter().zip(&presets) {
+                // Each logic takes the sweep of the preset it flies.
+                assert_eq!(c.sweep_logic, *preset);
+                assert!(
+                    c.command
+                        .starts_with(&format!("casx sweep --logic {preset} ")),
+                    "{c:?}"
+                );
+                let config = configured(preset, &chosen).unwrap();
+                for (key, value) in &c.settings {
+                    // An online number at its default (0) is left out of the configuration's TOML.
+                    let got = casx_sweep::settings::current_value(&config, key)
+                        .and_then(|v| v.as_f64())
+                        .unwrap_or(0.0);
+                    assert_eq!(Some(got), value.as_f64(), "{preset} {key}");
+                }
             }
         }
+        // A preset without a shipped sweep of its own takes its kind's default sweep.
+        let tiny = choose(
+            &OperatingPointChoice::parse("paper"),
+            &["speed-tiny", "horizontal-tiny", "vertical-tiny"],
+        )
+        .unwrap();
+        assert_eq!(tiny[1].sweep_logic, "horizontal");
         assert!(
-            choose(&OperatingPointChoice::parse("default"))
+            choose(&OperatingPointChoice::parse("default"), &[])
                 .unwrap()
                 .is_empty()
         );
@@ -247,7 +283,7 @@ mod tests {
 
     #[test]
     fn bad_files_are_refused() {
-        let err = choose(&OperatingPointChoice::parse("no-such.json"))
+        let err = choose(&OperatingPointChoice::parse("no-such.json"), &[])
             .unwrap_err()
             .to_string();
         assert!(err.contains("reading no-such.json"), "{err}");
@@ -255,11 +291,12 @@ mod tests {
         let file = dir.path().join("v.json");
         std::fs::write(&file, casx_sweep::operating_points::PAPER[2].1).unwrap();
         let both = format!("{0},{0}", file.display());
-        let err = choose(&OperatingPointChoice::parse(&both))
+        let err = choose(&OperatingPointChoice::parse(&both), &[])
             .unwrap_err()
             .to_string();
         assert!(err.contains("two files set the vertical logic"), "{err}");
-        let one = choose(&OperatingPointChoice::parse(&file.display().to_string())).unwrap();
+        let one =
+            choose(&OperatingPointChoice::parse(&file.display().to_string()), &[]).unwrap();
         assert_eq!(one.len(), 1);
         assert_eq!(one[0].kind, "vertical");
     }
