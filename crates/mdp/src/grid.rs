@@ -496,6 +496,32 @@ impl RectilinearGrid {
         Ok(index)
     }
 
+    /// The linear index of the low corner of the cell of `x` (`x[..dims]` is used): per axis
+    /// the last point at or below the coordinate, clamped to the axis (0 for NaN); the grid
+    /// point a lookup at `x` reads first. Lookups run in the order of this index read a large
+    /// table nearly sequentially (neighbours share its pages and cache lines).
+    ///
+    /// # Panics
+    /// When `x.len() < self.dims()`.
+    #[inline]
+    pub fn cell_index(&self, x: &[f64]) -> usize {
+        assert!(
+            x.len() >= self.axes.len(),
+            "cell_index: {} coordinates for a {}-axis grid",
+            x.len(),
+            self.dims()
+        );
+        let mut index = 0;
+        for (d, (axis, &coord)) in self.axes.iter().zip(x).enumerate() {
+            let i = match axis.bracket(coord) {
+                Bracket::Single(i) | Bracket::Pair { lo: i, .. } => i,
+                Bracket::Nan => 0,
+            };
+            index += i * self.strides[d];
+        }
+        index
+    }
+
     /// Fill `out` with the corners and weights of coordinate `x` (`x[..dims]` is used), exactly as
     /// GridInterpolations.jl's `interpolants` (see the module docs).
     ///
@@ -714,6 +740,164 @@ impl RectilinearGrid {
         sum
     }
 
+    /// The multilinear interpolation of `width` interleaved columns of values: `values` holds
+    /// `width` values per grid point (point `i`'s at `values[i * width..(i + 1) * width]`, as a
+    /// Q table holds one per action) and `out[c]` receives `sum_k w_k * values[i_k * width + c]`
+    /// over the corners of [`RectilinearGrid::interpolants`], summed in corner order from 0.0:
+    /// bitwise the sum a caller of `interpolants` computes, without filling an [`Interpolants`]
+    /// (whose 256-corner capacity must be zeroed when made), and with the corner values of the
+    /// common case loaded together before they are summed (so that the cache misses of a large
+    /// table are in flight together).
+    ///
+    /// # Panics
+    /// When `values.len() != self.len() * width`, `out.len() != width` or
+    /// `x.len() < self.dims()`.
+    #[inline]
+    pub fn interpolate_columns<V: Copy + Default + Into<f64>>(
+        &self,
+        values: &[V],
+        width: usize,
+        x: &[f64],
+        out: &mut [f64],
+    ) {
+        assert_eq!(
+            values.len(),
+            self.len * width,
+            "interpolate_columns: {} values for a grid of {} points of {width}",
+            values.len(),
+            self.len
+        );
+        assert_eq!(
+            out.len(),
+            width,
+            "interpolate_columns: one output per column"
+        );
+        assert!(
+            x.len() >= self.axes.len(),
+            "interpolate_columns: {} coordinates for a {}-axis grid",
+            x.len(),
+            self.dims()
+        );
+        // Fast path (every pair axis strictly inside a cell, at most COLUMNS_MAX columns),
+        // monomorphized per pair-axis count; otherwise the corners one at a time.
+        let done = match self.pair_axes.len() {
+            1 => self.columns_in_cell::<1, 2, V>(values, x, out),
+            2 => self.columns_in_cell::<2, 4, V>(values, x, out),
+            3 => self.columns_in_cell::<3, 8, V>(values, x, out),
+            4 => self.columns_in_cell::<4, 16, V>(values, x, out),
+            5 => self.columns_in_cell::<5, 32, V>(values, x, out),
+            6 => self.columns_in_cell::<6, 64, V>(values, x, out),
+            7 => self.columns_in_cell::<7, 128, V>(values, x, out),
+            8 => self.columns_in_cell::<8, 256, V>(values, x, out),
+            _ => false,
+        };
+        if done {
+            return;
+        }
+        match self.pair_axes.len() {
+            0..=3 => self.columns_with::<8, V>(values, x, out),
+            4..=6 => self.columns_with::<64, V>(values, x, out),
+            _ => self.columns_with::<MAX_CORNERS, V>(values, x, out),
+        }
+    }
+
+    /// The fast path of [`RectilinearGrid::interpolate_columns`]: `false` (nothing written)
+    /// unless every pair axis is strictly inside a cell and there are at most
+    /// [`COLUMNS_MAX`] columns (K pair axes, N = 2^K corners).
+    #[inline(always)]
+    fn columns_in_cell<const K: usize, const N: usize, V: Copy + Default + Into<f64>>(
+        &self,
+        values: &[V],
+        x: &[f64],
+        out: &mut [f64],
+    ) -> bool {
+        let Cell::Inside { base, lows } = self.cell::<K>(x) else {
+            return false;
+        };
+        // The weights exactly as `interpolants` forms them: each pair axis, in axis order, splits
+        // every corner so far into its low side (kept in place) and its high side (appended).
+        let mut weights = [0.0f64; N];
+        weights[0] = 1.0;
+        let mut l = 1;
+        for &low in &lows {
+            let high = 1.0 - low;
+            let (wlows, whighs) = weights.split_at_mut(l);
+            for i in 0..l {
+                whighs[i] = wlows[i] * high;
+                wlows[i] *= low;
+            }
+            l *= 2;
+        }
+        let offsets: &[usize; N] = self
+            .corner_offsets
+            .as_slice()
+            .try_into()
+            .expect("N = 2^K corner offsets");
+        match out.len() {
+            1 => sum_columns::<N, 1, V>(values, base, offsets, &weights, out),
+            2 => sum_columns::<N, 2, V>(values, base, offsets, &weights, out),
+            3 => sum_columns::<N, 3, V>(values, base, offsets, &weights, out),
+            4 => sum_columns::<N, 4, V>(values, base, offsets, &weights, out),
+            5 => sum_columns::<N, 5, V>(values, base, offsets, &weights, out),
+            6 => sum_columns::<N, 6, V>(values, base, offsets, &weights, out),
+            7 => sum_columns::<N, 7, V>(values, base, offsets, &weights, out),
+            8 => sum_columns::<N, 8, V>(values, base, offsets, &weights, out),
+            9 => sum_columns::<N, 9, V>(values, base, offsets, &weights, out),
+            10 => sum_columns::<N, 10, V>(values, base, offsets, &weights, out),
+            _ => return false,
+        }
+        true
+    }
+
+    /// The general path of [`RectilinearGrid::interpolate_columns`]: the corners of
+    /// `interpolants` (at most N) on the stack, summed one corner after another.
+    #[inline(always)]
+    fn columns_with<const N: usize, V: Copy + Into<f64>>(
+        &self,
+        values: &[V],
+        x: &[f64],
+        out: &mut [f64],
+    ) {
+        let mut indices = [0usize; N];
+        let mut weights = [0.0f64; N];
+        weights[0] = 1.0;
+        let mut l = 1;
+        for (d, (axis, &coord)) in self.axes.iter().zip(x).enumerate() {
+            let stride = self.strides[d];
+            match axis.bracket(coord) {
+                Bracket::Single(i) => {
+                    let offset = i * stride;
+                    for index in &mut indices[..l] {
+                        *index += offset;
+                    }
+                }
+                Bracket::Nan => weights[..l].fill(f64::NAN),
+                Bracket::Pair { lo, low } => {
+                    let lo_offset = lo * stride;
+                    let hi_offset = lo_offset + stride;
+                    let high = 1.0 - low;
+                    let (lows, highs) = indices.split_at_mut(l);
+                    let (wlows, whighs) = weights.split_at_mut(l);
+                    for i in 0..l {
+                        highs[i] = lows[i] + hi_offset;
+                        lows[i] += lo_offset;
+                        whighs[i] = wlows[i] * high;
+                        wlows[i] *= low;
+                    }
+                    l *= 2;
+                }
+            }
+        }
+        let width = out.len();
+        out.fill(0.0);
+        for (&corner, &w) in indices[..l].iter().zip(&weights[..l]) {
+            let row = &values[corner * width..(corner + 1) * width];
+            for (o, &v) in out.iter_mut().zip(row) {
+                *o += w * v.into();
+            }
+        }
+    }
+
     /// Interpolate `values` at many points: `points` holds `out.len()` points of `dims`
     /// coordinates each, back to back; `out[i]` receives the value at point `i`.
     ///
@@ -774,6 +958,36 @@ fn contract_pairs<const K: usize, const H: usize, V: Copy + Into<f64>>(
         }
     }
     p[0][0] + p[0][1]
+}
+
+/// The most columns [`RectilinearGrid::interpolate_columns`] sums on its fast path (the actions
+/// of every logic's table; wider values take the general path).
+pub const COLUMNS_MAX: usize = 10;
+
+/// The corner sums of `W` columns in the cell whose low corner is `base`: the corner rows
+/// loaded first, in a tight loop (all their cache misses in flight together), then summed in
+/// corner order from 0.0 with one accumulator per column (the columns are independent sums,
+/// so they can share vector registers without changing any sum).
+#[inline(always)]
+fn sum_columns<const N: usize, const W: usize, V: Copy + Default + Into<f64>>(
+    values: &[V],
+    base: usize,
+    offsets: &[usize; N],
+    weights: &[f64; N],
+    out: &mut [f64],
+) {
+    let mut rows = [[V::default(); W]; N];
+    for (row, &offset) in rows.iter_mut().zip(offsets) {
+        let at = (base + offset) * W;
+        *row = values[at..at + W].try_into().expect("W values");
+    }
+    let mut sums = [0.0f64; W];
+    for (row, &w) in rows.iter().zip(weights) {
+        for (sum, &v) in sums.iter_mut().zip(row) {
+            *sum += w * v.into();
+        }
+    }
+    out.copy_from_slice(&sums);
 }
 
 /// Where a point lies for the fast path.

@@ -91,6 +91,33 @@ proptest! {
         prop_assert!((got - want).abs() <= 1e-9 * scale, "got {got}, want {want}");
     }
 
+    /// `interpolate_columns` is bitwise the corner sum over `interpolants`, column by column,
+    /// on its fast path (every pair axis inside a cell, up to `COLUMNS_MAX` columns) and off it.
+    #[test]
+    fn columns_are_the_corner_sums((specs, x) in grid_and_point(), width in 1usize..13, seed in any::<u64>()) {
+        let grid = build(&specs);
+        let values: Vec<f32> = (0..(grid.len() * width) as u64)
+            .map(|i| {
+                let mut z = seed.wrapping_add(i.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+                z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+                z ^= z >> 27;
+                (z % 200_001) as f32 / 1e4 - 10.0
+            })
+            .collect();
+        let mut it = Interpolants::new();
+        grid.interpolants(&x, &mut it);
+        let mut want = vec![0.0f64; width];
+        for (corner, w) in it.iter() {
+            for (c, q) in want.iter_mut().enumerate() {
+                *q += w * f64::from(values[corner * width + c]);
+            }
+        }
+        let mut got = vec![f64::NAN; width];
+        grid.interpolate_columns(&values, width, &x, &mut got);
+        let bits = |v: &[f64]| v.iter().map(|q| q.to_bits()).collect::<Vec<_>>();
+        prop_assert_eq!(bits(&got), bits(&want));
+    }
+
     /// Weights are non-negative and sum to 1; the value lies between the min and max corner values;
     /// `interpolate` equals the weighted sum over `interpolants` (to rounding).
     #[test]
