@@ -44,7 +44,7 @@
 
 use std::path::Path;
 
-use casx_mdp::grid::{Interpolants, RectilinearGrid};
+use casx_mdp::grid::RectilinearGrid;
 use casx_mdp::model::MAX_AXES;
 use casx_mdp::table::QTable;
 
@@ -378,6 +378,11 @@ impl OnlineLogic {
         &self.config
     }
 
+    /// The grid of the table's values: the state axes, then tau.
+    pub(crate) fn tau_grid(&self) -> &RectilinearGrid {
+        &self.tau_grid
+    }
+
     /// The underlying table.
     pub fn table(&self) -> &QTable {
         &self.table
@@ -505,16 +510,9 @@ impl OnlineLogic {
     /// Q values at explicit table coordinates (state axes then tau), interpolated; `out` has one
     /// entry per action.
     pub fn q_at(&self, coords: &[f64], out: &mut [f64]) {
-        let mut interp = Interpolants::new();
-        self.tau_grid.interpolants(coords, &mut interp);
-        out.iter_mut().for_each(|q| *q = 0.0);
-        let n = self.n_actions();
-        let values = self.table.values();
-        for (corner, w) in interp.iter() {
-            for (a, q) in out.iter_mut().enumerate() {
-                *q += w * f64::from(values[corner * n + a]);
-            }
-        }
+        // The corner sum per action, in corner order (bitwise the sum over `interpolants`).
+        self.tau_grid
+            .interpolate_columns(self.table.values(), self.n_actions(), coords, out);
     }
 
     /// QMDP Q values of a belief (weighted samples) with previous advisory `prev`; `out` has

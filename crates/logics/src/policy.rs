@@ -144,22 +144,7 @@ impl OnlineLogic {
     pub fn table_order_key(&self, query: &PolicyQuery) -> u64 {
         let mut coords = [0.0; MAX_AXES];
         let n = self.table_coordinates(&query.state, query.prev, query.tau_s, &mut coords);
-        let table = self.table();
-        let axes = table.state_grid().axes();
-        let strides = table.state_grid().strides();
-        let mut key = 0u64;
-        for (d, &x) in coords[..n - 1].iter().enumerate() {
-            let bin = match axes[d].cuts() {
-                Some(cuts) => cuts.partition_point(|&c| c <= x).saturating_sub(1),
-                None => (x.max(0.0).round() as usize).min(axes[d].len() - 1),
-            };
-            key += (bin * strides[d]) as u64;
-        }
-        let taus = table.tau_values();
-        let tau_bin = taus
-            .partition_point(|&t| t <= coords[n - 1])
-            .saturating_sub(1);
-        key + (tau_bin * table.n_states()) as u64
+        self.tau_grid().cell_index(&coords[..n]) as u64
     }
 
     /// The advisory and the Q values (`q`, one per action) of one query row (see the module
@@ -210,29 +195,35 @@ impl OnlineLogic {
             self.policy_in_order(queries, raw, advisories, q);
             return;
         }
-        let mut order: Vec<(u64, u32)> = queries
+        // One u64 per query, the key above the query's index (the key's low bits dropped when
+        // it does not fit in 32: a coarser order, as good for locality): sorting plain integers
+        // is about twice as fast as sorting (key, index) pairs.
+        let key_bits = u64::BITS - (self.tau_grid().len() as u64).leading_zeros();
+        let key_shift = key_bits.saturating_sub(32);
+        let mut order: Vec<u64> = queries
             .par_iter()
             .enumerate()
-            .map(|(i, query)| (self.table_order_key(query), i as u32))
+            .map(|(i, query)| ((self.table_order_key(query) >> key_shift) << 32) | i as u64)
             .collect();
         order.par_sort_unstable();
+        let index_of = |packed: u64| (packed & u64::from(u32::MAX)) as usize;
         let mut sorted_advisories = vec![0usize; queries.len()];
         let mut sorted_q = q.as_ref().map(|_| vec![0.0f64; queries.len() * n_actions]);
         // Gathered into one contiguous batch first: read in table order from the original slice,
         // every query would be a cache miss of its own inside the lookup's dependency chain.
-        let sorted: Vec<PolicyQuery> = order.iter().map(|&(_, i)| queries[i as usize]).collect();
+        let sorted: Vec<PolicyQuery> = order.iter().map(|&p| queries[index_of(p)]).collect();
         self.policy_in_order(
             &sorted,
             raw,
             &mut sorted_advisories,
             sorted_q.as_deref_mut(),
         );
-        for (k, &(_, i)) in order.iter().enumerate() {
-            advisories[i as usize] = sorted_advisories[k];
+        for (&p, &advisory) in order.iter().zip(&sorted_advisories) {
+            advisories[index_of(p)] = advisory;
         }
         if let (Some(q), Some(sorted_q)) = (q, sorted_q) {
-            for (k, &(_, i)) in order.iter().enumerate() {
-                let i = i as usize;
+            for (k, &p) in order.iter().enumerate() {
+                let i = index_of(p);
                 q[i * n_actions..(i + 1) * n_actions]
                     .copy_from_slice(&sorted_q[k * n_actions..(k + 1) * n_actions]);
             }
