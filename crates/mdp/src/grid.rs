@@ -969,18 +969,18 @@ pub const COLUMNS_MAX: usize = 10;
 /// corner order from 0.0 with one accumulator per column (the columns are independent sums,
 /// so they can share vector registers without changing any sum).
 #[inline(always)]
-fn sum_columns<const N: usize, const W: usize, V: Copy + Default + Into<f64>>(
+fn sum_columns<const N: usize, const W: usize, V: Copy + Into<f64>>(
     values: &[V],
     base: usize,
     offsets: &[usize; N],
     weights: &[f64; N],
     out: &mut [f64],
 ) {
-    let mut rows = [[V::default(); W]; N];
-    for (row, &offset) in rows.iter_mut().zip(offsets) {
-        let at = (base + offset) * W;
-        *row = values[at..at + W].try_into().expect("W values");
-    }
+    // Built in place (no zeroing of the N * W values first).
+    let rows: [[V; W]; N] = std::array::from_fn(|j| {
+        let at = (base + offsets[j]) * W;
+        values[at..at + W].try_into().expect("W values")
+    });
     let mut sums = [0.0f64; W];
     for (row, &w) in rows.iter().zip(weights) {
         for (sum, &v) in sums.iter_mut().zip(row) {
