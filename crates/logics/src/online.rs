@@ -490,15 +490,31 @@ impl OnlineLogic {
                 5
             }
             Dimension::Speed | Dimension::Horizontal => {
-                let k = (s.v_own_fps / self.bounds.v_own_max)
-                    .max(s.v_int_fps / self.bounds.v_int_max)
-                    .max(1.0);
+                // Speeds within positive maxima give ratios <= 1, so k = 1 exactly (and x / 1 is
+                // x): the divisions are skipped, with the same bits.
+                let b = &self.bounds;
+                let within = 0.0 < b.v_own_max
+                    && s.v_own_fps <= b.v_own_max
+                    && 0.0 < b.v_int_max
+                    && s.v_int_fps <= b.v_int_max;
+                let k = if within {
+                    1.0
+                } else {
+                    (s.v_own_fps / b.v_own_max)
+                        .max(s.v_int_fps / b.v_int_max)
+                        .max(1.0)
+                };
+                let (r, v_own, v_int) = if k == 1.0 {
+                    (s.r_ft, s.v_own_fps, s.v_int_fps)
+                } else {
+                    (s.r_ft / k, s.v_own_fps / k, s.v_int_fps / k)
+                };
                 out[..7].copy_from_slice(&[
-                    s.r_ft / k,
+                    r,
                     s.theta_rad,
                     s.psi_rad,
-                    s.v_own_fps / k,
-                    s.v_int_fps / k,
+                    v_own,
+                    v_int,
                     prev as f64,
                     tau_s,
                 ]);

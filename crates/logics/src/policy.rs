@@ -207,19 +207,42 @@ impl OnlineLogic {
             .collect();
         order.par_sort_unstable();
         let index_of = |packed: u64| (packed & u64::from(u32::MAX)) as usize;
-        let mut sorted_advisories = vec![0usize; queries.len()];
         let mut sorted_q = q.as_ref().map(|_| vec![0.0f64; queries.len() * n_actions]);
-        // Gathered into one contiguous batch first: read in table order from the original slice,
-        // every query would be a cache miss of its own inside the lookup's dependency chain.
-        let sorted: Vec<PolicyQuery> = order.iter().map(|&p| queries[index_of(p)]).collect();
-        self.policy_in_order(
-            &sorted,
-            raw,
-            &mut sorted_advisories,
-            sorted_q.as_deref_mut(),
-        );
-        for (&p, &advisory) in order.iter().zip(&sorted_advisories) {
-            advisories[index_of(p)] = advisory;
+        // A work item first gathers its queries, in table order, into a buffer its thread reuses:
+        // read from the original slice inside the lookups, every query would be a cache miss of
+        // its own in the lookup's dependency chain (and a gathered copy of the whole batch costs
+        // page faults). Its advisories replace the keys above the indices in `order`.
+        let run = |(batch, scratch): &mut (Vec<PolicyQuery>, Vec<f64>),
+                   slots: &mut [u64],
+                   mut q: Option<&mut [f64]>| {
+            batch.clear();
+            batch.extend(slots.iter().map(|&p| queries[index_of(p)]));
+            for (k, (slot, query)) in slots.iter_mut().zip(batch.iter()).enumerate() {
+                let out = match q.as_deref_mut() {
+                    Some(q) => &mut q[k * n_actions..(k + 1) * n_actions],
+                    None => &mut scratch[..],
+                };
+                let advisory = self.policy(query, raw, out) as u64;
+                *slot = (advisory << 32) | (*slot & u64::from(u32::MAX));
+            }
+        };
+        let init = || {
+            (
+                Vec::with_capacity(QUERIES_PER_CHUNK),
+                vec![0.0f64; n_actions],
+            )
+        };
+        match sorted_q.as_deref_mut() {
+            Some(sorted_q) => order
+                .par_chunks_mut(QUERIES_PER_CHUNK)
+                .zip(sorted_q.par_chunks_mut(QUERIES_PER_CHUNK * n_actions))
+                .for_each_init(init, |buffers, (slots, q)| run(buffers, slots, Some(q))),
+            None => order
+                .par_chunks_mut(QUERIES_PER_CHUNK)
+                .for_each_init(init, |buffers, slots| run(buffers, slots, None)),
+        }
+        for &p in &order {
+            advisories[index_of(p)] = (p >> 32) as usize;
         }
         if let (Some(q), Some(sorted_q)) = (q, sorted_q) {
             for (k, &p) in order.iter().enumerate() {
