@@ -27,7 +27,8 @@
 //! NaN and the bug is visible.
 //!
 //! No lookup allocates: [`Interpolants`] is a fixed-capacity value the caller reuses, and
-//! [`RectilinearGrid::interpolate`] works on the stack.
+//! [`RectilinearGrid::interpolate`] and [`RectilinearGrid::interpolate_columns`] (several values
+//! per grid point, such as a Q table's actions) work on the stack.
 
 use crate::error::MdpError;
 use crate::model::MAX_AXES;
