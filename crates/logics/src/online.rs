@@ -44,7 +44,7 @@
 
 use std::path::Path;
 
-use casx_mdp::grid::{Interpolants, RectilinearGrid};
+use casx_mdp::grid::RectilinearGrid;
 use casx_mdp::model::MAX_AXES;
 use casx_mdp::table::QTable;
 
@@ -393,6 +393,11 @@ impl OnlineLogic {
         &self.config
     }
 
+    /// The grid of the table's values: the state axes, then tau.
+    pub(crate) fn tau_grid(&self) -> &RectilinearGrid {
+        &self.tau_grid
+    }
+
     /// The underlying table.
     pub fn table(&self) -> &QTable {
         &self.table
@@ -500,15 +505,31 @@ impl OnlineLogic {
                 5
             }
             Dimension::Speed | Dimension::Horizontal => {
-                let k = (s.v_own_fps / self.bounds.v_own_max)
-                    .max(s.v_int_fps / self.bounds.v_int_max)
-                    .max(1.0);
+                // Speeds within positive maxima give ratios <= 1, so k = 1 exactly (and x / 1 is
+                // x): the divisions are skipped, with the same bits.
+                let b = &self.bounds;
+                let within = 0.0 < b.v_own_max
+                    && s.v_own_fps <= b.v_own_max
+                    && 0.0 < b.v_int_max
+                    && s.v_int_fps <= b.v_int_max;
+                let k = if within {
+                    1.0
+                } else {
+                    (s.v_own_fps / b.v_own_max)
+                        .max(s.v_int_fps / b.v_int_max)
+                        .max(1.0)
+                };
+                let (r, v_own, v_int) = if k == 1.0 {
+                    (s.r_ft, s.v_own_fps, s.v_int_fps)
+                } else {
+                    (s.r_ft / k, s.v_own_fps / k, s.v_int_fps / k)
+                };
                 out[..7].copy_from_slice(&[
-                    s.r_ft / k,
+                    r,
                     s.theta_rad,
                     s.psi_rad,
-                    s.v_own_fps / k,
-                    s.v_int_fps / k,
+                    v_own,
+                    v_int,
                     prev as f64,
                     tau_s,
                 ]);
@@ -520,16 +541,9 @@ impl OnlineLogic {
     /// Q values at explicit table coordinates (state axes then tau), interpolated; `out` has one
     /// entry per action.
     pub fn q_at(&self, coords: &[f64], out: &mut [f64]) {
-        let mut interp = Interpolants::new();
-        self.tau_grid.interpolants(coords, &mut interp);
-        out.iter_mut().for_each(|q| *q = 0.0);
-        let n = self.n_actions();
-        let values = self.table.values();
-        for (corner, w) in interp.iter() {
-            for (a, q) in out.iter_mut().enumerate() {
-                *q += w * f64::from(values[corner * n + a]);
-            }
-        }
+        // The corner sum per action, in corner order (bitwise the sum over `interpolants`).
+        self.tau_grid
+            .interpolate_columns(self.table.values(), self.n_actions(), coords, out);
     }
 
     /// QMDP Q values of a belief (weighted samples) with previous advisory `prev`; `out` has
