@@ -140,7 +140,10 @@ pub const PAPER: [(&str, &str); 6] = [
         "horizontal",
         include_str!("../operating-points/horizontal.json"),
     ),
-    ("vertical", include_str!("../operating-points/vertical.json")),
+    (
+        "vertical",
+        include_str!("../operating-points/vertical.json"),
+    ),
     (
         "speed-quick",
         include_str!("../operating-points/speed-quick.json"),
@@ -161,9 +164,12 @@ mod tests {
 
     #[test]
     fn the_shipped_files_parse_and_name_their_logic() {
-        for (kind, text) in PAPER {
-            let points = OperatingPoints::parse(text, kind).unwrap();
-            assert_eq!(points.kind, kind);
+        for (preset, text) in PAPER {
+            let points = OperatingPoints::parse(text, preset).unwrap();
+            // Each file is the sweep of the preset it is named after.
+            assert_eq!(points.logic, preset);
+            assert!(preset.starts_with(points.kind.as_str()), "{preset}");
+            let kind = preset;
             assert!(points.command.starts_with("casx sweep --logic "), "{kind}");
             let paper = crate::paper_point(points.logic_kind(), "eu").unwrap();
             let nearest = points.nearest_to_paper();

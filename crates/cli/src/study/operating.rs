@@ -67,10 +67,7 @@ pub struct ChosenPoint {
 /// Resolves the choice into one point per logic kind it sets; `presets` are the presets the
 /// study flies, whose own shipped sweeps `paper` takes (another preset of a kind takes the
 /// default preset's sweep).
-pub fn choose(
-    choice: &OperatingPointChoice,
-    presets: &[&str],
-) -> anyhow::Result<Vec<ChosenPoint>> {
+pub fn choose(choice: &OperatingPointChoice, presets: &[&str]) -> anyhow::Result<Vec<ChosenPoint>> {
     let sources: Vec<(String, String)> = match choice {
         OperatingPointChoice::Default => return Ok(Vec::new()),
         OperatingPointChoice::Paper => {
@@ -295,8 +292,11 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("two files set the vertical logic"), "{err}");
-        let one =
-            choose(&OperatingPointChoice::parse(&file.display().to_string()), &[]).unwrap();
+        let one = choose(
+            &OperatingPointChoice::parse(&file.display().to_string()),
+            &[],
+        )
+        .unwrap();
         assert_eq!(one.len(), 1);
         assert_eq!(one[0].kind, "vertical");
     }
