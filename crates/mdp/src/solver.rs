@@ -34,7 +34,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use crate::error::MdpError;
-use crate::grid::{Bracket, GridWalker, Interpolants, RectilinearGrid};
+use crate::grid::{Bracket, GridWalker, Interpolants, MAX_CORNERS, RectilinearGrid};
 use crate::model::{LayeredMdp, MAX_AXES, SuccessorSample};
 use crate::table::{QTable, TableHeader};
 
@@ -267,6 +267,15 @@ enum ActionOffsets {
 }
 
 impl Chunk {
+    /// The stored row of `(local state, action)` and the offset added to its corners.
+    pub(crate) fn row_of(&self, local: usize, action: usize, n_actions: usize) -> (usize, i64) {
+        match &self.offsets {
+            ActionOffsets::None => (local * n_actions + action, 0),
+            ActionOffsets::PerAction(o) => (local, o[action]),
+            ActionOffsets::PerState(o) => (local, o[local * n_actions + action]),
+        }
+    }
+
     pub(crate) fn bytes(&self) -> u64 {
         let offsets = match &self.offsets {
             ActionOffsets::None => 0,
@@ -288,6 +297,32 @@ struct RowBuilder {
     /// Open-addressing index from corner to its slot in `entries` (`u32::MAX` = empty); a power
     /// of two at least twice the row's raw entry count.
     slots: Vec<u32>,
+    /// Per sample of the row: its bracket on every axis (the dense merge's first pass).
+    brackets: Vec<[Bracket; MAX_AXES]>,
+    /// The dense merge's accumulator over the row's bounding box of corners (all zero between
+    /// rows).
+    dense: Vec<f32>,
+}
+
+/// Most cells of a row's box of touched corners merged densely (see
+/// [`RowBuilder::merge_row_dense`]); larger rows go through the corner index.
+const DENSE_BOX_MAX: usize = 4096;
+/// Most distinct indices per axis in a densely merged row.
+const DENSE_AXIS_MAX: usize = 8;
+
+/// Insert `index` into the sorted set `set[..*len]` (no-op if present); `false` when full.
+fn insert_sorted(set: &mut [usize; DENSE_AXIS_MAX], len: &mut usize, index: usize) -> bool {
+    let at = set[..*len].partition_point(|&t| t < index);
+    if at < *len && set[at] == index {
+        return true;
+    }
+    if *len == DENSE_AXIS_MAX {
+        return false;
+    }
+    set.copy_within(at..*len, at + 1);
+    set[at] = index;
+    *len += 1;
+    true
 }
 
 impl RowBuilder {
@@ -299,7 +334,168 @@ impl RowBuilder {
             interp: Interpolants::new(),
             entries: Vec::with_capacity(1024),
             slots: vec![u32::MAX; 1024],
+            brackets: Vec::with_capacity(32),
+            dense: vec![0.0; DENSE_BOX_MAX],
         }
+    }
+
+    /// [`RowBuilder::merge_row`] through a dense accumulator, when the row's corners are few
+    /// per axis: on each axis the distinct grid indices the row's samples touch (at most
+    /// [`DENSE_AXIS_MAX`], sorted) span a small box (at most [`DENSE_BOX_MAX`] cells). Every
+    /// sample's corners are added into their cells in sample order, so each merged weight is the
+    /// same f32 sum, in the same order, as through the corner index; walking the box in order
+    /// (first axis fastest, as the grid) yields the corners sorted by index, with no sort. The
+    /// weights are the products of [`RectilinearGrid::interpolants`], factor by factor in axis
+    /// order. Returns `Ok(None)` (nothing written) when the box is too large.
+    fn merge_row_dense(
+        &mut self,
+        grid: &RectilinearGrid,
+        state: usize,
+        action: usize,
+        corners: &mut Vec<u32>,
+        weights: &mut Vec<f32>,
+    ) -> Result<Option<usize>, MdpError> {
+        let dims = grid.dims();
+        let mut total_weight = 0.0;
+        // Per axis: the distinct indices touched, sorted ascending.
+        let mut touched = [[0usize; DENSE_AXIS_MAX]; MAX_AXES];
+        let mut n_touched = [0usize; MAX_AXES];
+        let mut fits = true;
+        self.brackets.clear();
+        for (k, sample) in self.samples.iter().enumerate() {
+            if !(sample.weight >= 0.0 && sample.weight.is_finite()) {
+                return Err(MdpError::InvalidMdp {
+                    reason: format!(
+                        "state {state}, action {action}: sample {k} has weight {}",
+                        sample.weight
+                    ),
+                });
+            }
+            total_weight += sample.weight;
+            // As the Julia solver: samples of zero probability contribute nothing.
+            if sample.weight == 0.0 {
+                continue;
+            }
+            if let Some(d) = sample.point[..dims].iter().position(|c| !c.is_finite()) {
+                return Err(MdpError::InvalidMdp {
+                    reason: format!(
+                        "state {state}, action {action}: sample {k} has coordinate `{}` = {}",
+                        grid.axis(d).name(),
+                        sample.point[d]
+                    ),
+                });
+            }
+            if !fits {
+                continue;
+            }
+            let mut b = [Bracket::Single(0); MAX_AXES];
+            for d in 0..dims {
+                b[d] = grid.axis(d).bracket(sample.point[d]);
+                let (first, count) = match b[d] {
+                    Bracket::Single(i) => (i, 1),
+                    Bracket::Pair { lo, .. } => (lo, 2),
+                    // Finite coordinates never give NaN brackets (checked above).
+                    Bracket::Nan => return Ok(None),
+                };
+                for index in first..first + count {
+                    fits &= insert_sorted(&mut touched[d], &mut n_touched[d], index);
+                }
+            }
+            self.brackets.push(b);
+        }
+        if total_weight > 1.0 + 1e-6 {
+            return Err(MdpError::InvalidMdp {
+                reason: format!(
+                    "state {state}, action {action}: sample weights sum to {total_weight} (> 1)"
+                ),
+            });
+        }
+        if !fits {
+            return Ok(None);
+        }
+        if self.brackets.is_empty() {
+            return Ok(Some(0));
+        }
+        // The box's strides (first axis fastest, as the grid's).
+        let mut box_strides = [0usize; MAX_AXES];
+        let mut volume = 1usize;
+        for d in 0..dims {
+            box_strides[d] = volume;
+            volume *= n_touched[d];
+        }
+        if volume > DENSE_BOX_MAX {
+            return Ok(None);
+        }
+        let position = |d: usize, index: usize| {
+            touched[d][..n_touched[d]]
+                .iter()
+                .position(|&t| t == index)
+                .expect("every touched index was recorded")
+                * box_strides[d]
+        };
+        let mut local = [0usize; MAX_CORNERS];
+        let mut corner_weights = [0.0f64; MAX_CORNERS];
+        let dense = &mut self.dense[..volume];
+        let nonzero = self.samples.iter().filter(|s| s.weight != 0.0);
+        for (b, sample) in self.brackets.iter().zip(nonzero) {
+            local[0] = 0;
+            corner_weights[0] = 1.0;
+            let mut l = 1;
+            for d in 0..dims {
+                match b[d] {
+                    Bracket::Single(i) => {
+                        let offset = position(d, i);
+                        for x in &mut local[..l] {
+                            *x += offset;
+                        }
+                    }
+                    Bracket::Pair { lo: i, low } => {
+                        let lo_offset = position(d, i);
+                        // The next touched index is i + 1 (both were recorded).
+                        let hi_offset = lo_offset + box_strides[d];
+                        let high = 1.0 - low;
+                        for j in 0..l {
+                            local[j + l] = local[j] + hi_offset;
+                            local[j] += lo_offset;
+                            corner_weights[j + l] = corner_weights[j] * high;
+                            corner_weights[j] *= low;
+                        }
+                        l *= 2;
+                    }
+                    Bracket::Nan => unreachable!("rejected in the first pass"),
+                }
+            }
+            for (&x, &w) in local[..l].iter().zip(&corner_weights[..l]) {
+                dense[x] += (w * sample.weight) as f32;
+            }
+        }
+        // Walk the box in order; cells are reset as they are read.
+        let strides = grid.strides();
+        let before = corners.len();
+        let mut at = [0usize; MAX_AXES];
+        // Linear index of the box cell `at` with its first-axis part left out.
+        let mut rest: usize = (1..dims).map(|d| touched[d][0] * strides[d]).sum();
+        let first_axis = &touched[0][..n_touched[0]];
+        for run in dense.chunks_exact_mut(n_touched[0]) {
+            for (w, &i0) in run.iter_mut().zip(first_axis) {
+                if *w != 0.0 {
+                    corners.push((rest + i0 * strides[0]) as u32);
+                    weights.push(*w);
+                    *w = 0.0;
+                }
+            }
+            for d in 1..dims {
+                rest -= touched[d][at[d]] * strides[d];
+                at[d] += 1;
+                if at[d] < n_touched[d] {
+                    rest += touched[d][at[d]] * strides[d];
+                    break;
+                }
+                at[d] = 0;
+                rest += touched[d][0] * strides[d];
+            }
+        }
+        Ok(Some(corners.len() - before))
     }
 
     /// Interpolate `self.samples` into merged, index-sorted `(corner, weight)` entries appended to
@@ -312,6 +508,9 @@ impl RowBuilder {
         corners: &mut Vec<u32>,
         weights: &mut Vec<f32>,
     ) -> Result<usize, MdpError> {
+        if let Some(n) = self.merge_row_dense(grid, state, action, corners, weights)? {
+            return Ok(n);
+        }
         self.entries.clear();
         let dims = grid.dims();
         let mut total_weight = 0.0;
@@ -706,8 +905,14 @@ pub fn estimate_memory<M: LayeredMdp>(
 }
 
 /// Back up the states of one chunk: `u_out[local] = max_a Q` and, when given, the chunk's Q rows
-/// into `q_out` (states x actions). The arithmetic of one state is sequential and depends only on
-/// `u_prev`, so the in-memory and the sharded solve share this function and agree bitwise.
+/// into `q_out` (states x actions). The arithmetic of one (state, action) is a sequential sum over
+/// its row in entry order and depends only on `u_prev`, so the in-memory and the sharded solve
+/// share this function and agree bitwise.
+///
+/// The sums of several actions of a state are accumulated side by side ([`row_sums_shared`],
+/// [`row_sums`]): each sum keeps its own order, so the result is the one-action-at-a-time
+/// result bitwise, but the independent additions overlap instead of waiting on each other (a
+/// single sum is a chain of dependent f64 additions, bound by their latency).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn backup_chunk<M: LayeredMdp>(
     mdp: &M,
@@ -721,50 +926,183 @@ pub(crate) fn backup_chunk<M: LayeredMdp>(
     mut q_out: Option<&mut [f32]>,
 ) {
     let grid = mdp.state_grid();
+    // Coordinates only for rewards that are computed here (not cached).
     let mut walker = GridWalker::new(grid, chunk.first_state);
-    let per_state_rows = if matches!(chunk.offsets, ActionOffsets::None) {
-        n_actions
-    } else {
-        1
-    };
+    let mut computed = vec![0.0f64; n_actions];
+    let mut sums = vec![0.0f64; n_actions];
+    let mut offsets = vec![0i64; n_actions];
+    let mut rows = vec![(0usize, 0usize); n_actions];
     for local in 0..chunk.states {
-        let mut best = f64::NEG_INFINITY;
-        for action in 0..n_actions {
-            let (row, offset) = match &chunk.offsets {
-                ActionOffsets::None => (local * per_state_rows + action, 0i64),
-                ActionOffsets::PerAction(o) => (local, o[action]),
-                ActionOffsets::PerState(o) => (local, o[local * n_actions + action]),
-            };
-            let range = chunk.row_starts[row] as usize..chunk.row_starts[row + 1] as usize;
-            let corners = &chunk.corners[range.clone()];
-            let weights = &chunk.weights[range];
-            let mut sum = 0.0f64;
-            if offset == 0 {
-                for (&c, &w) in corners.iter().zip(weights) {
-                    sum += f64::from(w) * u_prev[c as usize];
+        match &chunk.offsets {
+            ActionOffsets::None => {
+                for (action, row) in rows.iter_mut().enumerate() {
+                    let r = local * n_actions + action;
+                    *row = (
+                        chunk.row_starts[r] as usize,
+                        chunk.row_starts[r + 1] as usize,
+                    );
                 }
-            } else {
-                for (&c, &w) in corners.iter().zip(weights) {
-                    sum += f64::from(w) * u_prev[(i64::from(c) + offset) as usize];
-                }
+                row_sums(&chunk.corners, &chunk.weights, &rows, u_prev, &mut sums);
             }
-            let reward = match reward_source {
-                RewardSource::Layer0 => chunk.layer0_rewards[local * n_actions + action],
-                RewardSource::Steady => chunk.steady_rewards[local * n_actions + action],
-                RewardSource::Compute => mdp.reward(walker.coords(), action, tau_index),
-            };
-            let q = reward + discount * sum;
-            // NaN propagates (as Julia's `maximum`), so a broken reward is visible.
-            if !best.is_nan() && (q.is_nan() || q > best) {
-                best = q;
-            }
-            if let Some(q_out) = q_out.as_deref_mut() {
-                q_out[local * n_actions + action] = q as f32;
+            ActionOffsets::PerAction(o) | ActionOffsets::PerState(o) => {
+                let o = if matches!(chunk.offsets, ActionOffsets::PerAction(_)) {
+                    &o[..n_actions]
+                } else {
+                    &o[local * n_actions..(local + 1) * n_actions]
+                };
+                offsets.copy_from_slice(o);
+                let range = chunk.row_starts[local] as usize..chunk.row_starts[local + 1] as usize;
+                row_sums_shared(
+                    &chunk.corners[range.clone()],
+                    &chunk.weights[range],
+                    &offsets,
+                    u_prev,
+                    &mut sums,
+                );
             }
         }
-        u_out[local] = best;
-        walker.advance();
+        let rewards: &[f64] = match reward_source {
+            RewardSource::Layer0 => &chunk.layer0_rewards[local * n_actions..][..n_actions],
+            RewardSource::Steady => &chunk.steady_rewards[local * n_actions..][..n_actions],
+            RewardSource::Compute => {
+                for (action, r) in computed.iter_mut().enumerate() {
+                    *r = mdp.reward(walker.coords(), action, tau_index);
+                }
+                walker.advance();
+                &computed
+            }
+        };
+        // max over actions, written without data-dependent branches (which action wins is
+        // unpredictable); NaN propagates as Julia's `maximum`: the first NaN Q is the value,
+        // so a broken reward is visible.
+        let mut best = f64::NEG_INFINITY;
+        let mut first_nan = None;
+        let q_row = q_out
+            .as_deref_mut()
+            .map(|q| &mut q[local * n_actions..(local + 1) * n_actions]);
+        match q_row {
+            Some(q_row) => {
+                for ((&sum, &reward), q_cell) in sums.iter().zip(rewards).zip(q_row) {
+                    let q = reward + discount * sum;
+                    if q.is_nan() && first_nan.is_none() {
+                        first_nan = Some(q);
+                    }
+                    best = if q > best { q } else { best };
+                    *q_cell = q as f32;
+                }
+            }
+            None => {
+                for (&sum, &reward) in sums.iter().zip(rewards) {
+                    let q = reward + discount * sum;
+                    if q.is_nan() && first_nan.is_none() {
+                        first_nan = Some(q);
+                    }
+                    best = if q > best { q } else { best };
+                }
+            }
+        }
+        u_out[local] = first_nan.unwrap_or(best);
     }
+}
+
+/// `sums[a] = sum_k f64(weights[k]) * u_prev[corners[k] + offsets[a]]` for one shared row, each
+/// sum in entry order, up to [`SIDE_BY_SIDE`] actions at a time.
+fn row_sums_shared(
+    corners: &[u32],
+    weights: &[f32],
+    offsets: &[i64],
+    u_prev: &[f64],
+    sums: &mut [f64],
+) {
+    let mut done = 0;
+    while done < offsets.len() {
+        let o = &offsets[done..];
+        let s = &mut sums[done..];
+        done += match o.len() {
+            1 => shared_group::<1>(corners, weights, o, u_prev, s),
+            2 => shared_group::<2>(corners, weights, o, u_prev, s),
+            3 => shared_group::<3>(corners, weights, o, u_prev, s),
+            4 => shared_group::<4>(corners, weights, o, u_prev, s),
+            5 => shared_group::<5>(corners, weights, o, u_prev, s),
+            _ => shared_group::<SIDE_BY_SIDE>(corners, weights, o, u_prev, s),
+        };
+    }
+}
+
+/// Most sums accumulated side by side (enough independent additions to cover the latency of
+/// one; more would spill registers).
+const SIDE_BY_SIDE: usize = 6;
+
+#[inline(always)]
+fn shared_group<const G: usize>(
+    corners: &[u32],
+    weights: &[f32],
+    offsets: &[i64],
+    u_prev: &[f64],
+    sums: &mut [f64],
+) -> usize {
+    let off: [i64; G] = std::array::from_fn(|j| offsets[j]);
+    let mut acc = [0.0f64; G];
+    for (&c, &w) in corners.iter().zip(weights) {
+        let (c, w) = (i64::from(c), f64::from(w));
+        for j in 0..G {
+            acc[j] += w * u_prev[(c + off[j]) as usize];
+        }
+    }
+    sums[..G].copy_from_slice(&acc);
+    G
+}
+
+/// `sums[a] = sum_k f64(weights[k]) * u_prev[corners[k]]` over row `rows[a]` (entry ranges), each
+/// sum in entry order; the rows are walked side by side over their common length, up to
+/// [`SIDE_BY_SIDE`] at a time, then each one's tail alone.
+fn row_sums(
+    corners: &[u32],
+    weights: &[f32],
+    rows: &[(usize, usize)],
+    u_prev: &[f64],
+    sums: &mut [f64],
+) {
+    let mut done = 0;
+    while done < rows.len() {
+        let r = &rows[done..];
+        let s = &mut sums[done..];
+        done += match r.len() {
+            1 => row_group::<1>(corners, weights, r, u_prev, s),
+            2 => row_group::<2>(corners, weights, r, u_prev, s),
+            3 => row_group::<3>(corners, weights, r, u_prev, s),
+            4 => row_group::<4>(corners, weights, r, u_prev, s),
+            5 => row_group::<5>(corners, weights, r, u_prev, s),
+            _ => row_group::<SIDE_BY_SIDE>(corners, weights, r, u_prev, s),
+        };
+    }
+}
+
+#[inline(always)]
+fn row_group<const G: usize>(
+    corners: &[u32],
+    weights: &[f32],
+    rows: &[(usize, usize)],
+    u_prev: &[f64],
+    sums: &mut [f64],
+) -> usize {
+    let rows: [(usize, usize); G] = std::array::from_fn(|j| rows[j]);
+    let common = rows.iter().map(|&(a, b)| b - a).min().unwrap_or(0);
+    let c: [&[u32]; G] = std::array::from_fn(|j| &corners[rows[j].0..rows[j].1]);
+    let w: [&[f32]; G] = std::array::from_fn(|j| &weights[rows[j].0..rows[j].1]);
+    let mut acc = [0.0f64; G];
+    for k in 0..common {
+        for j in 0..G {
+            acc[j] += f64::from(w[j][k]) * u_prev[c[j][k] as usize];
+        }
+    }
+    for j in 0..G {
+        for k in common..c[j].len() {
+            acc[j] += f64::from(w[j][k]) * u_prev[c[j][k] as usize];
+        }
+    }
+    sums[..G].copy_from_slice(&acc);
+    G
 }
 
 /// One backup sweep of every chunk: `u_next = max_a Q`, and `Q` into `q_layer` when given.
