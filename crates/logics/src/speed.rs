@@ -260,6 +260,65 @@ fn sinc(x: f64) -> f64 {
     if x.abs() < 1e-8 { 1.0 } else { x.sin() / x }
 }
 
+/// `(cos x, sin x)`.
+trait SinCos {
+    fn sin_cos_swapped(self) -> (f64, f64);
+}
+
+impl SinCos for f64 {
+    fn sin_cos_swapped(self) -> (f64, f64) {
+        (self.cos(), self.sin())
+    }
+}
+
+/// A noise sample with its trigonometry.
+#[derive(Debug, Clone, Copy)]
+struct PreparedSample {
+    weight: f64,
+    noise: [f64; 4],
+    turns: NoiseTurns,
+}
+
+/// The trigonometry of a state in one step: `r cos(theta)`, `r sin(theta)`.
+#[derive(Debug, Clone, Copy)]
+struct StateAngles {
+    r_cos_t: f64,
+    r_sin_t: f64,
+}
+
+impl StateAngles {
+    fn new(r: f64, t: f64) -> Self {
+        let (cos_t, sin_t) = t.sin_cos_swapped();
+        Self {
+            r_cos_t: r * cos_t,
+            r_sin_t: r * sin_t,
+        }
+    }
+}
+
+/// The trigonometry of one noise sample's heading changes, the same for every state.
+#[derive(Debug, Clone, Copy)]
+struct NoiseTurns {
+    sinc_own: f64,
+    sinc_int: f64,
+    cos_half_own: f64,
+    sin_half_own: f64,
+    half_dh_int: f64,
+}
+
+impl NoiseTurns {
+    fn new([_, dh_own, _, dh_int]: [f64; 4]) -> Self {
+        let (cos_half_own, sin_half_own) = (0.5 * dh_own).sin_cos_swapped();
+        Self {
+            sinc_own: sinc(0.5 * dh_own),
+            sinc_int: sinc(0.5 * dh_int),
+            cos_half_own,
+            sin_half_own,
+            half_dh_int: 0.5 * dh_int,
+        }
+    }
+}
+
 /// The speed logic as a layered MDP.
 #[derive(Debug, Clone)]
 pub struct SpeedMdp {
@@ -267,11 +326,11 @@ pub struct SpeedMdp {
     grid: RectilinearGrid,
     names: Vec<String>,
     /// Per flown advisory: its sigma points, including its deterministic speed change.
-    samples: Vec<Vec<NoiseSample>>,
+    samples: Vec<Vec<PreparedSample>>,
     /// The same in the step that issues a first advisory (after the initial delay) ...
-    first_samples: Vec<Vec<NoiseSample>>,
+    first_samples: Vec<Vec<PreparedSample>>,
     /// ... and a changed one (after the subsequent delay).
-    change_samples: Vec<Vec<NoiseSample>>,
+    change_samples: Vec<Vec<PreparedSample>>,
     reward: XuReward,
 }
 
@@ -288,7 +347,7 @@ impl SpeedMdp {
         let n = &config.noise;
         // Every standard deviation is per step (the heading changes linearly over the step). An
         // advisory's speed change acts over the part of the step after the pilot's delay.
-        let samples_after = |delay: f64| -> Vec<Vec<NoiseSample>> {
+        let samples_after = |delay: f64| -> Vec<Vec<PreparedSample>> {
             config
                 .actions
                 .iter()
@@ -307,9 +366,13 @@ impl SpeedMdp {
                     let dv = a.accel_g * config.dynamics.g_fps2 * (dt - delay);
                     cross_sigma_points(sd, n.center_weight)
                         .into_iter()
-                        .map(|(p, mut x)| {
-                            x[0] += dv;
-                            (p, x)
+                        .map(|(weight, mut noise)| {
+                            noise[0] += dv;
+                            PreparedSample {
+                                weight,
+                                noise,
+                                turns: NoiseTurns::new(noise),
+                            }
                         })
                         .collect()
                 })
@@ -363,9 +426,40 @@ impl SpeedMdp {
     pub fn step_delayed(
         &self,
         [r, t, p, v0, v1]: [f64; 5],
+        noise: [f64; 4],
+        delay_s: f64,
+        delay_dv: f64,
+    ) -> [f64; 5] {
+        let angles = StateAngles::new(r, t);
+        let turns = NoiseTurns::new(noise);
+        let (cos_p, sin_p) = (p + turns.half_dh_int).sin_cos_swapped();
+        self.step_with(
+            [r, t, p, v0, v1],
+            noise,
+            delay_s,
+            delay_dv,
+            &angles,
+            &turns,
+            (cos_p, sin_p),
+        )
+    }
+
+    /// [`SpeedMdp::step_delayed`] with its trigonometry given: the state's (`angles`), the noise
+    /// sample's (`turns`) and `cos`, `sin` of `p + dh_int / 2`. The successors of one state share
+    /// the first, every state shares the second (a noise set is fixed), and the third takes one of
+    /// a few values per state; the arithmetic is the same expression for expression, so the
+    /// result is bitwise [`SpeedMdp::step_delayed`]'s.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn step_with(
+        &self,
+        [_, _, p, v0, v1]: [f64; 5],
         [dv_own, dh_own, dv_int, dh_int]: [f64; 4],
         delay_s: f64,
         delay_dv: f64,
+        angles: &StateAngles,
+        turns: &NoiseTurns,
+        (cos_p, sin_p): (f64, f64),
     ) -> [f64; 5] {
         let dt = self.config.solve.time_step_s;
         let d = &self.config.dynamics;
@@ -386,10 +480,10 @@ impl SpeedMdp {
             0.5 * (v0 + v0_mid) * delay_s + 0.5 * (v0_mid + v0_next) * (dt - delay_s)
         };
         let s1 = 0.5 * (v1 + v1_next) * dt;
-        let c0 = s0 * sinc(0.5 * dh_own);
-        let c1 = s1 * sinc(0.5 * dh_int);
-        let x = r * t.cos() + c1 * (p + 0.5 * dh_int).cos() - c0 * (0.5 * dh_own).cos();
-        let y = r * t.sin() + c1 * (p + 0.5 * dh_int).sin() - c0 * (0.5 * dh_own).sin();
+        let c0 = s0 * turns.sinc_own;
+        let c1 = s1 * turns.sinc_int;
+        let x = angles.r_cos_t + c1 * cos_p - c0 * turns.cos_half_own;
+        let y = angles.r_sin_t + c1 * sin_p - c0 * turns.sin_half_own;
         let r_new = (x * x + y * y).sqrt();
         let t_new = wrap_once(y.atan2(x) - dh_own);
         let p_new = wrap_once(p + dh_int - dh_own);
@@ -444,8 +538,28 @@ impl Transition for SpeedMdp {
                 previous_accel * d.subsequent_delay_s,
             )
         };
-        for &(weight, noise) in samples {
-            let next = self.step_delayed(s, noise, delay, delay_dv);
+        let angles = StateAngles::new(s[0], s[1]);
+        // cos, sin of p + dh_int / 2 for the few distinct intruder turns of the set (bitwise
+        // the same numbers as computing them per sample).
+        let mut turn_cache: [(u64, (f64, f64)); 4] = [(u64::MAX, (0.0, 0.0)); 4];
+        for &PreparedSample {
+            weight,
+            noise,
+            ref turns,
+        } in samples
+        {
+            let key = turns.half_dh_int.to_bits();
+            let trig = match turn_cache.iter().find(|(k, _)| *k == key) {
+                Some(&(_, trig)) => trig,
+                None => {
+                    let trig = (s[2] + turns.half_dh_int).sin_cos_swapped();
+                    if let Some(slot) = turn_cache.iter_mut().find(|(k, _)| *k == u64::MAX) {
+                        *slot = (key, trig);
+                    }
+                    trig
+                }
+            };
+            let next = self.step_with(s, noise, delay, delay_dv, &angles, turns, trig);
             let mut point = [0.0; MAX_AXES];
             point[..5].copy_from_slice(&next);
             point[5] = action as f64;
