@@ -73,3 +73,14 @@ pub fn plan(
     let plan = sharded::plan(&mdp, &options, &sample, threads_per_worker).map_err(&err)?;
     Ok((sample, plan))
 }
+
+/// Write the successor structure and rewards of `config`'s MDP as `.npy` CSR arrays into `dir`
+/// (see [`casx_mdp::export`]), for comparisons with outside solvers.
+pub fn export_structure(
+    config: &LogicConfig,
+    dir: &Path,
+) -> Result<casx_mdp::export::ExportSummary> {
+    let (mdp, options, _) = setup(config)?;
+    casx_mdp::export::export_structure(&mdp, &options, dir)
+        .map_err(mdp_err(config, "exporting the structure of"))
+}

@@ -138,13 +138,13 @@ fn thread_cpu_ns() -> Option<u64> {
 }
 
 /// A stopwatch that prefers the thread's on-CPU time and also records wall time.
-struct Stopwatch {
+pub(crate) struct Stopwatch {
     wall: Instant,
     cpu: Option<u64>,
 }
 
 impl Stopwatch {
-    fn start() -> Self {
+    pub(crate) fn start() -> Self {
         Self {
             cpu: thread_cpu_ns(),
             wall: Instant::now(),
@@ -152,7 +152,7 @@ impl Stopwatch {
     }
 
     /// `(seconds on CPU if known else wall seconds, wall seconds)`.
-    fn stop(&self) -> (f64, f64) {
+    pub(crate) fn stop(&self) -> (f64, f64) {
         let wall = self.wall.elapsed().as_secs_f64();
         let cpu = match (self.cpu, thread_cpu_ns()) {
             (Some(a), Some(b)) if b > a => Some((b - a) as f64 * 1e-9),

@@ -8,6 +8,7 @@
 //!   directory (bitwise the same table as [`solver`]).
 //! - [`table`]: the Q-table file format (memory-mapped), `.npy` export.
 //! - [`policy`]: QMDP over a table, with action masks.
+//! - [`export`]: the successor structure and rewards as `.npy` CSR arrays (outside comparisons).
 //! - [`mod@bench`]: the throughput measurements behind `casx bench`.
 //!
 //! `unsafe` is denied crate-wide; the one exception is the memory map in `table::mapped`, which
@@ -16,6 +17,7 @@
 
 pub mod bench;
 pub mod error;
+pub mod export;
 pub mod grid;
 pub mod model;
 pub mod policy;

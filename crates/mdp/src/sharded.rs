@@ -46,6 +46,7 @@ use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
+use crate::bench::Stopwatch;
 use crate::error::MdpError;
 use crate::model::LayeredMdp;
 use crate::solver::{
@@ -828,11 +829,15 @@ pub struct BackupSample {
     pub updates_per_state: f64,
     /// Merged successor entries per stored row.
     pub entries_per_row: f64,
-    /// Seconds on one thread to build the rows of one state (successors, interpolation, merge).
+    /// Seconds on one thread (its on-CPU time where the OS reports it, else wall time) to build
+    /// the rows of one state (successors, interpolation, merge).
     pub build_seconds_per_state: f64,
-    /// Seconds on one thread for the backup of one state from built rows (the in-memory
-    /// solver's per-step cost).
+    /// Seconds on one thread for the backup of one state from built rows with the rewards the
+    /// in-memory solver caches (the in-memory solver's per-step cost).
     pub backup_seconds_per_state: f64,
+    /// Seconds on one thread for the backup of one state from built rows with its rewards
+    /// computed (a streaming worker caches none).
+    pub streaming_backup_seconds_per_state: f64,
     /// Bytes of the rows of one chunk (one thread's working set in a worker).
     pub chunk_bytes: f64,
     /// States per layer.
@@ -842,14 +847,18 @@ pub struct BackupSample {
 }
 
 impl BackupSample {
-    /// Seconds on one core for one streaming step of one state (build plus backup).
+    /// Seconds on one core for one streaming step of one state (build, rewards and backup).
     pub fn streaming_seconds_per_state(&self) -> f64 {
-        self.build_seconds_per_state + self.backup_seconds_per_state
+        self.build_seconds_per_state + self.streaming_backup_seconds_per_state
     }
 }
 
 /// Build and back up `sample_chunks` chunks spread evenly over the grid, on the calling thread,
-/// from zero values (the cost of a backup does not depend on the values), and time both parts.
+/// and time both parts, the backup twice: with the rewards computed (a streaming worker) and
+/// with the rewards the in-memory solver caches (its per-step cost). The previous values are
+/// ones in real memory when they take at most 1 GiB (so a backup reads memory as in a solve)
+/// and the zero page otherwise (the paper grid's 11.6 GiB: the backup is then timed too
+/// short, since every load hits the one cached zero page).
 pub fn measure_backups<M: LayeredMdp>(
     mdp: &M,
     options: &SolveOptions,
@@ -871,12 +880,17 @@ pub fn measure_backups<M: LayeredMdp>(
             ..options.clone()
         },
     );
-    let zeros = vec![0.0f64; n_states];
+    let in_memory_cache = RewardCache::plan(mdp, options);
+    let u_prev = if 8 * n_states <= 1 << 30 {
+        vec![1.0f64; n_states]
+    } else {
+        vec![0.0f64; n_states]
+    };
     let mut u_out = vec![0.0f64; cs];
     let mut q_out = vec![0.0f32; cs * n_actions];
     let (mut states, mut updates, mut entries, mut rows, mut bytes) =
         (0usize, 0u64, 0u64, 0u64, 0u64);
-    let (mut build, mut backup) = (Duration::ZERO, Duration::ZERO);
+    let (mut build, mut backup, mut streaming_backup) = (0.0f64, 0.0f64, 0.0f64);
     for i in 0..k {
         let c = if k == 1 {
             0
@@ -885,10 +899,10 @@ pub fn measure_backups<M: LayeredMdp>(
         };
         let first = c * cs;
         let len = cs.min(n_states - first);
-        let t = Instant::now();
+        let t = Stopwatch::start();
         let chunk = build_chunk(mdp, first, len, shared, n_actions, cache)?;
-        build += t.elapsed();
-        let t = Instant::now();
+        build += t.stop().0;
+        let t = Stopwatch::start();
         backup_chunk(
             mdp,
             cache.source(0),
@@ -896,11 +910,27 @@ pub fn measure_backups<M: LayeredMdp>(
             n_actions,
             0,
             options.discount,
-            &zeros,
+            &u_prev,
             &mut u_out[..len],
             Some(&mut q_out[..len * n_actions]),
         );
-        backup += t.elapsed();
+        streaming_backup += t.stop().0;
+        std::hint::black_box(&u_out);
+        // The in-memory solver's chunk carries its cached rewards (built untimed).
+        let cached = build_chunk(mdp, first, len, shared, n_actions, in_memory_cache)?;
+        let t = Stopwatch::start();
+        backup_chunk(
+            mdp,
+            in_memory_cache.source(0),
+            &cached,
+            n_actions,
+            0,
+            options.discount,
+            &u_prev,
+            &mut u_out[..len],
+            Some(&mut q_out[..len * n_actions]),
+        );
+        backup += t.stop().0;
         std::hint::black_box(&u_out);
         states += len;
         updates += chunk_updates(&chunk, shared, n_actions);
@@ -913,8 +943,9 @@ pub fn measure_backups<M: LayeredMdp>(
         chunks: k,
         updates_per_state: updates as f64 / states as f64,
         entries_per_row: entries as f64 / rows.max(1) as f64,
-        build_seconds_per_state: build.as_secs_f64() / states as f64,
-        backup_seconds_per_state: backup.as_secs_f64() / states as f64,
+        build_seconds_per_state: build / states as f64,
+        backup_seconds_per_state: backup / states as f64,
+        streaming_backup_seconds_per_state: streaming_backup / states as f64,
         chunk_bytes: bytes as f64 / k as f64,
         n_states,
         n_actions,

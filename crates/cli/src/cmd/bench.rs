@@ -12,10 +12,39 @@ pub struct BenchArgs {
     /// A fast run (a few seconds): fewer lookups and repeats, a smaller backup grid.
     #[arg(long)]
     pub quick: bool,
+    /// Instead of benchmarking: write the successor structure and rewards of `--logic` as `.npy`
+    /// CSR arrays per action into DIR (for `scripts/bench_numpy_solve.py`).
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["json", "quick"])]
+    pub export_mdp: Option<std::path::PathBuf>,
+    /// The logic `--export-mdp` exports.
+    #[arg(
+        long,
+        value_name = "NAME|FILE.toml",
+        default_value = "hcas-v6",
+        requires = "export_mdp"
+    )]
+    pub logic: String,
 }
 
 /// Run `casx bench`.
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
+    if let Some(dir) = &args.export_mdp {
+        let config = super::sweep::load_logic(&args.logic)?;
+        let started = std::time::Instant::now();
+        let summary = casx_logics::sharded::export_structure(&config, dir)?;
+        println!(
+            "exported {}: {} states x {} actions, {} successor entries per action, {} reward layers, {:.2} GB in {:.1} s -> {}",
+            config.name(),
+            summary.n_states,
+            summary.n_actions,
+            summary.entries.first().copied().unwrap_or(0),
+            summary.reward_layers,
+            summary.bytes as f64 * 1e-9,
+            started.elapsed().as_secs_f64(),
+            dir.display()
+        );
+        return Ok(());
+    }
     let report = casx_mdp::bench::run(args.quick)?;
     let clock = if casx_mdp::bench::uses_thread_cpu_time() {
         "thread_cpu"
@@ -60,7 +89,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             "streaming_updates_per_s_per_core": streaming_rate,
             "streaming_in_memory_updates_per_s_per_core": in_memory_rate,
             "streaming_to_in_memory_ratio": streaming_rate / in_memory_rate,
-            "streaming_clock": "wall",
+            "streaming_clock": clock,
+            "streaming_build_s_per_state": sample.build_seconds_per_state,
+            "streaming_backup_s_per_state": sample.streaming_backup_seconds_per_state,
+            "in_memory_backup_s_per_state": sample.backup_seconds_per_state,
             "clock": clock,
             "quick": args.quick,
         });
@@ -100,7 +132,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         b.median_updates_per_s, b.median_ns_per_state
     );
     println!(
-        "streaming backup ({streaming_logic}, {} states, 1 thread, wall clock): {:.3e} updates/s per core, in-memory backup of the same rows {:.3e} ({:.1}%)",
+        "streaming backup ({streaming_logic}, {} states, 1 thread, {clock} clock): {:.3e} updates/s per core, in-memory backup of the same rows {:.3e} ({:.1}%)",
         sample.states,
         streaming_rate,
         in_memory_rate,

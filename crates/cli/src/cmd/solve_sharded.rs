@@ -180,11 +180,12 @@ fn plan(args: &SolveArgs, config: &LogicConfig, threads: usize) -> anyhow::Resul
         plan.steps - 1
     ));
     text.push_str(&format!(
-        "measured: {} chunks ({} states) on one thread in {:.2} s: build {:.3e} s/state, backup {:.3e} s/state ({:.1} successor-corner updates per state, {:.1} entries per row)\n",
+        "measured: {} chunks ({} states) on one thread in {:.2} s: build {:.3e} s/state, backup with rewards {:.3e} s/state (in-memory backup, rewards cached: {:.3e}) ({:.1} successor-corner updates per state, {:.1} entries per row)\n",
         sample.chunks,
         sample.states,
         started.elapsed().as_secs_f64(),
         sample.build_seconds_per_state,
+        sample.streaming_backup_seconds_per_state,
         sample.backup_seconds_per_state,
         sample.updates_per_state,
         sample.entries_per_row

@@ -36,7 +36,7 @@
 
 pub mod f16;
 pub(crate) mod mapped;
-mod npy;
+pub(crate) mod npy;
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
