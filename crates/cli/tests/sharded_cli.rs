@@ -391,3 +391,134 @@ fn plan_reports_memory_disk_and_time_from_measured_backups() {
         assert!(text.contains(want), "missing `{want}` in:\n{text}");
     }
 }
+
+#[test]
+fn another_configuration_of_the_same_logic_is_refused_naming_the_manifest() {
+    let dir = tempfile::TempDir::new().unwrap();
+    let work = dir.path().join("work");
+    let out = dir.path().join("out.casxq");
+    let logic = "horizontal-tiny";
+    ok(&[
+        "solve",
+        "--logic",
+        logic,
+        "--shard",
+        "0/1",
+        "--layer",
+        "0",
+        "--work",
+        s(&work),
+    ]);
+    // The same logic name and grid, another intruder model: another configuration hash.
+    let shown = ok(&["logic", "show", logic]);
+    let text = String::from_utf8_lossy(&shown.stdout).replace(
+        "probabilities = [0.34, 0.33, 0.33]",
+        "probabilities = [0.5, 0.25, 0.25]",
+    );
+    assert!(
+        text.contains("[0.5, 0.25, 0.25]"),
+        "the preset changed: {text}"
+    );
+    let other = dir.path().join("other.toml");
+    std::fs::write(&other, text).unwrap();
+    for args in [
+        vec!["--shard", "0/1", "--layer", "0", "--work", s(&work)],
+        vec!["--assemble", "--work", s(&work), "--out", s(&out)],
+        vec!["--clean", "--work", s(&work)],
+    ] {
+        let mut all = vec!["solve", "--logic", s(&other)];
+        all.extend(args);
+        let err = fails(&all);
+        assert!(
+            err.contains("manifest.txt") && err.contains("logic_hash"),
+            "{err}"
+        );
+    }
+    assert!(!out.exists(), "nothing partial is assembled");
+    assert!(
+        work.join("step-0000/values.f64").exists(),
+        "nothing removed"
+    );
+}
+
+#[test]
+fn clean_removes_the_values_no_longer_needed_then_every_step() {
+    let dir = tempfile::TempDir::new().unwrap();
+    let logic = "horizontal-tiny";
+    let reference = in_memory(logic, dir.path());
+    let work = dir.path().join("work");
+    let out = dir.path().join("sharded.casxq");
+    // horizontal-tiny: 31 steps.
+    ok(&[
+        "solve",
+        "--logic",
+        logic,
+        "--work",
+        s(&work),
+        "--shards",
+        "2",
+        "--out",
+        s(&out),
+        "--threads",
+        "1",
+    ]);
+    // Step 5 is started again (its directory removed): step 4 keeps its values (step 5 needs
+    // them), and so does the last step; step 6 has read step 5's before.
+    std::fs::remove_dir_all(work.join("step-0005")).unwrap();
+    let cleaned = ok(&["solve", "--logic", logic, "--work", s(&work), "--clean"]);
+    let text = String::from_utf8_lossy(&cleaned.stdout);
+    assert!(text.contains("removed 28 values files"), "{text}");
+    let values = |step: usize| work.join(format!("step-{step:04}/values.f64"));
+    for step in 0..31 {
+        let kept = step == 4 || step == 30;
+        assert_eq!(values(step).exists(), kept, "step {step}");
+    }
+    // A worker that needs removed values fails naming the note.
+    let err = fails(&[
+        "solve",
+        "--logic",
+        logic,
+        "--shard",
+        "0/2",
+        "--layer",
+        "4",
+        "--work",
+        s(&work),
+    ]);
+    assert!(err.contains("step-0003/values.removed"), "{err}");
+    // Step 5 again, then the assembly from the cleaned directory equals the in-memory table.
+    for i in 0..2 {
+        ok(&[
+            "solve",
+            "--logic",
+            logic,
+            "--shard",
+            &format!("{i}/2"),
+            "--layer",
+            "5",
+            "--work",
+            s(&work),
+        ]);
+    }
+    let again = dir.path().join("again.casxq");
+    ok(&[
+        "solve",
+        "--logic",
+        logic,
+        "--assemble",
+        "--work",
+        s(&work),
+        "--out",
+        s(&again),
+        "--clean",
+    ]);
+    assert!(std::fs::read(&again).unwrap() == reference);
+    assert!(std::fs::read(&out).unwrap() == reference);
+    for step in 0..31 {
+        assert!(
+            !work.join(format!("step-{step:04}")).exists(),
+            "step {step}"
+        );
+    }
+    assert!(work.join("manifest.txt").exists());
+}

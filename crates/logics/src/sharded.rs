@@ -84,3 +84,15 @@ pub fn export_structure(
     casx_mdp::export::export_structure(&mdp, &options, dir)
         .map_err(mdp_err(config, "exporting the structure of"))
 }
+
+/// Remove the step files of `work` that nothing needs any more (every step directory when
+/// `assembled`: the caller has just written the table); see [`casx_mdp::sharded::clean`].
+pub fn clean(
+    config: &LogicConfig,
+    work: &Path,
+    assembled: bool,
+) -> Result<casx_mdp::sharded::CleanReport> {
+    let (_, options, header) = setup(config)?;
+    sharded::clean(&header, &options, work, assembled)
+        .map_err(mdp_err(config, "cleaning the work directory of"))
+}

@@ -57,6 +57,8 @@ use crate::table::{TableHeader, encode_body, fnv1a64, write_parts};
 
 /// The manifest's file name in a work directory.
 pub const MANIFEST: &str = "manifest.txt";
+/// Left in a step directory by [`clean`] in place of the values it removed.
+const VALUES_REMOVED: &str = "values.removed";
 const MARKER_MAGIC: &str = "casx shard marker v1";
 
 /// One worker's share of a step: shard `index` of `count` (`I/N` on the command line).
@@ -387,7 +389,8 @@ fn crc(bytes: &[u8]) -> u32 {
 
 /// A complete step's files, mapped and checked.
 struct CompleteStep {
-    values: memmap2::Mmap,
+    /// `None` only for a tau layer opened for the assembly after [`clean`] removed its values.
+    values: Option<memmap2::Mmap>,
     q: Option<memmap2::Mmap>,
 }
 
@@ -444,7 +447,22 @@ fn open_complete_step(
         }
     }
     let values_path = dir.join("values.f64");
-    let values = map_exact(&values_path, 8 * n_states as u64)?;
+    // The assembly reads only Q rows: a layer whose values `clean` removed is still complete.
+    let values_removed = dir.join(VALUES_REMOVED);
+    let values = if want_q && !values_path.exists() && values_removed.exists() {
+        None
+    } else if !values_path.exists() && values_removed.exists() {
+        return Err(work_err(
+            &values_removed,
+            format!(
+                "the values of step {step} were removed by a clean-up ({}), but a worker of step {} needs them: run step {step} again (remove its directory first)",
+                values_path.display(),
+                step + 1
+            ),
+        ));
+    } else {
+        Some(map_exact(&values_path, 8 * n_states as u64)?)
+    };
     let q_path = dir.join("q.f32");
     let q = if want_q {
         Some(map_exact(&q_path, 4 * (n_states * n_actions) as u64)?)
@@ -454,7 +472,7 @@ fn open_complete_step(
     let checks: Vec<(&PathBuf, &Marker)> = markers.iter().map(|(p, m)| (p, m)).collect();
     checks.par_iter().try_for_each(|(marker_path, m)| {
         let r = m.first_state..m.first_state + m.states;
-        let got = crc(&values[8 * r.start..8 * r.end]);
+        let got = values.as_ref().map_or(m.values_crc, |v| crc(&v[8 * r.start..8 * r.end]));
         if got != m.values_crc {
             return Err(work_err(
                 &values_path,
@@ -584,7 +602,8 @@ pub fn solve_shard<M: LayeredMdp, O: ShardObserver>(
         &zeros
     } else {
         prev_map = open_complete_step(work, step - 1, n_states, n_actions, chunk_states, false)?;
-        bytemuck::try_cast_slice(&prev_map.values[..]).map_err(|e| {
+        let values = prev_map.values.as_ref().expect("opened for its values");
+        bytemuck::try_cast_slice(&values[..]).map_err(|e| {
             work_err(
                 &step_dir(work, step - 1).join("values.f64"),
                 format!("cannot view as f64: {e}"),
@@ -816,6 +835,85 @@ pub fn assemble(
         .map(|s| bytemuck::cast_slice::<u8, f32>(&s.q.as_ref().expect("want_q")[..]))
         .collect();
     write_parts(out, header, &parts)
+}
+
+/// What [`clean`] removed.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct CleanReport {
+    /// Files and step directories removed.
+    pub removed: Vec<PathBuf>,
+    /// Bytes of the removed files.
+    pub freed_bytes: u64,
+}
+
+/// Remove the step files of the work directory `work` that nothing needs any more.
+///
+/// - Without `assembled`: the values of every complete step whose next step is complete too
+///   (that step has read them; the assembly reads only Q rows). A `values.removed` note takes
+///   their place, so the assembly knows the layer is still complete and a worker that would
+///   need them fails naming it. The last complete step keeps its values (the next step needs
+///   them), and so does every step that is not complete.
+/// - With `assembled` (the caller has just written the table from this directory): every step
+///   directory; the manifest stays.
+///
+/// The manifest is checked first: another solve's directory is refused, nothing removed.
+pub fn clean(
+    header: &TableHeader,
+    options: &SolveOptions,
+    work: &Path,
+    assembled: bool,
+) -> Result<CleanReport, MdpError> {
+    options.validate()?;
+    let manifest = work.join(MANIFEST);
+    if !manifest.exists() {
+        return Err(work_err(
+            &manifest,
+            "missing: not a sharded-solve work directory (nothing removed)",
+        ));
+    }
+    check_manifest(&manifest, &manifest_text(header, options))?;
+    let mut report = CleanReport::default();
+    let size = |p: &Path| std::fs::metadata(p).map_or(0, |m| m.len());
+    if assembled {
+        for step in 0..step_count(options) {
+            let dir = step_dir(work, step);
+            if !dir.exists() {
+                continue;
+            }
+            let entries = std::fs::read_dir(&dir).map_err(io_err(&dir))?;
+            for entry in entries {
+                let entry = entry.map_err(io_err(&dir))?;
+                report.freed_bytes += size(&entry.path());
+            }
+            std::fs::remove_dir_all(&dir).map_err(io_err(&dir))?;
+            report.removed.push(dir);
+        }
+        return Ok(report);
+    }
+    let complete = completed_steps(work, options)?;
+    for step in 0..complete.len().saturating_sub(1) {
+        if !(complete[step] && complete[step + 1]) {
+            continue;
+        }
+        let dir = step_dir(work, step);
+        let values = dir.join("values.f64");
+        if !values.exists() {
+            continue;
+        }
+        let note = dir.join(VALUES_REMOVED);
+        write_atomic(
+            &note,
+            &format!(
+                "values.f64 of step {step} removed by a clean-up: step {} is complete and the assembly reads only Q rows\n",
+                step + 1
+            ),
+            false,
+        )?;
+        report.freed_bytes += size(&values);
+        std::fs::remove_file(&values).map_err(io_err(&values))?;
+        report.removed.push(values);
+    }
+    Ok(report)
 }
 
 /// Measured cost of real streaming backups on a sample of chunks (see [`measure_backups`]).

@@ -20,7 +20,7 @@ pub struct SolveArgs {
     #[arg(long, value_name = "NAME|FILE.toml")]
     pub logic: String,
     /// The Q table file to write (written to a temporary name, renamed when complete).
-    #[arg(long, value_name = "FILE", required_unless_present_any = ["shard", "plan"])]
+    #[arg(long, value_name = "FILE", required_unless_present_any = ["shard", "plan", "clean"])]
     pub out: Option<PathBuf>,
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
@@ -42,6 +42,13 @@ pub struct SolveArgs {
     /// Join the finished layers of `--work` into the table `--out`.
     #[arg(long, requires_all = ["work", "out"], conflicts_with = "plan")]
     pub assemble: bool,
+    /// Remove the step files of `--work` that nothing needs any more. With `--assemble` (or a
+    /// whole sharded solve with `--out`): every step directory once the table is written. Alone
+    /// (`--work DIR --clean`, also while a solve runs): the values of each complete step whose
+    /// next step is complete, leaving a `values.removed` note (the assembly needs only the
+    /// layers' Q rows).
+    #[arg(long, requires = "work", conflicts_with_all = ["shard", "plan"])]
+    pub clean: bool,
     /// Print what a sharded solve needs (memory per worker, disk, core-hours, wall time for
     /// `--shards` workers of `--threads` threads), from real backups of a sample of chunks.
     #[arg(long)]

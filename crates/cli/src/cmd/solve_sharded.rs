@@ -74,7 +74,14 @@ pub fn run(args: &SolveArgs, config: &LogicConfig) -> anyhow::Result<()> {
             started.elapsed().as_secs_f64(),
             out.display()
         );
+        if args.clean {
+            clean(config, work, true)?;
+        }
         return Ok(());
+    }
+    if args.clean && args.out.is_none() {
+        let work = args.work.as_deref().expect("clap requires --work");
+        return clean(config, work, false);
     }
     if args.plan {
         return pool.install(|| plan(args, config, pool.current_num_threads()));
@@ -87,9 +94,39 @@ pub fn run(args: &SolveArgs, config: &LogicConfig) -> anyhow::Result<()> {
     let shards = args.shards.unwrap_or(1);
     anyhow::ensure!(shards >= 1, "--shards must be at least 1");
     match args.backend.as_str() {
-        "slurm" => submit(args, config, work, out, shards),
-        _ => pool.install(|| local(config, work, out, shards)),
+        "slurm" => {
+            anyhow::ensure!(
+                !args.clean,
+                "--clean with --backend slurm: the solve runs in the queue; after its assembly job, run `casx solve --logic {} --work {} --clean` (values no longer needed) or add `--clean` to an `--assemble` run",
+                config.name(),
+                work.display()
+            );
+            submit(args, config, work, out, shards)
+        }
+        _ => {
+            pool.install(|| local(config, work, out, shards))?;
+            if args.clean {
+                clean(config, work, true)?;
+            }
+            Ok(())
+        }
     }
+}
+
+fn clean(config: &LogicConfig, work: &Path, assembled: bool) -> anyhow::Result<()> {
+    let report = casx_logics::sharded::clean(config, work, assembled)?;
+    println!(
+        "cleaned {}: removed {} {} ({:.2} GiB)",
+        work.display(),
+        report.removed.len(),
+        if assembled {
+            "step directories"
+        } else {
+            "values files of steps the next step has read"
+        },
+        gib(report.freed_bytes)
+    );
+    Ok(())
 }
 
 fn worker(config: &LogicConfig, work: &Path, step: usize, shard: Shard) -> anyhow::Result<()> {
