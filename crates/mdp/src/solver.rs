@@ -312,7 +312,11 @@ const DENSE_AXIS_MAX: usize = 8;
 
 /// Insert `index` into the sorted set `set[..*len]` (no-op if present); `false` when full.
 fn insert_sorted(set: &mut [usize; DENSE_AXIS_MAX], len: &mut usize, index: usize) -> bool {
-    let at = set[..*len].partition_point(|&t| t < index);
+    // A linear scan: the sets hold a few indices, and most inserts find theirs at once.
+    let mut at = 0;
+    while at < *len && set[at] < index {
+        at += 1;
+    }
     if at < *len && set[at] == index {
         return true;
     }
@@ -511,6 +515,18 @@ impl RowBuilder {
         if let Some(n) = self.merge_row_dense(grid, state, action, corners, weights)? {
             return Ok(n);
         }
+        self.merge_row_indexed(grid, state, action, corners, weights)
+    }
+
+    /// [`RowBuilder::merge_row`] through the corner index (any row).
+    fn merge_row_indexed(
+        &mut self,
+        grid: &RectilinearGrid,
+        state: usize,
+        action: usize,
+        corners: &mut Vec<u32>,
+        weights: &mut Vec<f32>,
+    ) -> Result<usize, MdpError> {
         self.entries.clear();
         let dims = grid.dims();
         let mut total_weight = 0.0;
@@ -1302,4 +1318,93 @@ pub fn solve<M: LayeredMdp, O: SolveObserver>(
             threads: rayon::current_num_threads(),
         },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::Axis;
+
+    /// The dense merge gives the corner index's rows bit for bit: same corners, same order,
+    /// same f32 weights, on rows that wrap around an angle axis, sit on cut points, have
+    /// zero-probability samples, or are too spread out for the box (then it declines).
+    #[test]
+    fn dense_merge_equals_the_corner_index_bitwise() {
+        let pi = std::f64::consts::PI;
+        let grid = RectilinearGrid::new(vec![
+            Axis::continuous("r", vec![0.0, 250.0, 500.0, 510.0, 1000.0, 4000.0]).unwrap(),
+            Axis::linspace("theta", -pi, pi, 13).unwrap(),
+            Axis::continuous("v", vec![200.0]).unwrap(),
+            Axis::linspace("psi", -pi, pi, 9).unwrap(),
+            Axis::discrete("prev", 3).unwrap(),
+        ])
+        .unwrap();
+        let mut seed = 0x1234_5678_9abc_def0u64;
+        let mut uniform = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut b = RowBuilder::new();
+        let (mut dense_rows, mut declined) = (0, 0);
+        for row in 0..3000 {
+            b.samples.clear();
+            let n = 1 + row % 9;
+            let spread = [0.02, 0.3, 3.0][row % 3];
+            let centre = [uniform() * 4200.0 - 100.0, (uniform() * 2.0 - 1.0) * pi];
+            for k in 0..n {
+                let mut point = [0.0; MAX_AXES];
+                point[0] = centre[0] + (uniform() - 0.5) * 1000.0 * spread;
+                // Angles wrap: near +-pi the samples touch both ends of the axis.
+                let t = centre[1] + (uniform() - 0.5) * spread;
+                point[1] = if t > pi {
+                    t - 2.0 * pi
+                } else if t < -pi {
+                    t + 2.0 * pi
+                } else {
+                    t
+                };
+                point[2] = 200.0;
+                // Some samples exactly on cut points (single corners on that axis).
+                point[3] = if k % 3 == 0 {
+                    pi / 4.0
+                } else {
+                    (uniform() * 2.0 - 1.0) * pi
+                };
+                point[4] = (row % 3) as f64;
+                let weight = if k == 1 && row % 5 == 0 {
+                    0.0
+                } else {
+                    1.0 / n as f64
+                };
+                b.samples.push(SuccessorSample { weight, point });
+            }
+            let (mut c1, mut w1, mut c2, mut w2) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            b.merge_row_indexed(&grid, row, 0, &mut c1, &mut w1)
+                .unwrap();
+            match b.merge_row_dense(&grid, row, 0, &mut c2, &mut w2).unwrap() {
+                Some(len) => {
+                    dense_rows += 1;
+                    assert_eq!(len, c2.len());
+                    assert_eq!(c1, c2, "row {row}");
+                    let bits = |w: &[f32]| w.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&w1), bits(&w2), "row {row}");
+                }
+                None => {
+                    declined += 1;
+                    assert!(
+                        c2.is_empty() && w2.is_empty(),
+                        "declined rows write nothing"
+                    );
+                }
+            }
+            // The box is left all zero for the next row.
+            assert!(b.dense.iter().all(|&x| x == 0.0), "row {row}");
+        }
+        assert!(
+            dense_rows > 1000 && declined > 0,
+            "{dense_rows} dense, {declined} declined"
+        );
+    }
 }
