@@ -7,6 +7,10 @@ sweep, writing the table), time the NumPy backward induction on the exported arr
 only: loading the arrays and building the sparse matrix are not counted, which favours NumPy),
 check that both give the same Q table, and print both medians and their ratio.
 
+Wall time is the target's measure (casx on its threads, NumPy on one); CPU time (all threads
+of casx, NumPy's process) is printed too, because on a shared machine a two-thread program's
+wall time suffers more from the other load than a one-thread one's.
+
 NumPy's backup is one sparse matrix-vector product per sweep with every action's rows stacked
 (scipy.sparse CSR when scipy is installed, else `np.add.reduceat` over the gathered products),
 then a max over actions. Values stay f64 and Q is stored f32, as in casx, so the tables are
@@ -20,6 +24,7 @@ Needs numpy (scipy optional).
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -132,7 +137,14 @@ def main():
 
     # Interleaved repeats, so that a change in the machine's load hits every variant alike.
     casx_s, numpy_s, tables = [], [[] for _ in matvecs], [None] * len(matvecs)
+    casx_cpu, numpy_cpu = [], [[] for _ in matvecs]
+
+    def children_cpu():
+        r = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return r.ru_utime + r.ru_stime
+
     for _ in range(args.repeats):
+        c = children_cpu()
         t = time.perf_counter()
         subprocess.run(
             [args.casx, "solve", "--logic", args.logic, "--out", table_path,
@@ -142,26 +154,33 @@ def main():
             stderr=subprocess.DEVNULL,
         )
         casx_s.append(time.perf_counter() - t)
+        casx_cpu.append(children_cpu() - c)
         for i, (matvec, _) in enumerate(matvecs):
+            c = time.process_time()
             t = time.perf_counter()
             tables[i] = numpy_solve(meta, n, a, matvec, rewards)
             numpy_s[i].append(time.perf_counter() - t)
+            numpy_cpu[i].append(time.process_time() - c)
 
     reference = read_table(table_path, n_tau, n, a)
     scale = float(np.max(np.abs(reference)))
     casx_med = statistics.median(casx_s)
     print(f"logic {args.logic}: {n} states x {a} actions, {n_tau} layers "
           f"+ {meta['warm_start_iterations']} warm-up, {len(data)} successor entries")
+    casx_cpu_med = statistics.median(casx_cpu)
     print(f"casx solve --threads {args.threads} (wall, whole command): "
-          + ", ".join(f"{s:.2f}" for s in casx_s) + f" s; median {casx_med:.2f} s")
+          + ", ".join(f"{s:.2f}" for s in casx_s) + f" s; median {casx_med:.2f} s "
+          f"(CPU, all threads: median {casx_cpu_med:.2f} s)")
     failed = False
-    for (_, how), times, table in zip(matvecs, numpy_s, tables):
+    for (_, how), times, cpu, table in zip(matvecs, numpy_s, numpy_cpu, tables):
         bitwise = np.array_equal(reference.view(np.uint32), table.view(np.uint32))
         diff = float(np.max(np.abs(reference.astype(np.float64) - table.astype(np.float64))))
         med = statistics.median(times)
         print(f"numpy {np.__version__}, {how} (sweeps only, one thread): "
               + ", ".join(f"{s:.2f}" for s in times) + f" s; median {med:.2f} s")
-        print(f"  ratio numpy / casx: {med / casx_med:.2f}x; tables "
+        cpu_med = statistics.median(cpu)
+        print(f"  ratio numpy / casx: {med / casx_med:.2f}x wall, "
+              f"{cpu_med / casx_cpu_med:.2f}x CPU time (numpy CPU median {cpu_med:.2f} s); tables "
               f"{'bitwise equal' if bitwise else 'not bitwise equal'}, "
               f"max |difference| {diff:.3g} (largest |Q| {scale:.3g})")
         failed |= diff > 1e-5 * max(scale, 1.0)
