@@ -73,3 +73,26 @@ pub fn plan(
     let plan = sharded::plan(&mdp, &options, &sample, threads_per_worker).map_err(&err)?;
     Ok((sample, plan))
 }
+
+/// Write the successor structure and rewards of `config`'s MDP as `.npy` CSR arrays into `dir`
+/// (see [`casx_mdp::export`]), for comparisons with outside solvers.
+pub fn export_structure(
+    config: &LogicConfig,
+    dir: &Path,
+) -> Result<casx_mdp::export::ExportSummary> {
+    let (mdp, options, _) = setup(config)?;
+    casx_mdp::export::export_structure(&mdp, &options, dir)
+        .map_err(mdp_err(config, "exporting the structure of"))
+}
+
+/// Remove the step files of `work` that nothing needs any more (every step directory when
+/// `assembled`: the caller has just written the table); see [`casx_mdp::sharded::clean`].
+pub fn clean(
+    config: &LogicConfig,
+    work: &Path,
+    assembled: bool,
+) -> Result<casx_mdp::sharded::CleanReport> {
+    let (_, options, header) = setup(config)?;
+    sharded::clean(&header, &options, work, assembled)
+        .map_err(mdp_err(config, "cleaning the work directory of"))
+}

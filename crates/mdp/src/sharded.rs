@@ -46,6 +46,7 @@ use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
+use crate::bench::Stopwatch;
 use crate::error::MdpError;
 use crate::model::LayeredMdp;
 use crate::solver::{
@@ -56,6 +57,8 @@ use crate::table::{TableHeader, encode_body, fnv1a64, write_parts};
 
 /// The manifest's file name in a work directory.
 pub const MANIFEST: &str = "manifest.txt";
+/// Left in a step directory by [`clean`] in place of the values it removed.
+const VALUES_REMOVED: &str = "values.removed";
 const MARKER_MAGIC: &str = "casx shard marker v1";
 
 /// One worker's share of a step: shard `index` of `count` (`I/N` on the command line).
@@ -386,7 +389,8 @@ fn crc(bytes: &[u8]) -> u32 {
 
 /// A complete step's files, mapped and checked.
 struct CompleteStep {
-    values: memmap2::Mmap,
+    /// `None` only for a tau layer opened for the assembly after [`clean`] removed its values.
+    values: Option<memmap2::Mmap>,
     q: Option<memmap2::Mmap>,
 }
 
@@ -443,7 +447,22 @@ fn open_complete_step(
         }
     }
     let values_path = dir.join("values.f64");
-    let values = map_exact(&values_path, 8 * n_states as u64)?;
+    // The assembly reads only Q rows: a layer whose values `clean` removed is still complete.
+    let values_removed = dir.join(VALUES_REMOVED);
+    let values = if want_q && !values_path.exists() && values_removed.exists() {
+        None
+    } else if !values_path.exists() && values_removed.exists() {
+        return Err(work_err(
+            &values_removed,
+            format!(
+                "the values of step {step} were removed by a clean-up ({}), but a worker of step {} needs them: run step {step} again (remove its directory first)",
+                values_path.display(),
+                step + 1
+            ),
+        ));
+    } else {
+        Some(map_exact(&values_path, 8 * n_states as u64)?)
+    };
     let q_path = dir.join("q.f32");
     let q = if want_q {
         Some(map_exact(&q_path, 4 * (n_states * n_actions) as u64)?)
@@ -453,7 +472,7 @@ fn open_complete_step(
     let checks: Vec<(&PathBuf, &Marker)> = markers.iter().map(|(p, m)| (p, m)).collect();
     checks.par_iter().try_for_each(|(marker_path, m)| {
         let r = m.first_state..m.first_state + m.states;
-        let got = crc(&values[8 * r.start..8 * r.end]);
+        let got = values.as_ref().map_or(m.values_crc, |v| crc(&v[8 * r.start..8 * r.end]));
         if got != m.values_crc {
             return Err(work_err(
                 &values_path,
@@ -583,7 +602,8 @@ pub fn solve_shard<M: LayeredMdp, O: ShardObserver>(
         &zeros
     } else {
         prev_map = open_complete_step(work, step - 1, n_states, n_actions, chunk_states, false)?;
-        bytemuck::try_cast_slice(&prev_map.values[..]).map_err(|e| {
+        let values = prev_map.values.as_ref().expect("opened for its values");
+        bytemuck::try_cast_slice(&values[..]).map_err(|e| {
             work_err(
                 &step_dir(work, step - 1).join("values.f64"),
                 format!("cannot view as f64: {e}"),
@@ -817,6 +837,85 @@ pub fn assemble(
     write_parts(out, header, &parts)
 }
 
+/// What [`clean`] removed.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct CleanReport {
+    /// Files and step directories removed.
+    pub removed: Vec<PathBuf>,
+    /// Bytes of the removed files.
+    pub freed_bytes: u64,
+}
+
+/// Remove the step files of the work directory `work` that nothing needs any more.
+///
+/// - Without `assembled`: the values of every complete step whose next step is complete too
+///   (that step has read them; the assembly reads only Q rows). A `values.removed` note takes
+///   their place, so the assembly knows the layer is still complete and a worker that would
+///   need them fails naming it. The last complete step keeps its values (the next step needs
+///   them), and so does every step that is not complete.
+/// - With `assembled` (the caller has just written the table from this directory): every step
+///   directory; the manifest stays.
+///
+/// The manifest is checked first: another solve's directory is refused, nothing removed.
+pub fn clean(
+    header: &TableHeader,
+    options: &SolveOptions,
+    work: &Path,
+    assembled: bool,
+) -> Result<CleanReport, MdpError> {
+    options.validate()?;
+    let manifest = work.join(MANIFEST);
+    if !manifest.exists() {
+        return Err(work_err(
+            &manifest,
+            "missing: not a sharded-solve work directory (nothing removed)",
+        ));
+    }
+    check_manifest(&manifest, &manifest_text(header, options))?;
+    let mut report = CleanReport::default();
+    let size = |p: &Path| std::fs::metadata(p).map_or(0, |m| m.len());
+    if assembled {
+        for step in 0..step_count(options) {
+            let dir = step_dir(work, step);
+            if !dir.exists() {
+                continue;
+            }
+            let entries = std::fs::read_dir(&dir).map_err(io_err(&dir))?;
+            for entry in entries {
+                let entry = entry.map_err(io_err(&dir))?;
+                report.freed_bytes += size(&entry.path());
+            }
+            std::fs::remove_dir_all(&dir).map_err(io_err(&dir))?;
+            report.removed.push(dir);
+        }
+        return Ok(report);
+    }
+    let complete = completed_steps(work, options)?;
+    for step in 0..complete.len().saturating_sub(1) {
+        if !(complete[step] && complete[step + 1]) {
+            continue;
+        }
+        let dir = step_dir(work, step);
+        let values = dir.join("values.f64");
+        if !values.exists() {
+            continue;
+        }
+        let note = dir.join(VALUES_REMOVED);
+        write_atomic(
+            &note,
+            &format!(
+                "values.f64 of step {step} removed by a clean-up: step {} is complete and the assembly reads only Q rows\n",
+                step + 1
+            ),
+            false,
+        )?;
+        report.freed_bytes += size(&values);
+        std::fs::remove_file(&values).map_err(io_err(&values))?;
+        report.removed.push(values);
+    }
+    Ok(report)
+}
+
 /// Measured cost of real streaming backups on a sample of chunks (see [`measure_backups`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BackupSample {
@@ -828,11 +927,15 @@ pub struct BackupSample {
     pub updates_per_state: f64,
     /// Merged successor entries per stored row.
     pub entries_per_row: f64,
-    /// Seconds on one thread to build the rows of one state (successors, interpolation, merge).
+    /// Seconds on one thread (its on-CPU time where the OS reports it, else wall time) to build
+    /// the rows of one state (successors, interpolation, merge).
     pub build_seconds_per_state: f64,
-    /// Seconds on one thread for the backup of one state from built rows (the in-memory
-    /// solver's per-step cost).
+    /// Seconds on one thread for the backup of one state from built rows with the rewards the
+    /// in-memory solver caches (the in-memory solver's per-step cost).
     pub backup_seconds_per_state: f64,
+    /// Seconds on one thread for the backup of one state from built rows with its rewards
+    /// computed (a streaming worker caches none).
+    pub streaming_backup_seconds_per_state: f64,
     /// Bytes of the rows of one chunk (one thread's working set in a worker).
     pub chunk_bytes: f64,
     /// States per layer.
@@ -842,14 +945,18 @@ pub struct BackupSample {
 }
 
 impl BackupSample {
-    /// Seconds on one core for one streaming step of one state (build plus backup).
+    /// Seconds on one core for one streaming step of one state (build, rewards and backup).
     pub fn streaming_seconds_per_state(&self) -> f64 {
-        self.build_seconds_per_state + self.backup_seconds_per_state
+        self.build_seconds_per_state + self.streaming_backup_seconds_per_state
     }
 }
 
 /// Build and back up `sample_chunks` chunks spread evenly over the grid, on the calling thread,
-/// from zero values (the cost of a backup does not depend on the values), and time both parts.
+/// and time both parts, the backup twice: with the rewards computed (a streaming worker) and
+/// with the rewards the in-memory solver caches (its per-step cost). The previous values are
+/// ones in real memory when they take at most 1 GiB (so a backup reads memory as in a solve)
+/// and the zero page otherwise (the paper grid's 11.6 GiB: the backup is then timed too
+/// short, since every load hits the one cached zero page).
 pub fn measure_backups<M: LayeredMdp>(
     mdp: &M,
     options: &SolveOptions,
@@ -871,12 +978,17 @@ pub fn measure_backups<M: LayeredMdp>(
             ..options.clone()
         },
     );
-    let zeros = vec![0.0f64; n_states];
+    let in_memory_cache = RewardCache::plan(mdp, options);
+    let u_prev = if 8 * n_states <= 1 << 30 {
+        vec![1.0f64; n_states]
+    } else {
+        vec![0.0f64; n_states]
+    };
     let mut u_out = vec![0.0f64; cs];
     let mut q_out = vec![0.0f32; cs * n_actions];
     let (mut states, mut updates, mut entries, mut rows, mut bytes) =
         (0usize, 0u64, 0u64, 0u64, 0u64);
-    let (mut build, mut backup) = (Duration::ZERO, Duration::ZERO);
+    let (mut build, mut backup, mut streaming_backup) = (0.0f64, 0.0f64, 0.0f64);
     for i in 0..k {
         let c = if k == 1 {
             0
@@ -885,10 +997,10 @@ pub fn measure_backups<M: LayeredMdp>(
         };
         let first = c * cs;
         let len = cs.min(n_states - first);
-        let t = Instant::now();
+        let t = Stopwatch::start();
         let chunk = build_chunk(mdp, first, len, shared, n_actions, cache)?;
-        build += t.elapsed();
-        let t = Instant::now();
+        build += t.stop().0;
+        let t = Stopwatch::start();
         backup_chunk(
             mdp,
             cache.source(0),
@@ -896,11 +1008,27 @@ pub fn measure_backups<M: LayeredMdp>(
             n_actions,
             0,
             options.discount,
-            &zeros,
+            &u_prev,
             &mut u_out[..len],
             Some(&mut q_out[..len * n_actions]),
         );
-        backup += t.elapsed();
+        streaming_backup += t.stop().0;
+        std::hint::black_box(&u_out);
+        // The in-memory solver's chunk carries its cached rewards (built untimed).
+        let cached = build_chunk(mdp, first, len, shared, n_actions, in_memory_cache)?;
+        let t = Stopwatch::start();
+        backup_chunk(
+            mdp,
+            in_memory_cache.source(0),
+            &cached,
+            n_actions,
+            0,
+            options.discount,
+            &u_prev,
+            &mut u_out[..len],
+            Some(&mut q_out[..len * n_actions]),
+        );
+        backup += t.stop().0;
         std::hint::black_box(&u_out);
         states += len;
         updates += chunk_updates(&chunk, shared, n_actions);
@@ -913,8 +1041,9 @@ pub fn measure_backups<M: LayeredMdp>(
         chunks: k,
         updates_per_state: updates as f64 / states as f64,
         entries_per_row: entries as f64 / rows.max(1) as f64,
-        build_seconds_per_state: build.as_secs_f64() / states as f64,
-        backup_seconds_per_state: backup.as_secs_f64() / states as f64,
+        build_seconds_per_state: build / states as f64,
+        backup_seconds_per_state: backup / states as f64,
+        streaming_backup_seconds_per_state: streaming_backup / states as f64,
         chunk_bytes: bytes as f64 / k as f64,
         n_states,
         n_actions,
