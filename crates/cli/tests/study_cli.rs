@@ -216,30 +216,7 @@ fn quick_study_resumes_and_renders() {
         return;
     };
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    let figures = html.matches("class=\"casx-figure\"").count();
-    assert!(figures >= 6, "only {figures} figures in the report");
-    let layouts = casx_testutil::chromium::measure_figures(&browser, &html, dir.path());
-    assert_eq!(layouts.len(), figures);
-    for m in &layouts {
-        assert!(
-            (m.width - m.expected_width).abs() < 0.5
-                && (m.height - m.expected_height).abs() < 0.5
-                && m.width >= 200.0,
-            "{}: laid out at {} x {}, expected {} x {}",
-            m.id,
-            m.width,
-            m.height,
-            m.expected_width,
-            m.expected_height
-        );
-        assert!(
-            m.visible >= 10 && m.texts >= 3,
-            "{}: {} shapes, {} texts",
-            m.id,
-            m.visible,
-            m.texts
-        );
-    }
+    casx_testutil::chromium::assert_figures_drawn(&browser, &html, dir.path(), 6);
 }
 
 /// The paper's shape (FORMULATION section 11) on the LLCEM risk ratios and OpSuit alert rates,

@@ -186,31 +186,7 @@ fn a_killed_sweep_resumes_to_the_same_bytes() {
     );
     // The page opens in a real browser and draws the frontier at its size.
     if let Some(browser) = casx_testutil::chromium::chromium() {
-        let figures = html.matches("class=\"casx-figure\"").count();
-        assert!(figures >= 1, "no figure in sweep.html");
-        let layouts = casx_testutil::chromium::measure_figures(&browser, &html, dir.path());
-        assert_eq!(layouts.len(), figures);
-        for m in &layouts {
-            assert!(
-                (m.width - m.expected_width).abs() < 0.5
-                    && (m.height - m.expected_height).abs() < 0.5
-                    && m.width >= 200.0,
-                "{}: laid out at {} x {}, expected {} x {}",
-                m.id,
-                m.width,
-                m.height,
-                m.expected_width,
-                m.expected_height
-            );
-            // Axes, ticks, the four points, the frontier line and the paper's labelled point.
-            assert!(
-                m.visible >= 10 && m.texts >= 3,
-                "{}: {} shapes, {} texts",
-                m.id,
-                m.visible,
-                m.texts
-            );
-        }
+        casx_testutil::chromium::assert_figures_drawn(&browser, &html, dir.path(), 1);
     }
 
     // Killed after its first flight, on 1 thread.

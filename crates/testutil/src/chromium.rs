@@ -162,3 +162,39 @@ pub fn measure_figures(browser: &Path, html: &str, work_dir: &Path) -> Vec<Figur
         })
         .collect()
 }
+
+/// Opens `html` in headless Chromium (via [`measure_figures`]) and asserts that it has at least
+/// `min_figures` figures and that each is laid out at its declared size, at least 200 px wide,
+/// with at least 10 shapes and 3 texts drawn.
+///
+/// # Panics
+/// When a figure is missing, mis-sized or empty.
+pub fn assert_figures_drawn(browser: &Path, html: &str, work_dir: &Path, min_figures: usize) {
+    let figures = html.matches("class=\"casx-figure\"").count();
+    assert!(
+        figures >= min_figures,
+        "only {figures} figures in the page (expected at least {min_figures})"
+    );
+    let layouts = measure_figures(browser, html, work_dir);
+    assert_eq!(layouts.len(), figures);
+    for m in &layouts {
+        assert!(
+            (m.width - m.expected_width).abs() < 0.5
+                && (m.height - m.expected_height).abs() < 0.5
+                && m.width >= 200.0,
+            "{}: laid out at {} x {}, expected {} x {}",
+            m.id,
+            m.width,
+            m.height,
+            m.expected_width,
+            m.expected_height
+        );
+        assert!(
+            m.visible >= 10 && m.texts >= 3,
+            "{}: {} shapes, {} texts",
+            m.id,
+            m.visible,
+            m.texts
+        );
+    }
+}
