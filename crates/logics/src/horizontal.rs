@@ -103,6 +103,15 @@ pub struct HorizontalDynamics {
     pub hover_accel_g: f64,
     /// Gravity (ft/s^2) for `hover_accel_g`.
     pub g_fps2: f64,
+    /// The pilot's delay of a first advisory, in the MDP (absent: none beyond the one-step lag).
+    /// Each step a first advisory is pending, the pilot starts with this probability (1/6: a
+    /// geometric delay with a 5 s mean, VerticalCAS's Markov delay); until then the ownship flies
+    /// COC's turns. The previous-advisory axis then also holds a pending state for every
+    /// advisory (`2 n - 1` values: COC, the advisories being flown, then the advisories
+    /// pending), and the online logic weighs the two by the chance that the pilot has not
+    /// started yet. Later changes keep the one-step lag.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first_alert_start_probability: Option<f64>,
 }
 
 /// A horizontal logic configuration (`kind = "horizontal"`).
@@ -171,6 +180,20 @@ impl HorizontalConfig {
         if !(d.min_turn_speed_fps.is_finite() && d.min_turn_speed_fps >= 0.0) {
             return Err(v.err("dynamics.min_turn_speed_fps", "must be >= 0".into()));
         }
+        if let Some(q) = d.first_alert_start_probability {
+            if !(q > 0.0 && q <= 1.0) {
+                return Err(v.err(
+                    "dynamics.first_alert_start_probability",
+                    format!("must be a probability in (0, 1], got {q}"),
+                ));
+            }
+            if d.response != Response::PreviousAdvisory {
+                return Err(v.err(
+                    "dynamics.first_alert_start_probability",
+                    "needs response = \"previous-advisory\"".into(),
+                ));
+            }
+        }
         if d.min_turn_speed_fps > 0.0 && !(d.hover_accel_g > 0.0 && d.g_fps2 > 0.0) {
             return Err(v.err(
                 "dynamics.hover_accel_g",
@@ -178,6 +201,35 @@ impl HorizontalConfig {
             ));
         }
         self.reward.validate(v)
+    }
+}
+
+impl HorizontalConfig {
+    /// Values of the previous-advisory axis: the actions, plus a pending state per advisory
+    /// with `dynamics.first_alert_start_probability`.
+    pub fn previous_advisory_values(&self) -> usize {
+        let n = self.actions.len();
+        if self.dynamics.first_alert_start_probability.is_some() {
+            2 * n - 1
+        } else {
+            n
+        }
+    }
+}
+
+/// The previous-advisory axis index of advisory `advisory` (not COC) still pending, in a table
+/// of `n` actions with pending states.
+pub fn pending_index(n: usize, advisory: usize) -> usize {
+    n + advisory - 1
+}
+
+/// The advisory of previous-advisory index `prev` in a table of `n` actions, and whether it is
+/// pending (see [`pending_index`]).
+pub fn advisory_of_index(n: usize, prev: usize) -> (usize, bool) {
+    if prev < n {
+        (prev, false)
+    } else {
+        (prev + 1 - n, true)
     }
 }
 
@@ -214,7 +266,10 @@ pub const HORIZONTAL_AXES: [&str; 6] = [
     "prev_advisory",
 ];
 
-pub(crate) fn horizontal_grid(cuts: [Vec<f64>; 5], actions: usize) -> Result<RectilinearGrid> {
+pub(crate) fn horizontal_grid(
+    cuts: [Vec<f64>; 5],
+    previous_advisories: usize,
+) -> Result<RectilinearGrid> {
     let map = |e: casx_mdp::MdpError| crate::error::LogicsError::Mdp {
         context: "building the state grid".into(),
         message: e.to_string(),
@@ -226,7 +281,7 @@ pub(crate) fn horizontal_grid(cuts: [Vec<f64>; 5], actions: usize) -> Result<Rec
         Axis::continuous(HORIZONTAL_AXES[2], psi).map_err(map)?,
         Axis::continuous(HORIZONTAL_AXES[3], v_own).map_err(map)?,
         Axis::continuous(HORIZONTAL_AXES[4], v_int).map_err(map)?,
-        Axis::discrete(HORIZONTAL_AXES[5], actions).map_err(map)?,
+        Axis::discrete(HORIZONTAL_AXES[5], previous_advisories).map_err(map)?,
     ])
     .map_err(map)
 }
@@ -239,7 +294,7 @@ impl HorizontalMdp {
         };
         config.validate(&v)?;
         let cuts = config.grid.resolve(&v)?;
-        let grid = horizontal_grid(cuts.clone(), config.actions.len())?;
+        let grid = horizontal_grid(cuts.clone(), config.previous_advisory_values())?;
         let own_turns = config
             .actions
             .iter()
@@ -328,24 +383,42 @@ impl ActionSpace for HorizontalMdp {
 impl Transition for HorizontalMdp {
     fn successors(&self, state: &[f64], action: usize, out: &mut Vec<SuccessorSample>) {
         let s = [state[0], state[1], state[2], state[3], state[4]];
-        let prev = state[5].round() as usize;
-        let flown = self.flown(prev, action);
+        let n = self.names.len();
+        let (prev, pending) = advisory_of_index(n, state[5].round() as usize);
+        // A pending first advisory is not flown yet: the ownship flies COC's turns.
+        let flown = if pending { 0 } else { self.flown(prev, action) };
+        // The next previous advisory: a first advisory (from COC, or replacing a pending one)
+        // starts with the pilot's probability and is pending otherwise.
+        let start = self.config.dynamics.first_alert_start_probability;
+        let nexts: [(f64, usize); 2] = match start {
+            Some(q) if action != 0 && (prev == 0 || pending) => {
+                [(q, action), (1.0 - q, pending_index(n, action))]
+            }
+            _ => [(1.0, action), (0.0, action)],
+        };
         for &(p_own, own_turn) in &self.own_turns[flown] {
             for &(p_int, int_turn) in &self.int_turns {
                 let next = self.step(s, own_turn, int_turn, flown);
-                let mut point = [0.0; MAX_AXES];
-                point[..5].copy_from_slice(&next);
-                point[5] = action as f64;
-                out.push(SuccessorSample {
-                    weight: p_own * p_int,
-                    point,
-                });
+                for &(p_next, next_prev) in &nexts {
+                    if p_next == 0.0 {
+                        continue;
+                    }
+                    let mut point = [0.0; MAX_AXES];
+                    point[..5].copy_from_slice(&next);
+                    point[5] = next_prev as f64;
+                    out.push(SuccessorSample {
+                        weight: p_own * p_int * p_next,
+                        point,
+                    });
+                }
             }
         }
     }
 
     fn action_changes_only_discrete_axes(&self) -> bool {
+        // A pending state's successors split between two discrete values: no shared rows.
         self.config.dynamics.response == Response::PreviousAdvisory
+            && self.config.dynamics.first_alert_start_probability.is_none()
     }
 }
 
@@ -356,7 +429,8 @@ impl Reward for HorizontalMdp {
     }
 
     fn reward(&self, state: &[f64], action: usize, tau_index: usize) -> f64 {
-        let prev = state[5].round() as usize;
+        // A pending advisory costs as the advisory in force.
+        let (prev, _) = advisory_of_index(self.names.len(), state[5].round() as usize);
         self.reward.reward(
             [state[0], state[1], state[2], state[3], state[4]],
             prev,

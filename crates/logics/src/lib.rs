@@ -123,7 +123,7 @@ pub fn state_grid(config: &LogicConfig) -> Result<RectilinearGrid> {
     match config {
         LogicConfig::Speed(c) => horizontal::horizontal_grid(c.grid.resolve(&v)?, c.actions.len()),
         LogicConfig::Horizontal(c) => {
-            horizontal::horizontal_grid(c.grid.resolve(&v)?, c.actions.len())
+            horizontal::horizontal_grid(c.grid.resolve(&v)?, c.previous_advisory_values())
         }
         LogicConfig::Vertical(c) => vertical::vertical_grid(c, &v),
     }

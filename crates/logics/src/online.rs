@@ -256,6 +256,9 @@ pub struct OnlineLogic {
     similar_min_range_ft: f64,
     /// How far beyond tau the table looks ahead: `(warm_start_iterations + 1) * time_step_s`.
     look_ahead_s: f64,
+    /// The MDP's per-step chance that the pilot starts a pending first advisory (horizontal
+    /// `dynamics.first_alert_start_probability`): the table has pending states.
+    first_alert_start_probability: Option<f64>,
 }
 
 /// The extent of a speed or horizontal table's continuous axes that the online rules use: the
@@ -370,7 +373,12 @@ impl OnlineLogic {
         };
         let solve = config.solve();
         let look_ahead_s = (solve.warm_start_iterations + 1) as f64 * solve.time_step_s;
+        let first_alert_start_probability = match &config {
+            LogicConfig::Horizontal(c) => c.dynamics.first_alert_start_probability,
+            _ => None,
+        };
         Ok(Self {
+            first_alert_start_probability,
             online: config.online().clone(),
             config,
             table,
@@ -584,7 +592,7 @@ impl OnlineLogic {
                 s
             };
             let Some(tau) = self.tau_s(s) else { continue };
-            if !self.state_q(s, prev, tau, sample_q) {
+            if !self.state_q_responding(s, prev, alerting_s, tau, sample_q) {
                 continue;
             }
             threat += w;
@@ -596,6 +604,39 @@ impl OnlineLogic {
             out.iter_mut().for_each(|q| *q /= threat);
         }
         Ok(if total > 0.0 { threat / total } else { 0.0 })
+    }
+
+    /// [`Self::state_q`] for previous advisory `prev` in force for `alerting_s` seconds. In a
+    /// table with pending states (horizontal `dynamics.first_alert_start_probability` q) the
+    /// pilot may not have started it yet: the Q values are those of the pending and the flown
+    /// advisory, weighted `(1 - q)^alerting_s` and the rest, the MDP's own chance (an alert long
+    /// established, `alerting_s` infinite, is flown).
+    fn state_q_responding(
+        &self,
+        s: &RelativeState,
+        prev: usize,
+        alerting_s: f64,
+        tau_s: f64,
+        out: &mut [f64],
+    ) -> bool {
+        let Some(q) = self.first_alert_start_probability.filter(|_| prev != 0) else {
+            return self.state_q(s, prev, tau_s, out);
+        };
+        if !self.state_q(s, prev, tau_s, out) {
+            return false;
+        }
+        let pending_weight = (1.0 - q).powf(alerting_s.max(0.0));
+        if pending_weight > 0.0 {
+            let n = self.n_actions();
+            let mut pending_q = [0.0f64; 64];
+            let pending_q = &mut pending_q[..n];
+            let index = crate::horizontal::pending_index(n, prev);
+            self.state_q(s, index, tau_s, pending_q);
+            for (o, p) in out.iter_mut().zip(pending_q.iter()) {
+                *o = pending_weight * p + (1.0 - pending_weight) * *o;
+            }
+        }
+        true
     }
 
     /// How far ahead (s) a decision with previous advisory `prev` looks at the belief:

@@ -331,3 +331,67 @@ fn xu_rewards_are_constant_from_layer_one() {
         }
     }
 }
+
+#[test]
+fn a_pending_first_advisory_is_flown_after_the_pilots_start() {
+    let q = 1.0 / 6.0;
+    let mut config = match preset_config("hcas-v6").unwrap() {
+        LogicConfig::Horizontal(c) => c,
+        _ => unreachable!(),
+    };
+    config.dynamics.first_alert_start_probability = Some(q);
+    assert_eq!(config.previous_advisory_values(), 9);
+    let pending = HorizontalMdp::new(config).unwrap();
+    let plain = hcas();
+    let n = 5;
+    let state = |prev: usize| [3000.0, 0.3, -PI + 0.2, 200.0, 200.0, prev as f64];
+    // From COC, SL (3) starts with probability q and is pending (index 5 + 3 - 1 = 7) otherwise;
+    // the turns flown meanwhile are COC's, as in the plain model.
+    let first = samples(&pending, &state(0), 3);
+    let coc = samples(&plain, &state(0), 3);
+    assert_eq!(first.len(), 2 * coc.len());
+    for (k, c) in coc.iter().enumerate() {
+        let (started, waiting) = (&first[2 * k], &first[2 * k + 1]);
+        assert_eq!(started.point[..5], c.point[..5]);
+        assert_eq!(waiting.point[..5], c.point[..5]);
+        assert_eq!((started.point[5], waiting.point[5]), (3.0, 7.0));
+        assert!(close(started.weight, c.weight * q, 1e-15));
+        assert!(close(waiting.weight, c.weight * (1.0 - q), 1e-15));
+    }
+    // Pending SL: still COC's turns; continuing it splits again, COC ends it at once.
+    let still = samples(&pending, &state(7), 3);
+    assert_eq!(still, first);
+    let ended = samples(&pending, &state(7), 0);
+    assert_eq!(ended.len(), coc.len());
+    assert!(ended.iter().all(|s| s.point[5] == 0.0));
+    // SL being flown: SL's turns and the one-step lag, as in the plain model.
+    assert_eq!(
+        samples(&pending, &state(3), 3),
+        samples(&plain, &state(3), 3)
+    );
+    assert_eq!(
+        samples(&pending, &state(3), 4),
+        samples(&plain, &state(3), 4)
+    );
+    // A pending advisory costs what the advisory in force costs.
+    for action in 0..n {
+        assert_eq!(
+            pending.reward(&state(7), action, 3),
+            plain.reward(&state(3), action, 3),
+            "action {action}"
+        );
+    }
+    // Out-of-range probabilities are refused, naming the key.
+    for bad in [0.0, 1.5, f64::NAN] {
+        let mut c = match preset_config("hcas-v6").unwrap() {
+            LogicConfig::Horizontal(c) => c,
+            _ => unreachable!(),
+        };
+        c.dynamics.first_alert_start_probability = Some(bad);
+        let err = HorizontalMdp::new(c).unwrap_err().to_string();
+        assert!(
+            err.contains("dynamics.first_alert_start_probability"),
+            "{bad}: {err}"
+        );
+    }
+}

@@ -606,3 +606,48 @@ fn a_first_alert_is_decided_at_the_projected_state() {
         assert!(err.contains("online.first_alert_lead_s"), "{bad}: {err}");
     }
 }
+
+#[test]
+fn a_table_with_pending_states_weighs_them_by_the_alerts_age() {
+    let start = 1.0 / 6.0;
+    let mut config = match preset_config("horizontal-tiny").unwrap() {
+        casx_logics::LogicConfig::Horizontal(c) => c,
+        _ => unreachable!(),
+    };
+    config.dynamics.first_alert_start_probability = Some(start);
+    let config = casx_logics::LogicConfig::Horizontal(config);
+    let solution = casx_logics::solve(&config, 1 << 30, &mut NoObserver).unwrap();
+    let n = solution.table.action_names().len();
+    assert_eq!(solution.table.state_grid().axes()[5].len(), 2 * n - 1);
+    let l = OnlineLogic::from_table(solution.table, "pending").unwrap();
+    let s = co_altitude(3000.0, 0.1, -PI + 0.1, 200.0, 200.0);
+    let at = |prev: usize| {
+        let mut coords = [0.0; casx_mdp::model::MAX_AXES];
+        let k = l.table_coordinates(&s, prev, 0.0, &mut coords);
+        let mut out = vec![0.0; n];
+        l.q_at(&coords[..k], &mut out);
+        out
+    };
+    let turn = 1;
+    let (flown, pending) = (at(turn), at(n + turn - 1));
+    assert_ne!(
+        flown, pending,
+        "the pending state must differ for the check to mean anything"
+    );
+    // Long established: the advisory being flown. Two seconds old: (1 - start)^2 of it pending.
+    assert_eq!(q(&l, s, turn), flown);
+    let mut young = vec![0.0; n];
+    l.q_values_alerting(&[(1.0, s)], turn, 2.0, &mut young)
+        .unwrap();
+    let w = (1.0 - start).powi(2);
+    for a in 0..n {
+        let expected = w * pending[a] + (1.0 - w) * flown[a];
+        assert!(
+            (young[a] - expected).abs() < 1e-12,
+            "{a}: {} vs {expected}",
+            young[a]
+        );
+    }
+    // From COC there is nothing pending.
+    assert_eq!(q(&l, s, 0), at(0));
+}
