@@ -4,7 +4,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::svg::{Anchor, Panel, Svg, SvgWriter, nice_ceiling, nice_step, tick_label, ticks};
+use super::svg::{
+    Anchor, Panel, Svg, SvgWriter, draw_x_ticks, nice_ceiling, nice_step, tick_label,
+};
 use super::{LegendMark, finite, legend};
 use crate::error::{MetricsError, Result};
 
@@ -148,31 +150,7 @@ pub fn frontier_figure(figure: &FrontierFigure) -> Result<Svg> {
     let panel = Panel::new(80.0, 50.0, 560.0, 400.0, (0.0, x_max), (d0, d1));
     let y_of = |rr: f64| panel.py(if rr > 0.0 { rr.log10().max(d0) } else { d0 });
     // Frame, grid and ticks (the y axis in decades, with 2 and 5 as minor lines).
-    let x_step = nice_step(x_max, 5);
-    for x in ticks(0.0, x_max, x_step) {
-        let px = panel.px(x);
-        svg.line(
-            px,
-            panel.top,
-            px,
-            panel.bottom(),
-            r##"stroke="#e4e4e4" stroke-width="1""##,
-        );
-        svg.line(
-            px,
-            panel.bottom(),
-            px,
-            panel.bottom() + 4.0,
-            r#"stroke="black""#,
-        );
-        svg.text(
-            px,
-            panel.bottom() + 16.0,
-            &tick_label(x, x_step),
-            11.0,
-            Anchor::Middle,
-        );
-    }
+    draw_x_ticks(&mut svg, &panel, (0.0, x_max), nice_step(x_max, 5), true);
     let mut decade = d0;
     while decade <= d1 + 1e-9 {
         let py = panel.py(decade);

@@ -330,12 +330,18 @@ pub(crate) struct AxisSpec<'a> {
 }
 
 /// Draws the frame, grid, ticks, tick labels, axis labels and title of a panel.
-pub(crate) fn draw_axes(svg: &mut SvgWriter, panel: &Panel, spec: &AxisSpec<'_>) {
-    let (x0, x1) = (panel.x.d0.min(panel.x.d1), panel.x.d0.max(panel.x.d1));
-    let (y0, y1) = (panel.y.d0.min(panel.y.d1), panel.y.d0.max(panel.y.d1));
-    for x in ticks(x0, x1, spec.x_step) {
+/// The x axis's ticks and labels every `step` over `range` (data units), with vertical grid
+/// lines when `grid` is set.
+pub(crate) fn draw_x_ticks(
+    svg: &mut SvgWriter,
+    panel: &Panel,
+    range: (f64, f64),
+    step: f64,
+    grid: bool,
+) {
+    for x in ticks(range.0, range.1, step) {
         let px = panel.px(x);
-        if spec.grid {
+        if grid {
             svg.line(
                 px,
                 panel.top,
@@ -354,11 +360,17 @@ pub(crate) fn draw_axes(svg: &mut SvgWriter, panel: &Panel, spec: &AxisSpec<'_>)
         svg.text(
             px,
             panel.bottom() + 16.0,
-            &tick_label(x, spec.x_step),
+            &tick_label(x, step),
             11.0,
             Anchor::Middle,
         );
     }
+}
+
+pub(crate) fn draw_axes(svg: &mut SvgWriter, panel: &Panel, spec: &AxisSpec<'_>) {
+    let (x0, x1) = (panel.x.d0.min(panel.x.d1), panel.x.d0.max(panel.x.d1));
+    let (y0, y1) = (panel.y.d0.min(panel.y.d1), panel.y.d0.max(panel.y.d1));
+    draw_x_ticks(svg, panel, (x0, x1), spec.x_step, spec.grid);
     for y in ticks(y0, y1, spec.y_step) {
         let py = panel.py(y);
         if spec.grid {
