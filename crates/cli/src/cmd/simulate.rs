@@ -214,22 +214,23 @@ fn parse_intruder(text: &str) -> anyhow::Result<LogicSelection> {
     text.parse::<LogicSelection>().context("--intruder")
 }
 
-/// The summary path beside a CSV: `dir/stem.summary.json`.
-pub fn summary_path(csv: &Path) -> PathBuf {
+/// The file `<stem>.<suffix>` beside a simulation CSV.
+fn beside(csv: &Path, suffix: &str) -> PathBuf {
     let stem = csv
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "simulation".into());
-    csv.with_file_name(format!("{stem}.summary.json"))
+    csv.with_file_name(format!("{stem}.{suffix}"))
+}
+
+/// The summary path beside a CSV: `dir/stem.summary.json`.
+pub fn summary_path(csv: &Path) -> PathBuf {
+    beside(csv, "summary.json")
 }
 
 /// The trace file of a simulation CSV: `<stem>.trace.csv` beside it.
 pub fn trace_path(csv: &Path) -> PathBuf {
-    let stem = csv
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "simulation".into());
-    csv.with_file_name(format!("{stem}.trace.csv"))
+    beside(csv, "trace.csv")
 }
 
 /// Fly the `--trace` encounters again, recording every second (the same run bit for bit as in
