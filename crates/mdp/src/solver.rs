@@ -18,7 +18,9 @@
 //! from action 0) is shared by every action, each action adding its own constant index offset
 //! (its discrete successor): the structure is `n_actions` times smaller and so is the memory
 //! traffic. The solver checks that promise state by state and fails with
-//! [`MdpError::InvalidMdp`] if an action's samples differ in a continuous coordinate.
+//! [`MdpError::InvalidMdp`] if an action's samples differ in a continuous coordinate. The
+//! solver then keeps its copy of `U` with the discrete axis the actions move innermost, so an
+//! entry's per-action values are adjacent (the sums, and so the table, are unchanged).
 //!
 //! With a warm start the layer-0 rewards are computed once, while the structure is built, and
 //! reused by every warm-start iteration and layer 0 (rewards such as HorizontalCAS's CPA term
@@ -1121,6 +1123,119 @@ fn row_group<const G: usize>(
     G
 }
 
+/// The in-memory solve's private order of the values when rows are shared: the one discrete
+/// axis the actions move (the previous advisory, typically the slowest axis) made innermost, so
+/// a shared row's per-action gathers `U[corner + offset_a]` fall on adjacent values (one cache
+/// line) instead of one block per action. Only the solver's copy of `U` is reordered; the
+/// chunks, the sums (same values, same order: bitwise the same), `U`'s grid-order output and the
+/// table are not. The sharded solve keeps grid order (it maps the previous step's file).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct InnermostAxis {
+    /// The moved axis's grid stride and length.
+    stride: usize,
+    size: usize,
+}
+
+impl InnermostAxis {
+    /// The axis that every shared row's action offsets move, when it is one axis and not
+    /// already innermost; `None` keeps grid order.
+    fn for_chunks(grid: &RectilinearGrid, chunks: &[Chunk], n_actions: usize) -> Option<Self> {
+        let strides = grid.strides();
+        let digit = |index: usize, d: usize| (index / strides[d]) % grid.axis(d).len();
+        let mut moved: Option<usize> = None;
+        for chunk in chunks {
+            for local in 0..chunk.states {
+                let (row, _) = chunk.row_of(local, 0, n_actions);
+                if chunk.row_starts[row] == chunk.row_starts[row + 1] {
+                    continue;
+                }
+                let c0 = chunk.corners[chunk.row_starts[row] as usize];
+                for action in 0..n_actions {
+                    let (_, offset) = chunk.row_of(local, action, n_actions);
+                    if offset == 0 {
+                        continue;
+                    }
+                    let moved_to = (i64::from(c0) + offset) as usize;
+                    for d in 0..grid.dims() {
+                        if digit(c0 as usize, d) != digit(moved_to, d) {
+                            match moved {
+                                None => moved = Some(d),
+                                Some(m) if m != d => return None,
+                                Some(_) => {}
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let d = moved?;
+        (strides[d] > 1).then(|| Self {
+            stride: strides[d],
+            size: grid.axis(d).len(),
+        })
+    }
+
+    /// Position of grid index `index` in this order.
+    fn position(self, index: usize) -> usize {
+        let block = self.stride * self.size;
+        let (hi, rest) = (index / block, index % block);
+        hi * block + (rest % self.stride) * self.size + rest / self.stride
+    }
+
+    /// Rewrite a chunk's corners and offsets into this order (entry order unchanged).
+    fn reorder_chunk(self, chunk: &mut Chunk, n_actions: usize) {
+        let mut offsets = Vec::with_capacity(chunk.states * n_actions);
+        for local in 0..chunk.states {
+            let (row, _) = chunk.row_of(local, 0, n_actions);
+            let range = chunk.row_starts[row] as usize..chunk.row_starts[row + 1] as usize;
+            let c0 = chunk
+                .corners
+                .get(range.start)
+                .copied()
+                .filter(|_| !range.is_empty());
+            for action in 0..n_actions {
+                let (_, offset) = chunk.row_of(local, action, n_actions);
+                offsets.push(match c0 {
+                    // Every corner of a row has the same discrete coordinates, so one corner
+                    // gives the row's offset in this order.
+                    Some(c0) => {
+                        let c0 = c0 as usize;
+                        self.position((c0 as i64 + offset) as usize) as i64
+                            - self.position(c0) as i64
+                    }
+                    None => 0,
+                });
+            }
+        }
+        for corner in &mut chunk.corners {
+            *corner = self.position(*corner as usize) as u32;
+        }
+        chunk.offsets = if offsets
+            .chunks_exact(n_actions)
+            .all(|o| o == &offsets[..n_actions])
+        {
+            ActionOffsets::PerAction(offsets[..n_actions].to_vec())
+        } else {
+            ActionOffsets::PerState(offsets)
+        };
+    }
+
+    /// `out[position(i)] = grid_order[i]` for every `i`.
+    fn reorder_values(self, grid_order: &[f64], out: &mut [f64]) {
+        let block = self.stride * self.size;
+        for (src, dst) in grid_order
+            .chunks_exact(block)
+            .zip(out.chunks_exact_mut(block))
+        {
+            for (k, run) in src.chunks_exact(self.stride).enumerate() {
+                for (lo, &value) in run.iter().enumerate() {
+                    dst[lo * self.size + k] = value;
+                }
+            }
+        }
+    }
+}
+
 /// One backup sweep of every chunk: `u_next = max_a Q`, and `Q` into `q_layer` when given.
 #[allow(clippy::too_many_arguments)]
 fn sweep<M: LayeredMdp>(
@@ -1235,8 +1350,24 @@ pub fn solve<M: LayeredMdp, O: SolveObserver>(
         entries
     };
 
+    let order = if shared {
+        InnermostAxis::for_chunks(grid, &chunks, n_actions)
+    } else {
+        None
+    };
+    if let Some(order) = order {
+        chunks
+            .par_iter_mut()
+            .for_each(|chunk| order.reorder_chunk(chunk, n_actions));
+    }
+    // `u_prev` is the previous sweep's values in the chunks' order, `u_next` this sweep's in
+    // grid order.
     let mut u_prev = vec![0.0f64; n_states];
     let mut u_next = vec![0.0f64; n_states];
+    let next_sweep = |u_prev: &mut Vec<f64>, u_next: &mut Vec<f64>| match order {
+        Some(order) => order.reorder_values(u_next, u_prev),
+        None => std::mem::swap(u_prev, u_next),
+    };
     let started = Instant::now();
     for iteration in 0..options.warm_start_iterations {
         let t = Instant::now();
@@ -1251,7 +1382,7 @@ pub fn solve<M: LayeredMdp, O: SolveObserver>(
             &mut u_next,
             None,
         );
-        std::mem::swap(&mut u_prev, &mut u_next);
+        next_sweep(&mut u_prev, &mut u_next);
         observer.warm_start_done(&LayerProgress {
             index: iteration,
             total: options.warm_start_iterations,
@@ -1280,7 +1411,7 @@ pub fn solve<M: LayeredMdp, O: SolveObserver>(
             &mut u_next,
             Some(q_layer),
         );
-        std::mem::swap(&mut u_prev, &mut u_next);
+        next_sweep(&mut u_prev, &mut u_next);
         observer.layer_done(&LayerProgress {
             index: tau_index,
             total: n_tau,
@@ -1324,6 +1455,78 @@ pub fn solve<M: LayeredMdp, O: SolveObserver>(
 mod tests {
     use super::*;
     use crate::grid::Axis;
+
+    /// The solver's value order is a permutation that puts the moved axis innermost, the values
+    /// land where the rewritten corners and offsets read them, and it is chosen only when the
+    /// actions move one axis that is not already innermost.
+    #[test]
+    fn the_value_order_puts_the_moved_axis_innermost() {
+        let grid = RectilinearGrid::new(vec![
+            Axis::continuous("x", vec![0.0, 1.0, 2.0]).unwrap(),
+            Axis::continuous("y", vec![0.0, 1.0]).unwrap(),
+            Axis::discrete("prev", 4).unwrap(),
+            Axis::continuous("z", vec![0.0, 1.0, 5.0]).unwrap(),
+        ])
+        .unwrap();
+        let order = InnermostAxis { stride: 6, size: 4 };
+        let n = grid.len();
+        let mut seen = vec![false; n];
+        for i in 0..n {
+            let p = order.position(i);
+            assert!(!seen[p], "position {p} taken twice");
+            seen[p] = true;
+        }
+        // Grid index x + 3 y + 6 prev + 24 z moves to 24 z + 4 (x + 3 y) + prev: `prev`
+        // innermost within each z block.
+        assert_eq!(order.position(1 + 3 + 6 * 2 + 24), 24 + (1 + 3) * 4 + 2);
+        let grid_order: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        let mut reordered = vec![f64::NAN; n];
+        order.reorder_values(&grid_order, &mut reordered);
+        for i in 0..n {
+            assert_eq!(reordered[order.position(i)], i as f64);
+        }
+
+        // A chunk of two shared rows whose actions move `prev` (offsets 0, 6, 12, 18 from a row
+        // at prev 0): chosen, and rewritten so each action reads the same value as before.
+        let chunk = |offsets: Vec<i64>| Chunk {
+            first_state: 0,
+            states: 2,
+            row_starts: vec![0, 2, 3],
+            corners: vec![1, 4, 27],
+            weights: vec![0.5, 0.5, 1.0],
+            offsets: ActionOffsets::PerAction(offsets),
+            layer0_rewards: Vec::new(),
+            steady_rewards: Vec::new(),
+        };
+        let moved_prev = chunk(vec![0, 6, 12, 18]);
+        assert_eq!(
+            InnermostAxis::for_chunks(&grid, std::slice::from_ref(&moved_prev), 4),
+            Some(order)
+        );
+        let mut rewritten = chunk(vec![0, 6, 12, 18]);
+        order.reorder_chunk(&mut rewritten, 4);
+        for local in 0..2 {
+            for action in 0..4 {
+                let (row, before) = moved_prev.row_of(local, action, 4);
+                let (_, after) = rewritten.row_of(local, action, 4);
+                for k in moved_prev.row_starts[row]..moved_prev.row_starts[row + 1] {
+                    let k = k as usize;
+                    let read_before = (i64::from(moved_prev.corners[k]) + before) as usize;
+                    let read_after = (i64::from(rewritten.corners[k]) + after) as usize;
+                    assert_eq!(reordered[read_after], grid_order[read_before]);
+                }
+            }
+        }
+        // Actions that move a continuous axis too (offset 1 moves x), or nothing: grid order.
+        assert_eq!(
+            InnermostAxis::for_chunks(&grid, &[chunk(vec![0, 7, 12, 18])], 4),
+            None
+        );
+        assert_eq!(
+            InnermostAxis::for_chunks(&grid, &[chunk(vec![0; 4])], 4),
+            None
+        );
+    }
 
     /// The dense merge gives the corner index's rows bit for bit: same corners, same order,
     /// same f32 weights, on rows that wrap around an angle axis, sit on cut points, have
