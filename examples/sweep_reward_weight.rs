@@ -42,6 +42,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         out: out.clone(),
         model_dir: Some(model_dir),
         bootstrap_resamples: 200,
+        pilot_delay: casx::dynamics::DelayModel::CLASSIC,
     };
     let outcome = run_sweep(&options, &Quiet)?;
     println!(

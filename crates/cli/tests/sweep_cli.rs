@@ -65,6 +65,14 @@ fn bad_settings_are_refused_before_any_work() {
             vec!["--vary", "reward.alert_cost=1e-3", "--equipage", "ue"],
             "expected eu, ee or both",
         ),
+        (
+            vec!["--vary", "reward.alert_cost=1e-3", "--pilot-delay", "5"],
+            "--pilot-delay: pilot delay `5`: expected `FIRST,SUBSEQUENT`",
+        ),
+        (
+            vec!["--vary", "reward.alert_cost=1e-3", "--pilot-delay=-1,3"],
+            "the first delay `-1` is not a number of seconds >= 0",
+        ),
     ] {
         let mut full = vec!["sweep", "--logic", "horizontal-tiny", "--out", out_arg];
         full.extend(&args);

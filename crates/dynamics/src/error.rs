@@ -29,6 +29,14 @@ pub enum DynamicsError {
         /// What was expected.
         expected: &'static str,
     },
+    /// A pilot delay given as text (`--pilot-delay`) is not `FIRST,SUBSEQUENT` or `markov`.
+    #[error("pilot delay `{spec}`: {reason}")]
+    InvalidDelaySpec {
+        /// The text given.
+        spec: String,
+        /// What is wrong and what was expected.
+        reason: String,
+    },
     /// A time step is not a positive finite number of seconds.
     #[error("time step {dt_s} s is invalid, expected a finite value > 0")]
     InvalidTimeStep {

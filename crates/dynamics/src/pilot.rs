@@ -20,6 +20,8 @@
 //! The pilot owns no random generator: the caller passes its own (seeded from the encounter's
 //! stream) to [`Pilot::new`] and [`Pilot::update`].
 
+use std::fmt;
+
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -91,6 +93,54 @@ impl DelayModel {
         first_or_reversal_per_s: 1.0 / 6.0,
         same_sense_per_s: 0.25,
     };
+
+    /// Parses the command-line form: `FIRST,SUBSEQUENT` (fixed delays in seconds, each a finite
+    /// number >= 0) or `markov` ([`Self::MARKOV`]). [`Display`](fmt::Display) writes it back.
+    pub fn parse(text: &str) -> Result<Self, DynamicsError> {
+        let text = text.trim();
+        let invalid = |reason: String| DynamicsError::InvalidDelaySpec {
+            spec: text.to_owned(),
+            reason,
+        };
+        if text == "markov" {
+            return Ok(Self::MARKOV);
+        }
+        let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+        let [first, subsequent] = parts.as_slice() else {
+            return Err(invalid(
+                "expected `FIRST,SUBSEQUENT` (seconds) or `markov`".into(),
+            ));
+        };
+        let seconds = |name: &str, value: &str| match value.parse::<f64>() {
+            Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+            _ => Err(invalid(format!(
+                "the {name} delay `{value}` is not a number of seconds >= 0"
+            ))),
+        };
+        Ok(Self::Fixed {
+            first_s: seconds("first", first)?,
+            subsequent_s: seconds("subsequent", subsequent)?,
+        })
+    }
+}
+
+impl fmt::Display for DelayModel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::Fixed {
+                first_s,
+                subsequent_s,
+            } => write!(f, "{first_s},{subsequent_s}"),
+            m if m == Self::MARKOV => f.write_str("markov"),
+            Self::Markov {
+                first_or_reversal_per_s,
+                same_sense_per_s,
+            } => write!(
+                f,
+                "markov(first or reversal {first_or_reversal_per_s}/s, same sense {same_sense_per_s}/s)"
+            ),
+        }
+    }
 }
 
 /// The pilot model's parameters.
@@ -507,6 +557,46 @@ mod tests {
         Advisories {
             vertical: Some(VerticalAdvisory::climb_at_least(25.0)),
             ..Advisories::NONE
+        }
+    }
+
+    #[test]
+    fn delay_models_parse_and_print_back() {
+        for (text, model) in [
+            ("5,3", DelayModel::CLASSIC),
+            (
+                " 0, 0 ",
+                DelayModel::Fixed {
+                    first_s: 0.0,
+                    subsequent_s: 0.0,
+                },
+            ),
+            (
+                "1.5,3",
+                DelayModel::Fixed {
+                    first_s: 1.5,
+                    subsequent_s: 3.0,
+                },
+            ),
+            ("markov", DelayModel::MARKOV),
+        ] {
+            let parsed = DelayModel::parse(text).unwrap();
+            assert_eq!(parsed, model, "{text}");
+            assert_eq!(DelayModel::parse(&parsed.to_string()).unwrap(), model);
+        }
+        assert_eq!(DelayModel::CLASSIC.to_string(), "5,3");
+        for (bad, expected) in [
+            ("5", "expected `FIRST,SUBSEQUENT`"),
+            ("1,2,3", "expected `FIRST,SUBSEQUENT`"),
+            ("-1,3", "the first delay `-1`"),
+            ("5,soon", "the subsequent delay `soon`"),
+            ("inf,3", "the first delay `inf`"),
+        ] {
+            let err = DelayModel::parse(bad).unwrap_err().to_string();
+            assert!(
+                err.contains(&format!("`{bad}`")) && err.contains(expected),
+                "{bad}: {err}"
+            );
         }
     }
 

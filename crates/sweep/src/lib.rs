@@ -327,6 +327,10 @@ pub fn run_sweep(options: &SweepOptions, observer: &dyn StepObserver) -> Result<
 
     let sim = SimConfig {
         belief_samples: plan.belief_samples,
+        pilot: casx_dynamics::PilotConfig {
+            delay: plan.pilot_delay,
+            ..casx_dynamics::PilotConfig::classic()
+        },
         ..SimConfig::default()
     };
     let mut results = Vec::new();

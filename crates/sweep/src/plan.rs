@@ -1,6 +1,7 @@
 //! The resolved plan of a sweep (`sweep.json`): the points, their tables, the sets and the
 //! equipage cases. Everything is checked here, before any work starts.
 
+use casx_dynamics::DelayModel;
 use std::path::PathBuf;
 
 use rand::Rng;
@@ -157,6 +158,8 @@ pub struct SweepOptions {
     pub model_dir: Option<PathBuf>,
     /// Bootstrap resamples of each risk ratio's confidence interval.
     pub bootstrap_resamples: usize,
+    /// When the pilot starts following an advisory ([`DelayModel::CLASSIC`] in the study).
+    pub pilot_delay: DelayModel,
 }
 
 /// One point of the plan.
@@ -209,8 +212,15 @@ pub struct SweepPlan {
     pub bootstrap_resamples: usize,
     /// Belief samples per QMDP query.
     pub belief_samples: usize,
+    /// The pilot's response delays (a plan written before this field had the classic pilot).
+    #[serde(default = "classic_pilot")]
+    pub pilot_delay: DelayModel,
     /// The points.
     pub points: Vec<PlanPoint>,
+}
+
+fn classic_pilot() -> DelayModel {
+    DelayModel::CLASSIC
 }
 
 /// Format version of `sweep.json`.
@@ -422,6 +432,7 @@ impl SweepPlan {
             equipages: options.equipage.cases(),
             bootstrap_resamples: options.bootstrap_resamples,
             belief_samples: casx_sim::SimConfig::default().belief_samples,
+            pilot_delay: options.pilot_delay,
             points,
         };
         Ok((plan, configs))
@@ -458,6 +469,9 @@ impl SweepPlan {
                 self.equipages.join(",")
             }
         ));
+        if self.pilot_delay != DelayModel::CLASSIC {
+            parts.push(format!("--pilot-delay {}", self.pilot_delay));
+        }
         parts.push(format!("--seed {} --out DIR", self.seed));
         parts.join(" ")
     }
@@ -479,6 +493,7 @@ mod tests {
             out: "unused".into(),
             model_dir: None,
             bootstrap_resamples: 100,
+            pilot_delay: DelayModel::CLASSIC,
         }
     }
 
@@ -509,6 +524,34 @@ mod tests {
             plan.command()
                 .contains("--vary reward.alert_cost=1e-4..1e-2:3:log")
         );
+        assert!(
+            !plan.command().contains("--pilot-delay"),
+            "the classic pilot is the default"
+        );
+    }
+
+    /// The pilot is part of the plan: its command names it, and a plan written before the field
+    /// existed reads back with the classic pilot (so its directory still resumes).
+    #[test]
+    fn the_pilot_delay_is_part_of_the_plan() {
+        let mut automated = options(&["online.alert_threshold=0.01"], Sample::Grid);
+        automated.pilot_delay = DelayModel::Fixed {
+            first_s: 0.0,
+            subsequent_s: 0.0,
+        };
+        let (plan, _) = SweepPlan::new(&automated).unwrap();
+        assert!(
+            plan.command().contains("--pilot-delay 0,0 "),
+            "{}",
+            plan.command()
+        );
+        let (classic, _) =
+            SweepPlan::new(&options(&["online.alert_threshold=0.01"], Sample::Grid)).unwrap();
+        assert_ne!(plan, classic);
+        let mut json: serde_json::Value = serde_json::to_value(&classic).unwrap();
+        json.as_object_mut().unwrap().remove("pilot_delay");
+        let old: SweepPlan = serde_json::from_value(json).unwrap();
+        assert_eq!(old, classic);
     }
 
     #[test]

@@ -116,24 +116,8 @@ fn apply_online_overrides(
 }
 
 /// Parse `--pilot-delay`.
-fn parse_pilot_delay(text: &str) -> anyhow::Result<casx_dynamics::DelayModel> {
-    if text.trim() == "markov" {
-        return Ok(casx_dynamics::DelayModel::MARKOV);
-    }
-    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    let [first, subsequent] = parts.as_slice() else {
-        bail!("--pilot-delay: expected `FIRST,SUBSEQUENT` (seconds) or `markov`, got `{text}`");
-    };
-    let seconds = |name: &str, value: &str| -> anyhow::Result<f64> {
-        match value.parse::<f64>() {
-            Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
-            _ => bail!("--pilot-delay: the {name} delay `{value}` is not a number of seconds >= 0"),
-        }
-    };
-    Ok(casx_dynamics::DelayModel::Fixed {
-        first_s: seconds("first", first)?,
-        subsequent_s: seconds("subsequent", subsequent)?,
-    })
+pub(crate) fn parse_pilot_delay(text: &str) -> anyhow::Result<casx_dynamics::DelayModel> {
+    casx_dynamics::DelayModel::parse(text).context("--pilot-delay")
 }
 
 /// `--altimetry` values.

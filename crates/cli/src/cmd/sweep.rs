@@ -45,6 +45,10 @@ pub struct SweepArgs {
     /// then a download).
     #[arg(long, value_name = "DIR")]
     pub model_dir: Option<PathBuf>,
+    /// The pilot's response delays: `FIRST,SUBSEQUENT` in seconds, or `markov` (the study's
+    /// pilot is the classic 5,3; `0,0` is an automated response).
+    #[arg(long, value_name = "FIRST,SUBSEQUENT|markov", default_value = "5,3")]
+    pub pilot_delay: String,
 }
 
 /// One progress bar per solve or flight on stderr (hidden when stderr is not a terminal), and a
@@ -112,6 +116,7 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         out: args.out,
         model_dir: args.model_dir,
         bootstrap_resamples: args.bootstrap_resamples,
+        pilot_delay: super::simulate::parse_pilot_delay(&args.pilot_delay)?,
     };
     let (plan, _) = casx_sweep::SweepPlan::new(&options)?;
     let mut pool = rayon::ThreadPoolBuilder::new();
