@@ -90,4 +90,5 @@ def study(
     log: Optional[Callable[[str], Any]] = None,
     progress: _Progress = None,
     operating_point: str = "default",
+    pilot_delay: str = "5,3",
 ) -> Tuple[float, str]: ...

@@ -91,12 +91,14 @@ def study(
     log: Optional[Callable[[str], Any]] = None,
     progress: Any = None,
     operating_point: str = "default",
+    pilot_delay: str = "5,3",
 ) -> StudyResults:
     """Run the paper's study into ``out`` (``casx study``; the quick variant by default) and
     return its results (:func:`load_study`). Rerunning with the same options resumes it.
     ``log(text)`` hears each step, ``progress(done, total)`` (or a tqdm bar) the progress within
     a step. ``operating_point`` is ``casx study --operating-point``: ``"default"``, ``"paper"`` or
-    comma-separated sweep files. Needs the MIT LL encounter-model files (see ``model_dir`` in
+    comma-separated sweep files; ``pilot_delay`` is ``--pilot-delay`` (``"5,3"``, the classic
+    pilot; ``"0,0"``, an automated response; or ``"markov"``). Needs the MIT LL encounter-model files (see ``model_dir`` in
     :func:`casx.encounters.generate`)."""
     out = fspath(out, "out")
     _native.study(
@@ -111,5 +113,6 @@ def study(
         log,
         progress_hook(progress),
         str(operating_point),
+        str(pilot_delay),
     )
     return load_study(out)

@@ -42,7 +42,7 @@ impl StudyObserver for PyStudyObserver {
 
 /// Run the study into `out` (resuming it when it exists); returns (wall seconds, report path).
 #[pyfunction]
-#[pyo3(signature = (out, quick = true, n_llcem = None, n_opsuit = None, n_hovering = None, seed = 1, threads = None, model_dir = None, log = None, progress = None, operating_point = "default"))]
+#[pyo3(signature = (out, quick = true, n_llcem = None, n_opsuit = None, n_hovering = None, seed = 1, threads = None, model_dir = None, log = None, progress = None, operating_point = "default", pilot_delay = "5,3"))]
 fn study(
     py: Python<'_>,
     out: PathBuf,
@@ -56,7 +56,10 @@ fn study(
     log: Option<Py<PyAny>>,
     progress: Option<Py<PyAny>>,
     operating_point: &str,
+    pilot_delay: &str,
 ) -> PyResult<(f64, PathBuf)> {
+    let pilot_delay = casx_dynamics::DelayModel::parse(pilot_delay)
+        .map_err(|e| crate::errors::value_error(format!("pilot_delay: {e}")))?;
     let options = StudyOptions {
         out,
         quick,
@@ -68,6 +71,7 @@ fn study(
         threads,
         model_dir,
         operating_point: casx_cli::study::OperatingPointChoice::parse(operating_point),
+        pilot_delay,
     };
     let observer = PyStudyObserver {
         log,

@@ -66,3 +66,11 @@ def test_study_errors(small_study, tmp_path, model_dir):
         casx.load_study(tmp_path)
     with pytest.raises(ValueError):
         casx.study(out, quick=True, n_llcem=300, n_opsuit=200, n_hovering=200, seed=1, model_dir=model_dir)
+    # A bad pilot is refused before any work, naming the option and what was expected.
+    with pytest.raises(ValueError, match="pilot_delay: pilot delay `5`: expected `FIRST,SUBSEQUENT`"):
+        casx.study(tmp_path / "bad-pilot", quick=True, seed=1, model_dir=model_dir, pilot_delay="5")
+    assert not (tmp_path / "bad-pilot").exists()
+    # Another pilot is another study: the directory of this one is not resumed with it.
+    with pytest.raises(ValueError):
+        casx.study(out, quick=True, n_llcem=200, n_opsuit=200, n_hovering=200, seed=1, model_dir=model_dir,
+                   pilot_delay="0,0")

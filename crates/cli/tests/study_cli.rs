@@ -205,6 +205,34 @@ fn quick_study_resumes_and_renders() {
         String::from_utf8_lossy(&refused.stderr)
     );
     std::fs::write(out.join("study.json"), manifest).unwrap();
+    // Another pilot is another study; a bad pilot is refused before anything is made.
+    let other_pilot = study(&out).args(["--pilot-delay", "0,0"]).output().unwrap();
+    assert_eq!(other_pilot.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&other_pilot.stderr).contains("holds a study with other options"),
+        "{}",
+        String::from_utf8_lossy(&other_pilot.stderr)
+    );
+    let fresh = dir.path().join("bad-pilot");
+    let bad = study(&fresh).arg("--pilot-delay=5,soon").output().unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&bad.stderr)
+            .contains("--pilot-delay: pilot delay `5,soon`: the subsequent delay `soon` is not a number of seconds >= 0"),
+        "{}",
+        String::from_utf8_lossy(&bad.stderr)
+    );
+    assert!(
+        !fresh.exists(),
+        "a refused study created {}",
+        fresh.display()
+    );
+    assert!(
+        std::fs::read_to_string(out.join("report.html"))
+            .unwrap()
+            .contains("the classic ACAS X pilot"),
+        "the report names the pilot"
+    );
 
     // The paper's shape on the quick study's own numbers.
     check_papers_shape(&read_results(&out.join("results.csv")));

@@ -45,8 +45,8 @@ fn bad_settings_are_refused_before_any_work() {
             "setting `solve.tau_layers` = 2.5: expected an integer",
         ),
         (
-            vec!["--vary", "online.hmd_gate_ft=500"],
-            "only vertical logics take a horizontal miss-distance gate",
+            vec!["--vary", "online.hmd_gate_ft=-500"],
+            "must be a finite number > 0 (ft), got -500",
         ),
         (
             vec!["--vary", "reward.alert_cost=1..2"],

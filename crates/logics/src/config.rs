@@ -147,10 +147,12 @@ impl SolveConfig {
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OnlineConfig {
-    /// Vertical logics: a belief sample is a threat only when the straight-line horizontal miss
-    /// distance of its relative motion is at most this (ft), a horizontal miss-distance filter
-    /// like TCAS II's. Without it the vertical logic's tau (time to horizontal closest approach)
-    /// treats a pass miles abeam like a head-on collision course.
+    /// A belief sample is a threat only when the straight-line horizontal miss distance of its
+    /// relative motion is at most this (ft), a horizontal miss-distance filter like TCAS II's.
+    /// Without it the vertical logic's tau (time to horizontal closest approach) treats a pass
+    /// miles abeam like a head-on collision course. Speed and horizontal logics take it too (a
+    /// filter of first alerts on passes that stay wide; docs/decisions/study.md measures it on
+    /// the horizontal logic).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub hmd_gate_ft: Option<f64>,
     /// A first alert (previous advisory COC) is issued only when the best advisory's Q value
@@ -207,12 +209,6 @@ impl OnlineConfig {
 
     pub(crate) fn validate(&self, v: &Validator, vertical: bool) -> Result<()> {
         if let Some(gate) = self.hmd_gate_ft {
-            if !vertical {
-                return Err(v.err(
-                    "online.hmd_gate_ft",
-                    "only vertical logics take a horizontal miss-distance gate".into(),
-                ));
-            }
             if !(gate.is_finite() && gate > 0.0) {
                 return Err(v.err(
                     "online.hmd_gate_ft",

@@ -16,8 +16,8 @@
 //! - A speed or horizontal logic with `online.look_ahead_gate` treats a sample whose
 //!   straight-line time to horizontal CPA exceeds `tau + (warm_start_iterations + 1) * step` as
 //!   *no threat*: the backups never reach such a CPA, so its values are interpolation diffusion.
-//! - A vertical logic with `online.hmd_gate_ft` treats a sample whose straight-line horizontal
-//!   miss distance exceeds the gate as *no threat* (outside 500 ft).
+//! - A logic with `online.hmd_gate_ft` treats a sample whose straight-line horizontal miss
+//!   distance exceeds the gate as *no threat* (outside 500 ft).
 //!
 //! # Intruder speed between cut points
 //! With `online.similar_intruder_speeds` (speed and horizontal logics) an intruder speed between
@@ -474,15 +474,21 @@ impl OnlineLogic {
                 if tau > self.tau_max {
                     return None;
                 }
-                if self.online.look_ahead_gate {
-                    let (tcpa, _) = crate::straight_line_cpa(
+                if self.online.look_ahead_gate || self.online.hmd_gate_ft.is_some() {
+                    let (tcpa, dcpa) = crate::straight_line_cpa(
                         s.r_ft,
                         s.theta_rad,
                         s.psi_rad,
                         s.v_own_fps,
                         s.v_int_fps,
                     );
-                    if tcpa > tau + self.look_ahead_s {
+                    if self.online.look_ahead_gate && tcpa > tau + self.look_ahead_s {
+                        return None;
+                    }
+                    if let Some(gate) = self.online.hmd_gate_ft
+                        && s.r_ft > HORIZONTAL_NMAC_FT
+                        && dcpa > gate
+                    {
                         return None;
                     }
                 }

@@ -313,7 +313,7 @@ fn head_on_passing_abeam(hmd: f64) -> RelativeState {
 }
 
 #[test]
-fn vertical_hmd_gate_filters_passes_abeam() {
+fn hmd_gate_filters_passes_abeam() {
     let plain = solved("vertical-tiny");
     let gated = solved("vertical-tiny")
         .with_online(casx_logics::OnlineConfig {
@@ -339,9 +339,20 @@ fn vertical_hmd_gate_filters_passes_abeam() {
         ..head_on_passing_abeam(0.0)
     };
     assert_eq!(gated.tau_s(&inside), Some(0.0));
-    // Horizontal logics refuse a miss-distance gate.
+    // A horizontal logic takes the same gate (its tau is vertical, 0 for these level,
+    // co-altitude passes): the pass abeam is no threat, the near one is.
+    let horizontal = solved("horizontal-tiny")
+        .with_online(casx_logics::OnlineConfig {
+            hmd_gate_ft: Some(2000.0),
+            ..Default::default()
+        })
+        .unwrap();
+    assert_eq!(horizontal.tau_s(&abeam), None);
+    assert_eq!(horizontal.tau_s(&near), Some(0.0));
+    assert_eq!(horizontal.tau_s(&inside), Some(0.0));
+    // A gate must be a positive distance.
     let refused = solved("horizontal-tiny").with_online(casx_logics::OnlineConfig {
-        hmd_gate_ft: Some(2000.0),
+        hmd_gate_ft: Some(-5.0),
         ..Default::default()
     });
     assert!(

@@ -4,6 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use casx_dynamics::DelayModel;
 use casx_logics::{LogicConfig, LogicKind};
 
 use crate::error::{Result, SweepError};
@@ -45,6 +46,13 @@ pub struct OperatingPoints {
     pub sets: Vec<PlanSet>,
     /// The sweep's seed.
     pub seed: u64,
+    /// The pilot the sweep flew (absent: the classic pilot). A study flies a file's points only
+    /// with the same pilot: an operating point is a trade-off for one response model.
+    #[serde(
+        default = "crate::plan::classic_pilot",
+        skip_serializing_if = "crate::plan::is_classic_pilot"
+    )]
+    pub pilot_delay: DelayModel,
     /// The points.
     pub points: Vec<OperatingPoint>,
 }
@@ -132,9 +140,11 @@ impl OperatingPoints {
 
 /// The sweeps shipped in the repository (`crates/sweep/operating-points/*.json`, each the
 /// `operating_points.json` of the `casx sweep` command it records), one per logic preset (the
-/// default and the quick presets), for `casx study --operating-point paper`, which takes for each
-/// logic the sweep of the preset it flies. docs/decisions/study.md says how they were chosen.
-pub const PAPER: [(&str, &str); 6] = [
+/// default and the quick presets) with the classic pilot, and one per default preset with an
+/// automated response (`automated-*`, `--pilot-delay 0,0`), for `casx study --operating-point
+/// paper`, which takes for each logic the sweep of the preset it flies with the study's pilot.
+/// docs/decisions/study.md says how they were chosen.
+pub const PAPER: [(&str, &str); 9] = [
     ("speed", include_str!("../operating-points/speed.json")),
     (
         "horizontal",
@@ -156,6 +166,18 @@ pub const PAPER: [(&str, &str); 6] = [
         "vertical-quick",
         include_str!("../operating-points/vertical-quick.json"),
     ),
+    (
+        "automated-speed",
+        include_str!("../operating-points/automated-speed.json"),
+    ),
+    (
+        "automated-horizontal",
+        include_str!("../operating-points/automated-horizontal.json"),
+    ),
+    (
+        "automated-vertical",
+        include_str!("../operating-points/automated-vertical.json"),
+    ),
 ];
 
 #[cfg(test)]
@@ -164,11 +186,34 @@ mod tests {
 
     #[test]
     fn the_shipped_files_parse_and_name_their_logic() {
-        for (preset, text) in PAPER {
-            let points = OperatingPoints::parse(text, preset).unwrap();
-            // Each file is the sweep of the preset it is named after.
+        for (name, text) in PAPER {
+            let points = OperatingPoints::parse(text, name).unwrap();
+            // Each file is the sweep of the preset it is named after, with the pilot its name
+            // says, and its command says so.
+            let (preset, automated) = match name.strip_prefix("automated-") {
+                Some(preset) => (preset, true),
+                None => (name, false),
+            };
             assert_eq!(points.logic, preset);
             assert!(preset.starts_with(points.kind.as_str()), "{preset}");
+            let automated_pilot = DelayModel::Fixed {
+                first_s: 0.0,
+                subsequent_s: 0.0,
+            };
+            assert_eq!(
+                points.pilot_delay,
+                if automated {
+                    automated_pilot
+                } else {
+                    DelayModel::CLASSIC
+                },
+                "{name}"
+            );
+            assert_eq!(
+                points.command.contains("--pilot-delay 0,0 "),
+                automated,
+                "{name}"
+            );
             let kind = preset;
             assert!(points.command.starts_with("casx sweep --logic "), "{kind}");
             let paper = crate::paper_point(points.logic_kind(), "eu").unwrap();

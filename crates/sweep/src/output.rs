@@ -372,6 +372,7 @@ pub(crate) fn write_outputs(
         command: plan.command(),
         sets: plan.sets.clone(),
         seed: plan.seed,
+        pilot_delay: plan.pilot_delay,
         points: results
             .iter()
             .filter(|r| r.equipage == "eu")

@@ -213,14 +213,18 @@ pub struct SweepPlan {
     /// Belief samples per QMDP query.
     pub belief_samples: usize,
     /// The pilot's response delays (a plan written before this field had the classic pilot).
-    #[serde(default = "classic_pilot")]
+    #[serde(default = "classic_pilot", skip_serializing_if = "is_classic_pilot")]
     pub pilot_delay: DelayModel,
     /// The points.
     pub points: Vec<PlanPoint>,
 }
 
-fn classic_pilot() -> DelayModel {
+pub(crate) fn classic_pilot() -> DelayModel {
     DelayModel::CLASSIC
+}
+
+pub(crate) fn is_classic_pilot(delay: &DelayModel) -> bool {
+    *delay == DelayModel::CLASSIC
 }
 
 /// Format version of `sweep.json`.

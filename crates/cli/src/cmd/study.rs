@@ -52,6 +52,11 @@ pub struct StudyArgs {
         default_value = "default"
     )]
     pub operating_point: String,
+    /// The pilot's response delays for every logic: `FIRST,SUBSEQUENT` in seconds (the default
+    /// is the classic ACAS X pilot, `5,3`; `0,0` is an automated response) or `markov`.
+    /// Operating points come from sweeps flown with the same pilot.
+    #[arg(long, value_name = "FIRST,SUBSEQUENT|markov", default_value = "5,3")]
+    pub pilot_delay: String,
     /// Where the steps run: `local` (in this process) or `slurm` (a job per table and set, a job
     /// array per run, then the assembly; scripts in DIR/slurm).
     #[arg(long, value_enum, default_value_t = Backend::Local)]
@@ -134,8 +139,8 @@ impl StudyObserver for TerminalObserver {
 
 impl StudyArgs {
     /// The study's options (what the plan is made from).
-    pub fn options(&self) -> StudyOptions {
-        StudyOptions {
+    pub fn options(&self) -> anyhow::Result<StudyOptions> {
+        Ok(StudyOptions {
             out: self.out.clone(),
             quick: self.quick,
             tiny: self.tiny,
@@ -146,13 +151,14 @@ impl StudyArgs {
             threads: self.threads,
             model_dir: self.model_dir.clone(),
             operating_point: crate::study::OperatingPointChoice::parse(&self.operating_point),
-        }
+            pilot_delay: super::simulate::parse_pilot_delay(&self.pilot_delay)?,
+        })
     }
 }
 
 /// Run `casx study`.
 pub fn run(args: StudyArgs) -> anyhow::Result<()> {
-    let options = args.options();
+    let options = args.options()?;
     let observer = TerminalObserver {
         bar: Mutex::new(None),
         start: std::time::Instant::now(),
@@ -298,7 +304,11 @@ mod tests {
         let mut args = crate::study::slurm::study_arguments(options).unwrap();
         // `study` is the subcommand's name; the wrapper parses the arguments after it.
         args[0] = "casx".into();
-        Command::try_parse_from(args).unwrap().study.options()
+        Command::try_parse_from(args)
+            .unwrap()
+            .study
+            .options()
+            .unwrap()
     }
 
     #[test]
@@ -315,6 +325,7 @@ mod tests {
             threads: None,
             model_dir: Some("models".into()),
             operating_point: crate::study::OperatingPointChoice::Paper,
+            pilot_delay: casx_dynamics::DelayModel::CLASSIC,
         };
         for options in [
             base.clone(),
@@ -322,6 +333,14 @@ mod tests {
                 quick: true,
                 tiny: false,
                 n_llcem: None,
+                operating_point: crate::study::OperatingPointChoice::Default,
+                ..base.clone()
+            },
+            StudyOptions {
+                pilot_delay: casx_dynamics::DelayModel::Fixed {
+                    first_s: 0.0,
+                    subsequent_s: 1.5,
+                },
                 operating_point: crate::study::OperatingPointChoice::Default,
                 ..base.clone()
             },

@@ -24,6 +24,7 @@ mod report;
 mod results;
 pub mod slurm;
 
+use casx_dynamics::DelayModel;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -69,6 +70,8 @@ pub struct StudyOptions {
     pub model_dir: Option<PathBuf>,
     /// The logics' settings: the presets', or sweep points at the paper's alert rates.
     pub operating_point: OperatingPointChoice,
+    /// The pilot of every equipped aircraft ([`DelayModel::CLASSIC`] unless asked otherwise).
+    pub pilot_delay: DelayModel,
 }
 
 /// The resolved plan: what the options mean.
@@ -100,6 +103,18 @@ pub struct StudyPlan {
     /// The sweep points the logics fly at (`--operating-point`); empty: the presets' settings.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub operating_points: Vec<operating::ChosenPoint>,
+    /// The pilot's response delays (absent: the classic pilot, so the plans of studies made
+    /// before the option stay as they were).
+    #[serde(default = "classic_pilot", skip_serializing_if = "is_classic_pilot")]
+    pub pilot_delay: DelayModel,
+}
+
+fn classic_pilot() -> DelayModel {
+    DelayModel::CLASSIC
+}
+
+fn is_classic_pilot(delay: &DelayModel) -> bool {
+    *delay == DelayModel::CLASSIC
 }
 
 const PLAN_VERSION: u32 = 1;
@@ -160,7 +175,8 @@ impl StudyPlan {
                 options.n_hovering.unwrap_or(n_hovering),
             ),
         ];
-        let operating_points = operating::choose(&options.operating_point, &tables)?;
+        let operating_points =
+            operating::choose(&options.operating_point, &tables, options.pilot_delay)?;
         let mut logic_hashes: [String; 3] = Default::default();
         for (hash, preset) in logic_hashes.iter_mut().zip(tables) {
             *hash = format!(
@@ -185,6 +201,7 @@ impl StudyPlan {
             belief_samples: SimConfig::default().belief_samples,
             profile_cell_nm: cell,
             operating_points,
+            pilot_delay: options.pilot_delay,
         })
     }
 }
@@ -590,6 +607,10 @@ fn write_records(path: &Path, records: &[EncounterRecord]) -> anyhow::Result<()>
 fn sim_config(plan: &StudyPlan) -> SimConfig {
     SimConfig {
         belief_samples: plan.belief_samples,
+        pilot: casx_dynamics::PilotConfig {
+            delay: plan.pilot_delay,
+            ..casx_dynamics::PilotConfig::classic()
+        },
         ..SimConfig::default()
     }
 }
@@ -993,6 +1014,7 @@ mod tests {
             threads: None,
             model_dir: None,
             operating_point: super::OperatingPointChoice::Default,
+            pilot_delay: casx_dynamics::DelayModel::CLASSIC,
         };
         let plan = StudyPlan::new(&options).unwrap();
         for (preset, recorded) in plan.tables.iter().zip(&plan.logic_hashes) {

@@ -8,6 +8,7 @@
 //! without a file keeps its preset's settings.
 
 use anyhow::{Context, bail};
+use casx_dynamics::DelayModel;
 use casx_metrics::report::{Block, ReportSection, ReportTable};
 use casx_sweep::OperatingPoints;
 use serde::{Deserialize, Serialize};
@@ -66,25 +67,45 @@ pub struct ChosenPoint {
 
 /// Resolves the choice into one point per logic kind it sets; `presets` are the presets the
 /// study flies, whose own shipped sweeps `paper` takes (another preset of a kind takes the
-/// default preset's sweep).
-pub fn choose(choice: &OperatingPointChoice, presets: &[&str]) -> anyhow::Result<Vec<ChosenPoint>> {
+/// default preset's sweep). Every sweep must have been flown with the study's `pilot`: an
+/// operating point trades safety against alerting for one response model.
+pub fn choose(
+    choice: &OperatingPointChoice,
+    presets: &[&str],
+    pilot: DelayModel,
+) -> anyhow::Result<Vec<ChosenPoint>> {
     let sources: Vec<(String, String)> = match choice {
         OperatingPointChoice::Default => return Ok(Vec::new()),
         OperatingPointChoice::Paper => {
-            let shipped = casx_sweep::operating_points::PAPER;
+            // The shipped sweeps flown with this pilot (the classic pilot's, or the automated
+            // response's `automated-*` files).
+            let shipped: Vec<(&str, &str)> = casx_sweep::operating_points::PAPER
+                .into_iter()
+                .filter(|(name, text)| {
+                    OperatingPoints::parse(text, name).is_ok_and(|p| p.pilot_delay == pilot)
+                })
+                .collect();
             ["speed", "horizontal", "vertical"]
                 .iter()
                 .map(|kind| {
-                    let own = presets
-                        .iter()
-                        .find(|p| p.starts_with(kind))
-                        .and_then(|p| shipped.iter().find(|(name, _)| name == p));
-                    let (name, text) = own
-                        .or_else(|| shipped.iter().find(|(name, _)| name == kind))
-                        .expect("a shipped sweep of every default preset");
-                    (format!("built-in paper ({name})"), text.to_string())
+                    let own = presets.iter().find(|p| p.starts_with(kind)).and_then(|p| {
+                        shipped.iter().find(|(name, text)| {
+                            OperatingPoints::parse(text, name).is_ok_and(|s| s.logic == *p)
+                        })
+                    });
+                    let default = || {
+                        shipped.iter().find(|(name, text)| {
+                            OperatingPoints::parse(text, name).is_ok_and(|s| s.logic == *kind)
+                        })
+                    };
+                    let Some((name, text)) = own.or_else(default) else {
+                        bail!(
+                            "--operating-point paper: no sweep of the {kind} logic flown with pilot delay {pilot} is shipped (they are for 5,3 and 0,0); sweep it with `casx sweep --pilot-delay {pilot}` and pass its operating_points.json"
+                        );
+                    };
+                    Ok((format!("built-in paper ({name})"), text.to_string()))
                 })
-                .collect()
+                .collect::<anyhow::Result<_>>()?
         }
         OperatingPointChoice::Files(files) => {
             if files.is_empty() {
@@ -107,6 +128,13 @@ pub fn choose(choice: &OperatingPointChoice, presets: &[&str]) -> anyhow::Result
     let mut chosen: Vec<ChosenPoint> = Vec::new();
     for (source, text) in sources {
         let points = OperatingPoints::parse(&text, &source)?;
+        if points.pilot_delay != pilot {
+            bail!(
+                "--operating-point: {source} was swept with pilot delay {}, and the study flies {pilot}: sweep with `--pilot-delay {pilot}` or study with `--pilot-delay {}`",
+                points.pilot_delay,
+                points.pilot_delay
+            );
+        }
         if chosen.iter().any(|c| c.kind == points.kind) {
             bail!(
                 "--operating-point: two files set the {} logic ({source} and an earlier one)",
@@ -235,6 +263,8 @@ pub fn report_section(
 mod tests {
     use super::*;
 
+    const CLASSIC: DelayModel = DelayModel::CLASSIC;
+
     #[test]
     fn paper_chooses_one_point_per_logic_nearest_the_papers_alert_rate() {
         for suffix in ["", "-quick"] {
@@ -243,7 +273,7 @@ mod tests {
                 .map(|k| format!("{k}{suffix}"))
                 .collect();
             let presets: Vec<&str> = presets.iter().map(String::as_str).collect();
-            let chosen = choose(&OperatingPointChoice::parse("paper"), &presets).unwrap();
+            let chosen = choose(&OperatingPointChoice::parse("paper"), &presets, CLASSIC).unwrap();
             let kinds: Vec<&str> = chosen.iter().map(|c| c.kind.as_str()).collect();
             assert_eq!(kinds, ["speed", "horizontal", "vertical"]);
             for (c, preset) in chosen.iter().zip(&presets) {
@@ -268,19 +298,64 @@ mod tests {
         let tiny = choose(
             &OperatingPointChoice::parse("paper"),
             &["speed-tiny", "horizontal-tiny", "vertical-tiny"],
+            CLASSIC,
         )
         .unwrap();
         assert_eq!(tiny[1].sweep_logic, "horizontal");
         assert!(
-            choose(&OperatingPointChoice::parse("default"), &[])
+            choose(&OperatingPointChoice::parse("default"), &[], CLASSIC)
                 .unwrap()
                 .is_empty()
         );
     }
 
+    /// `paper` takes the sweeps flown with the study's pilot; a pilot without shipped sweeps,
+    /// and a file swept with another pilot, are refused naming both pilots.
+    #[test]
+    fn operating_points_come_from_sweeps_with_the_studys_pilot() {
+        let automated = DelayModel::Fixed {
+            first_s: 0.0,
+            subsequent_s: 0.0,
+        };
+        let presets = ["speed", "horizontal", "vertical"];
+        let chosen = choose(&OperatingPointChoice::parse("paper"), &presets, automated).unwrap();
+        assert_eq!(chosen.len(), 3);
+        for (c, preset) in chosen.iter().zip(presets) {
+            assert_eq!(c.source, format!("built-in paper (automated-{preset})"));
+            assert!(c.command.contains("--pilot-delay 0,0"), "{c:?}");
+        }
+        let classic = choose(&OperatingPointChoice::parse("paper"), &presets, CLASSIC).unwrap();
+        assert_ne!(chosen, classic);
+        let one_second = DelayModel::Fixed {
+            first_s: 1.0,
+            subsequent_s: 1.0,
+        };
+        let err = choose(&OperatingPointChoice::parse("paper"), &presets, one_second)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("no sweep of the speed logic flown with pilot delay 1,1"),
+            "{err}"
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("h.json");
+        std::fs::write(&file, casx_sweep::operating_points::PAPER[1].1).unwrap();
+        let err = choose(
+            &OperatingPointChoice::parse(&file.display().to_string()),
+            &presets,
+            automated,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("h.json was swept with pilot delay 5,3, and the study flies 0,0"),
+            "{err}"
+        );
+    }
+
     #[test]
     fn bad_files_are_refused() {
-        let err = choose(&OperatingPointChoice::parse("no-such.json"), &[])
+        let err = choose(&OperatingPointChoice::parse("no-such.json"), &[], CLASSIC)
             .unwrap_err()
             .to_string();
         assert!(err.contains("reading no-such.json"), "{err}");
@@ -288,13 +363,14 @@ mod tests {
         let file = dir.path().join("v.json");
         std::fs::write(&file, casx_sweep::operating_points::PAPER[2].1).unwrap();
         let both = format!("{0},{0}", file.display());
-        let err = choose(&OperatingPointChoice::parse(&both), &[])
+        let err = choose(&OperatingPointChoice::parse(&both), &[], CLASSIC)
             .unwrap_err()
             .to_string();
         assert!(err.contains("two files set the vertical logic"), "{err}");
         let one = choose(
             &OperatingPointChoice::parse(&file.display().to_string()),
             &[],
+            CLASSIC,
         )
         .unwrap();
         assert_eq!(one.len(), 1);

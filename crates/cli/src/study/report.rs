@@ -105,6 +105,31 @@ fn results_table(rows: &[ResultRow], set: &str) -> ReportTable {
     }
 }
 
+/// How the report names the study's pilot (the paper does not state its pilot model;
+/// docs/decisions/study.md).
+fn pilot_sentence(delay: casx_dynamics::DelayModel) -> String {
+    let which = if delay == casx_dynamics::DelayModel::CLASSIC {
+        "the classic ACAS X pilot: a first advisory is followed after 5 s, a later one after 3 s"
+            .to_string()
+    } else {
+        match delay {
+            casx_dynamics::DelayModel::Fixed {
+                first_s,
+                subsequent_s,
+            } => format!(
+                "a pilot who follows a first advisory after {first_s} s and a later one after {subsequent_s} s (`--pilot-delay {delay}`)"
+            ),
+            casx_dynamics::DelayModel::Markov { .. } => format!(
+                "a pilot whose start is geometric each second (`--pilot-delay {delay}`: means 5 s for a first advisory or a reversal, 3 s for a same-sense change)"
+            ),
+        }
+    };
+    format!(
+        "Every equipped aircraft flies its advisories with {which}. The paper does not state its pilot model; the \
+         horizontal logic is the most sensitive to it (docs/decisions/study.md)."
+    )
+}
+
 /// Renders every figure, writes them and `report.html`; returns the report's path.
 pub fn write_report(
     layout: &Layout,
@@ -119,12 +144,15 @@ pub fn write_report(
     let mut sections = Vec::new();
 
     // Risk ratio against alert rate.
-    let mut blocks = vec![Block::Paragraph(
-        "P(NMAC) risk ratio (paper eq. 2) on the LLCEM set against the alert rate on the OpSuit set, for every \
-         logic set alone and blended. Error bars: 95% percentile-bootstrap confidence intervals over encounters. \
-         Faint markers: the paper's values. Right panels zoom in without speed-only."
-            .into(),
-    )];
+    let mut blocks = vec![
+        Block::Paragraph(
+            "P(NMAC) risk ratio (paper eq. 2) on the LLCEM set against the alert rate on the OpSuit set, for every \
+             logic set alone and blended. Error bars: 95% percentile-bootstrap confidence intervals over encounters. \
+             Faint markers: the paper's values. Right panels zoom in without speed-only."
+                .into(),
+        ),
+        Block::Paragraph(pilot_sentence(plan.pilot_delay)),
+    ];
     for (equipage, title, paper) in [
         ("eu", "Equipped against unequipped intruders", &PAPER_EU[..]),
         (

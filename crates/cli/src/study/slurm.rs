@@ -142,6 +142,10 @@ pub(crate) fn study_arguments(options: &StudyOptions) -> anyhow::Result<Vec<Stri
             .collect::<anyhow::Result<Vec<_>>>()?
             .join(","),
     });
+    if options.pilot_delay != casx_dynamics::DelayModel::CLASSIC {
+        args.push("--pilot-delay".into());
+        args.push(options.pilot_delay.to_string());
+    }
     Ok(args)
 }
 
@@ -645,6 +649,7 @@ mod tests {
             threads: None,
             model_dir: None,
             operating_point: OperatingPointChoice::Default,
+            pilot_delay: casx_dynamics::DelayModel::CLASSIC,
         };
         let prepared = prepare(&options, true).unwrap();
         let jobs = plan_jobs(&prepared, 2).unwrap();
