@@ -208,13 +208,13 @@ impl OnlineConfig {
     }
 
     pub(crate) fn validate(&self, v: &Validator, vertical: bool) -> Result<()> {
-        if let Some(gate) = self.hmd_gate_ft {
-            if !(gate.is_finite() && gate > 0.0) {
-                return Err(v.err(
-                    "online.hmd_gate_ft",
-                    format!("must be a finite number > 0 (ft), got {gate}"),
-                ));
-            }
+        if let Some(gate) = self.hmd_gate_ft
+            && !(gate.is_finite() && gate > 0.0)
+        {
+            return Err(v.err(
+                "online.hmd_gate_ft",
+                format!("must be a finite number > 0 (ft), got {gate}"),
+            ));
         }
         if self.look_ahead_gate && vertical {
             return Err(v.err(
