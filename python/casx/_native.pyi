@@ -91,4 +91,5 @@ def study(
     progress: _Progress = None,
     operating_point: str = "default",
     pilot_delay: str = "5,3",
+    tiny: bool = False,
 ) -> Tuple[float, str]: ...

@@ -92,13 +92,15 @@ def study(
     progress: Any = None,
     operating_point: str = "default",
     pilot_delay: str = "5,3",
+    tiny: bool = False,
 ) -> StudyResults:
     """Run the paper's study into ``out`` (``casx study``; the quick variant by default) and
     return its results (:func:`load_study`). Rerunning with the same options resumes it.
     ``log(text)`` hears each step, ``progress(done, total)`` (or a tqdm bar) the progress within
     a step. ``operating_point`` is ``casx study --operating-point``: ``"default"``, ``"paper"`` or
     comma-separated sweep files; ``pilot_delay`` is ``--pilot-delay`` (``"5,3"``, the classic
-    pilot; ``"0,0"``, an automated response; or ``"markov"``). Needs the MIT LL encounter-model files (see ``model_dir`` in
+    pilot; ``"0,0"``, an automated response; or ``"markov"``); ``tiny=True`` is ``casx study --tiny`` (the tiny presets and a few hundred
+    encounters: a check of the machinery whose numbers mean nothing). Needs the MIT LL encounter-model files (see ``model_dir`` in
     :func:`casx.encounters.generate`)."""
     out = fspath(out, "out")
     _native.study(
@@ -114,5 +116,6 @@ def study(
         progress_hook(progress),
         str(operating_point),
         str(pilot_delay),
+        bool(tiny),
     )
     return load_study(out)

@@ -42,7 +42,7 @@ impl StudyObserver for PyStudyObserver {
 
 /// Run the study into `out` (resuming it when it exists); returns (wall seconds, report path).
 #[pyfunction]
-#[pyo3(signature = (out, quick = true, n_llcem = None, n_opsuit = None, n_hovering = None, seed = 1, threads = None, model_dir = None, log = None, progress = None, operating_point = "default", pilot_delay = "5,3"))]
+#[pyo3(signature = (out, quick = true, n_llcem = None, n_opsuit = None, n_hovering = None, seed = 1, threads = None, model_dir = None, log = None, progress = None, operating_point = "default", pilot_delay = "5,3", tiny = false))]
 fn study(
     py: Python<'_>,
     out: PathBuf,
@@ -57,13 +57,14 @@ fn study(
     progress: Option<Py<PyAny>>,
     operating_point: &str,
     pilot_delay: &str,
+    tiny: bool,
 ) -> PyResult<(f64, PathBuf)> {
     let pilot_delay = casx_dynamics::DelayModel::parse(pilot_delay)
         .map_err(|e| crate::errors::value_error(format!("pilot_delay: {e}")))?;
     let options = StudyOptions {
         out,
-        quick,
-        tiny: false,
+        quick: quick && !tiny,
+        tiny,
         n_llcem,
         n_opsuit,
         n_hovering,

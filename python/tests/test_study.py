@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import casx
+from conftest import run_cli
 
 
 @pytest.fixture(scope="module")
@@ -74,3 +75,14 @@ def test_study_errors(small_study, tmp_path, model_dir):
     with pytest.raises(ValueError):
         casx.study(out, quick=True, n_llcem=200, n_opsuit=200, n_hovering=200, seed=1, model_dir=model_dir,
                    pilot_delay="0,0")
+
+
+def test_tiny_study_is_the_binarys(model_dir, tmp_path):
+    """``tiny=True`` is ``casx study --tiny``: the same results, byte for byte."""
+    pytest.importorskip("pandas")
+    ours = tmp_path / "python"
+    casx.study(ours, tiny=True, seed=3, model_dir=model_dir)
+    theirs = tmp_path / "binary"
+    run_cli("study", "--tiny", "--seed", "3", "--model-dir", model_dir, "--out", theirs)
+    assert (ours / "results.csv").read_bytes() == (theirs / "results.csv").read_bytes()
+    assert casx.load_study(ours).options["tiny"] is True
