@@ -698,12 +698,10 @@ impl RectilinearGrid {
         raw
     }
 
+    /// The corners of `x` (at most N) and their weights, in the order [`Self::interpolants`]
+    /// gives them: each axis with a pair doubles the list, the low corners first.
     #[inline(always)]
-    fn interpolate_with<const N: usize, V: Copy + Into<f64>>(
-        &self,
-        values: &[V],
-        x: &[f64],
-    ) -> f64 {
+    fn corners_on_stack<const N: usize>(&self, x: &[f64]) -> ([usize; N], [f64; N], usize) {
         let mut indices = [0usize; N];
         let mut weights = [0.0f64; N];
         weights[0] = 1.0;
@@ -734,6 +732,16 @@ impl RectilinearGrid {
                 }
             }
         }
+        (indices, weights, l)
+    }
+
+    #[inline(always)]
+    fn interpolate_with<const N: usize, V: Copy + Into<f64>>(
+        &self,
+        values: &[V],
+        x: &[f64],
+    ) -> f64 {
+        let (indices, weights, l) = self.corners_on_stack::<N>(x);
         let mut sum = 0.0;
         for k in 0..l {
             sum += weights[k] * values[indices[k]].into();
@@ -859,36 +867,7 @@ impl RectilinearGrid {
         x: &[f64],
         out: &mut [f64],
     ) {
-        let mut indices = [0usize; N];
-        let mut weights = [0.0f64; N];
-        weights[0] = 1.0;
-        let mut l = 1;
-        for (d, (axis, &coord)) in self.axes.iter().zip(x).enumerate() {
-            let stride = self.strides[d];
-            match axis.bracket(coord) {
-                Bracket::Single(i) => {
-                    let offset = i * stride;
-                    for index in &mut indices[..l] {
-                        *index += offset;
-                    }
-                }
-                Bracket::Nan => weights[..l].fill(f64::NAN),
-                Bracket::Pair { lo, low } => {
-                    let lo_offset = lo * stride;
-                    let hi_offset = lo_offset + stride;
-                    let high = 1.0 - low;
-                    let (lows, highs) = indices.split_at_mut(l);
-                    let (wlows, whighs) = weights.split_at_mut(l);
-                    for i in 0..l {
-                        highs[i] = lows[i] + hi_offset;
-                        lows[i] += lo_offset;
-                        whighs[i] = wlows[i] * high;
-                        wlows[i] *= low;
-                    }
-                    l *= 2;
-                }
-            }
-        }
+        let (indices, weights, l) = self.corners_on_stack::<N>(x);
         let width = out.len();
         out.fill(0.0);
         for (&corner, &w) in indices[..l].iter().zip(&weights[..l]) {
