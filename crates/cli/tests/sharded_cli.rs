@@ -522,3 +522,151 @@ fn clean_removes_the_values_no_longer_needed_then_every_step() {
     }
     assert!(work.join("manifest.txt").exists());
 }
+
+fn sharded_cached(logic: &str, n: usize, work: &Path, rows: &Path, out: &Path) -> Vec<u8> {
+    ok(&[
+        "solve",
+        "--logic",
+        logic,
+        "--work",
+        s(work),
+        "--shards",
+        &n.to_string(),
+        "--rows-cache",
+        s(rows),
+        "--out",
+        s(out),
+        "--threads",
+        "2",
+    ]);
+    std::fs::read(out).unwrap()
+}
+
+#[test]
+fn a_rows_cache_gives_the_in_memory_table_bitwise_built_or_preexisting() {
+    let dir = tempfile::TempDir::new().unwrap();
+    let d = dir.path();
+    for logic in ["horizontal-tiny", "vertical-tiny"] {
+        let reference = in_memory(logic, d);
+        for n in [1, 2, 3, 7] {
+            // Step 0 writes every shard's cache, the later steps read it.
+            let rows = d.join(format!("{logic}-rows-{n}"));
+            let out = d.join(format!("{logic}-cached-{n}.casxq"));
+            let work = d.join(format!("{logic}-cached-work-{n}"));
+            assert!(
+                sharded_cached(logic, n, &work, &rows, &out) == reference,
+                "{logic}: {n} shards with a rows cache differ from the in-memory solve"
+            );
+            for index in 0..n {
+                assert!(
+                    rows.join(format!("shard-{index:04}.rows")).is_file(),
+                    "{logic}: no cache of shard {index}/{n}"
+                );
+            }
+            // A fresh work directory with the caches already there: every step reads them.
+            let out = d.join(format!("{logic}-preexisting-{n}.casxq"));
+            let work = d.join(format!("{logic}-preexisting-work-{n}"));
+            assert!(
+                sharded_cached(logic, n, &work, &rows, &out) == reference,
+                "{logic}: {n} shards from a pre-existing rows cache differ from the in-memory solve"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_worker_writes_its_rows_cache_once_then_reads_it() {
+    let dir = tempfile::TempDir::new().unwrap();
+    let (work, rows) = (dir.path().join("work"), dir.path().join("rows"));
+    let worker = |step: usize, shard: &str| {
+        let out = ok(&[
+            "solve",
+            "--logic",
+            "vertical-tiny",
+            "--shard",
+            shard,
+            "--layer",
+            &step.to_string(),
+            "--work",
+            s(&work),
+            "--rows-cache",
+            s(&rows),
+            "--threads",
+            "2",
+        ]);
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    for shard in ["0/2", "1/2"] {
+        assert!(worker(0, shard).contains("rows cache written"));
+    }
+    for shard in ["0/2", "1/2"] {
+        let text = worker(1, shard);
+        assert!(text.contains("rows read from the rows cache"), "{text}");
+    }
+}
+
+#[test]
+fn a_corrupt_or_foreign_rows_cache_is_refused_naming_the_file() {
+    let dir = tempfile::TempDir::new().unwrap();
+    let d = dir.path();
+    let rows = d.join("rows");
+    let logic = "horizontal-tiny";
+    sharded_cached(logic, 2, &d.join("work-2"), &rows, &d.join("t2.casxq"));
+    let worker = |work: &Path, shard: &str| {
+        fails(&[
+            "solve",
+            "--logic",
+            logic,
+            "--shard",
+            shard,
+            "--layer",
+            "0",
+            "--work",
+            s(work),
+            "--rows-cache",
+            s(&rows),
+        ])
+    };
+    // Another shard count, same directory: refused, naming the file and the field.
+    let e = worker(&d.join("work-3"), "0/3");
+    let file = rows.join("shard-0000.rows");
+    assert!(e.contains(s(&file)), "{e}");
+    assert!(e.contains("shard count is 2, this worker expects 3"), "{e}");
+    // Another logic, same directory.
+    let e = fails(&[
+        "solve",
+        "--logic",
+        "vertical-tiny",
+        "--shard",
+        "0/2",
+        "--layer",
+        "0",
+        "--work",
+        s(&d.join("work-v")),
+        "--rows-cache",
+        s(&rows),
+    ]);
+    assert!(
+        e.contains(s(&file)) && e.contains("a rows cache of another solve"),
+        "{e}"
+    );
+    // A flipped byte in a shard's rows: in the first chunk's corners (its record starts where
+    // the index's first entry, after the 128-byte header, says; 48 bytes of record header).
+    let file = rows.join("shard-0001.rows");
+    let mut bytes = std::fs::read(&file).unwrap();
+    let first = u64::from_le_bytes(bytes[128..136].try_into().unwrap()) as usize;
+    let at = first + 48 + 4 * 300;
+    bytes[at] ^= 0x10;
+    std::fs::write(&file, &bytes).unwrap();
+    let e = worker(&d.join("work-corrupt"), "1/2");
+    assert!(
+        e.contains(s(&file)) && e.contains("corrupted rows cache"),
+        "{e}"
+    );
+    // Cut off.
+    bytes[at] ^= 0x10;
+    bytes.truncate(bytes.len() - 100);
+    std::fs::write(&file, &bytes).unwrap();
+    let e = worker(&d.join("work-cut"), "1/2");
+    assert!(e.contains(s(&file)) && e.contains("cut-off"), "{e}");
+}

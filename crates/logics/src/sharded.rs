@@ -54,6 +54,24 @@ pub fn solve_shard<O: ShardObserver>(
         .map_err(mdp_err(config, "solving a shard of"))
 }
 
+/// [`solve_shard`] with the rows cache directory `rows_cache` (see
+/// [`casx_mdp::sharded::solve_shard_cached`]): rows read from it when this shard's file exists,
+/// built and written to it when not.
+pub fn solve_shard_cached<O: ShardObserver>(
+    config: &LogicConfig,
+    work: &Path,
+    step: usize,
+    shard: Shard,
+    rows_cache: Option<&Path>,
+    observer: &mut O,
+) -> Result<ShardReport> {
+    let (mdp, options, header) = setup(config)?;
+    sharded::solve_shard_cached(
+        &mdp, &options, &header, work, step, shard, rows_cache, observer,
+    )
+    .map_err(mdp_err(config, "solving a shard of"))
+}
+
 /// Join the finished layers in `work` into the table file `out`.
 pub fn assemble(config: &LogicConfig, work: &Path, out: &Path) -> Result<()> {
     let (_, options, header) = setup(config)?;

@@ -202,4 +202,32 @@ pub enum MdpError {
         /// What is wrong and what to do.
         reason: String,
     },
+    /// A sharded worker's rows cache belongs to another solve, shard count, chunk size or
+    /// format version.
+    #[error(
+        "{}: a rows cache of another solve: its {field} is {found}, this worker expects {expected} \
+         (remove the file, or give --rows-cache a directory of this solve's own)",
+        path.display()
+    )]
+    RowsCacheMismatch {
+        /// The cache file.
+        path: PathBuf,
+        /// The key field that differs.
+        field: &'static str,
+        /// What this worker expects.
+        expected: String,
+        /// What the file records.
+        found: String,
+    },
+    /// A sharded worker's rows cache is cut off or fails a checksum.
+    #[error(
+        "{}: corrupted rows cache: {reason} (remove the file: the next worker rebuilds it)",
+        path.display()
+    )]
+    RowsCacheCorrupt {
+        /// The cache file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
 }

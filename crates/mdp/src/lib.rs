@@ -5,7 +5,8 @@
 //! - [`model`]: the layered-MDP traits a logic implements.
 //! - [`solver`]: backward induction over tau layers into a [`table::QTable`].
 //! - [`sharded`]: the memory-bounded solve, one step and one shard per worker, over a work
-//!   directory (bitwise the same table as [`solver`]).
+//!   directory (bitwise the same table as [`solver`]), optionally with an on-disk rows cache
+//!   (`rows_cache`) that spares its later steps the row build.
 //! - [`table`]: the Q-table file format (memory-mapped), `.npy` export.
 //! - [`policy`]: QMDP over a table, with action masks.
 //! - [`export`]: the successor structure and rewards as `.npy` CSR arrays (outside comparisons).
@@ -21,6 +22,7 @@ pub mod export;
 pub mod grid;
 pub mod model;
 pub mod policy;
+pub(crate) mod rows_cache;
 
 pub use error::MdpError;
 pub use grid::{Axis, Interpolants, RectilinearGrid};

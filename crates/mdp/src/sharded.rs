@@ -30,12 +30,24 @@
 //! CRCs instead of writing (a step solved twice with different bytes is an error naming the
 //! marker).
 //!
+//! # Rows cache
+//! With [`solve_shard_cached`] and a cache directory (`casx solve --rows-cache DIR`, meant for
+//! node-local scratch disk), the first step a worker runs for its shard also writes the shard's
+//! rows and the rewards the in-memory solver caches (layer 0, steady) to
+//! `DIR/shard-IIII.rows`; its later steps read them chunk by chunk (one reusable chunk per
+//! thread, nothing held beyond it) instead of building them, and compute only the rewards that
+//! vary by layer. A missing file is built; a file of another solve, shard count, chunk size or
+//! format, or one that fails its length or a CRC-32, is an error naming it (see
+//! `crate::rows_cache`).
+//!
 //! # Determinism
-//! Shards are unions of the solver's chunks, the rows of a chunk are built by the same code,
-//! and every state is backed up by the same function, from the same previous values, as in the
-//! in-memory solve. Rewards are computed, never cached (the cache of the in-memory solve returns
-//! the same numbers by the [`Reward`](crate::model::Reward) contract). So the assembled table is
-//! bitwise the in-memory solve's, for any number of shards.
+//! Shards are unions of the solver's chunks, the rows of a chunk are built by the same code
+//! (or read back byte for byte from a rows cache), and every state is backed up by the same
+//! function, from the same previous values, as in the in-memory solve. Without a rows cache,
+//! rewards are computed, never cached (the cache of the in-memory solve returns the same numbers
+//! by the [`Reward`](crate::model::Reward) contract); with one, the cached rewards are the
+//! in-memory solver's. So the assembled table is bitwise the in-memory solve's, for any number
+//! of shards.
 
 use std::fs::{File, OpenOptions};
 use std::io::Write;
@@ -49,8 +61,10 @@ use rayon::prelude::*;
 use crate::bench::Stopwatch;
 use crate::error::MdpError;
 use crate::model::LayeredMdp;
+use crate::rows_cache::{self, RowsCacheKey, RowsCacheReader, RowsCacheWriter};
 use crate::solver::{
-    Chunk, RewardCache, SolveOptions, backup_chunk, build_chunk, check_mdp, estimate_memory,
+    Chunk, RewardCache, RewardSource, SolveOptions, backup_chunk, build_chunk, check_mdp,
+    estimate_memory,
 };
 use crate::table::mapped::MappedValues;
 use crate::table::{TableHeader, encode_body, fnv1a64, write_parts};
@@ -548,6 +562,32 @@ pub struct ShardReport {
     pub elapsed: Duration,
     /// Wall time spent checking and mapping the previous step.
     pub input_elapsed: Duration,
+    /// What the worker did with its rows cache.
+    pub rows_cache: RowsCacheUse,
+}
+
+/// What a worker did with its rows cache ([`solve_shard_cached`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RowsCacheUse {
+    /// No rows cache: every chunk's rows were built.
+    Off,
+    /// No cache existed: the rows were built and written (a file of `bytes`).
+    Written {
+        /// Bytes of the cache file.
+        bytes: u64,
+    },
+    /// The rows were read from the cache (a file of `bytes`).
+    Read {
+        /// Bytes of the cache file.
+        bytes: u64,
+    },
+}
+
+/// The rows cache of a running worker.
+enum RowsCache {
+    Off,
+    Read(RowsCacheReader),
+    Write(RowsCacheWriter),
 }
 
 fn chunk_updates(chunk: &Chunk, shared: bool, n_actions: usize) -> u64 {
@@ -560,7 +600,8 @@ fn chunk_updates(chunk: &Chunk, shared: bool, n_actions: usize) -> u64 {
 }
 
 /// Run one worker: back up `shard`'s states of step `step` from the previous step's values in
-/// `work`, and write them (see the module docs). `header` is [`table_header`]'s.
+/// `work`, and write them (see the module docs). `header` is [`table_header`]'s. Builds every
+/// chunk's rows; [`solve_shard_cached`] can read them from a rows cache instead.
 pub fn solve_shard<M: LayeredMdp, O: ShardObserver>(
     mdp: &M,
     options: &SolveOptions,
@@ -568,6 +609,25 @@ pub fn solve_shard<M: LayeredMdp, O: ShardObserver>(
     work: &Path,
     step: usize,
     shard: Shard,
+    observer: &mut O,
+) -> Result<ShardReport, MdpError> {
+    solve_shard_cached(mdp, options, header, work, step, shard, None, observer)
+}
+
+/// [`solve_shard`] with an on-disk rows cache in the directory `rows_cache` (when given): the
+/// shard's rows and the rewards the in-memory solver caches are read from
+/// `rows_cache/shard-IIII.rows` when it exists, and built and written there when it does not
+/// (see the module docs, "Rows cache"). The values are bitwise the same either way. A cache of
+/// another solve, shard count or chunk size, or a corrupted one, is an error naming the file.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_shard_cached<M: LayeredMdp, O: ShardObserver>(
+    mdp: &M,
+    options: &SolveOptions,
+    header: &TableHeader,
+    work: &Path,
+    step: usize,
+    shard: Shard,
+    rows_cache: Option<&Path>,
     observer: &mut O,
 ) -> Result<ShardReport, MdpError> {
     options.validate()?;
@@ -648,16 +708,43 @@ pub fn solve_shard<M: LayeredMdp, O: ShardObserver>(
         (Some(v), q)
     };
 
+    let first_chunk = range.start / chunk_states;
+    let end_chunk = range.end.div_ceil(chunk_states);
+    // Without a rows cache every reward is computed (nothing outlives the step); with one, the
+    // rewards the in-memory solver caches are built once, stored beside the rows and read back.
     let cache = RewardCache::plan(
         mdp,
         &SolveOptions {
-            cache_rewards: false,
+            cache_rewards: options.cache_rewards && rows_cache.is_some(),
             ..options.clone()
         },
     );
     let reward_source = cache.source(tau_index);
-    let first_chunk = range.start / chunk_states;
-    let end_chunk = range.end.div_ceil(chunk_states);
+    let mut rows = match rows_cache {
+        None => RowsCache::Off,
+        Some(dir) => {
+            let key = RowsCacheKey {
+                solve_hash: fnv1a64(manifest_text(header, options).as_bytes()),
+                logic_hash: header.logic_hash,
+                shard_index: shard.index as u64,
+                shard_count: shard.count as u64,
+                chunk_states: chunk_states as u64,
+                n_states: n_states as u64,
+                n_actions: n_actions as u64,
+                first_chunk: first_chunk as u64,
+                n_chunks: (end_chunk - first_chunk) as u64,
+                shared,
+                layer0: cache.layer0,
+                steady_from: cache.steady_from,
+            };
+            let path = rows_cache::cache_path(dir, shard.index);
+            if path.exists() {
+                RowsCache::Read(RowsCacheReader::open(&path, &key)?)
+            } else {
+                RowsCache::Write(RowsCacheWriter::create(&path, key)?)
+            }
+        }
+    };
     let batch_chunks = (4 * rayon::current_num_threads()).max(8);
     let mut values_crc = crc32fast::Hasher::new();
     let mut q_crc = crc32fast::Hasher::new();
@@ -688,34 +775,63 @@ pub fn solve_shard<M: LayeredMdp, O: ShardObserver>(
         } else {
             (batch_start..batch_end).map(|_| None).collect()
         };
-        let batch_updates: u64 = (batch_start..batch_end)
+        let chunks = (batch_start..batch_end)
             .into_par_iter()
             .zip(u_buf.par_chunks_mut(chunk_states))
-            .zip(q_chunks)
-            .map(|((c, u_out), q_out)| -> Result<u64, MdpError> {
-                let first = c * chunk_states;
-                let chunk = build_chunk(
-                    mdp,
-                    first,
-                    chunk_states.min(n_states - first),
-                    shared,
-                    n_actions,
-                    cache,
-                )?;
-                backup_chunk(
-                    mdp,
-                    reward_source,
-                    &chunk,
-                    n_actions,
-                    tau_index,
-                    options.discount,
-                    u_prev,
-                    u_out,
-                    q_out,
-                );
-                Ok(chunk_updates(&chunk, shared, n_actions))
-            })
-            .try_reduce(|| 0, |a, b| Ok(a + b))?;
+            .zip(q_chunks);
+        let backup = |chunk: &Chunk, u_out: &mut [f64], q_out: Option<&mut [f32]>| {
+            backup_chunk(
+                mdp,
+                reward_source,
+                chunk,
+                n_actions,
+                tau_index,
+                options.discount,
+                u_prev,
+                u_out,
+                q_out,
+            );
+            chunk_updates(chunk, shared, n_actions)
+        };
+        let batch_updates: u64 = match &mut rows {
+            RowsCache::Read(reader) => {
+                let reader = &*reader;
+                // One reusable chunk per rayon job: its buffers keep their capacity.
+                chunks
+                    .map_init(Chunk::empty, |chunk, ((c, u_out), q_out)| {
+                        let first = c * chunk_states;
+                        let states = chunk_states.min(n_states - first);
+                        reader.read_chunk(c - first_chunk, first, states, reward_source, chunk)?;
+                        Ok(backup(chunk, u_out, q_out))
+                    })
+                    .try_reduce(|| 0, |a, b| Ok(a + b))?
+            }
+            RowsCache::Off => chunks
+                .map(|((c, u_out), q_out)| -> Result<u64, MdpError> {
+                    let first = c * chunk_states;
+                    let states = chunk_states.min(n_states - first);
+                    let chunk = build_chunk(mdp, first, states, shared, n_actions, cache)?;
+                    Ok(backup(&chunk, u_out, q_out))
+                })
+                .try_reduce(|| 0, |a, b| Ok(a + b))?,
+            RowsCache::Write(writer) => {
+                // The batch's chunks are kept until they are written in order (4 per thread).
+                let built: Vec<(u64, Chunk)> = chunks
+                    .map(|((c, u_out), q_out)| -> Result<(u64, Chunk), MdpError> {
+                        let first = c * chunk_states;
+                        let states = chunk_states.min(n_states - first);
+                        let chunk = build_chunk(mdp, first, states, shared, n_actions, cache)?;
+                        Ok((backup(&chunk, u_out, q_out), chunk))
+                    })
+                    .collect::<Result<_, _>>()?;
+                let mut sum = 0;
+                for (u, chunk) in &built {
+                    writer.append(chunk)?;
+                    sum += u;
+                }
+                sum
+            }
+        };
         updates += batch_updates;
         let u_bytes: &[u8] = bytemuck::cast_slice(&u_buf);
         let q_bytes: &[u8] = bytemuck::cast_slice(&q_buf);
@@ -731,6 +847,15 @@ pub fn solve_shard<M: LayeredMdp, O: ShardObserver>(
         }
         observer.shard_progress(batch_first + batch_states - range.start, range.len());
     }
+    let rows_cache = match rows {
+        RowsCache::Off => RowsCacheUse::Off,
+        RowsCache::Read(reader) => RowsCacheUse::Read {
+            bytes: reader.file_bytes(),
+        },
+        RowsCache::Write(writer) => RowsCacheUse::Written {
+            bytes: writer.finish()?,
+        },
+    };
     let marker = Marker {
         step,
         shard,
@@ -772,6 +897,7 @@ pub fn solve_shard<M: LayeredMdp, O: ShardObserver>(
         updates,
         elapsed: backups_started.elapsed(),
         input_elapsed,
+        rows_cache,
     })
 }
 
@@ -936,6 +1062,20 @@ pub struct BackupSample {
     /// Seconds on one thread for the backup of one state from built rows with its rewards
     /// computed (a streaming worker caches none).
     pub streaming_backup_seconds_per_state: f64,
+    /// Seconds on one thread to build the rows of one state with the rewards the in-memory
+    /// solver caches and write them to a rows cache (the first step of a worker with
+    /// `--rows-cache`, besides its backup).
+    pub cache_build_seconds_per_state: f64,
+    /// Seconds on one thread for the backup of one state from rows read back from a rows cache
+    /// file (read, CRC-32 check, backup with the cached rewards): a later step of a worker with
+    /// `--rows-cache`, the page cache warm.
+    pub cached_backup_seconds_per_state: f64,
+    /// Seconds on one thread per state and step of a whole solve with a rows cache: the first
+    /// step builds and writes, the others read (steps whose rewards vary by layer computing
+    /// them), averaged over the solve's steps.
+    pub amortised_cached_seconds_per_state: f64,
+    /// Bytes of the rows cache per state (rows, offsets, cached rewards, file headers).
+    pub rows_cache_bytes_per_state: f64,
     /// Bytes of the rows of one chunk (one thread's working set in a worker).
     pub chunk_bytes: f64,
     /// States per layer.
@@ -989,6 +1129,29 @@ pub fn measure_backups<M: LayeredMdp>(
     let (mut states, mut updates, mut entries, mut rows, mut bytes) =
         (0usize, 0u64, 0u64, 0u64, 0u64);
     let (mut build, mut backup, mut streaming_backup) = (0.0f64, 0.0f64, 0.0f64);
+    // The sampled chunks also go through a real rows cache file in a temporary directory.
+    let scratch = tempfile::tempdir().map_err(|error| MdpError::Io {
+        path: std::env::temp_dir(),
+        error,
+    })?;
+    let cache_file = rows_cache::cache_path(scratch.path(), 0);
+    let key = RowsCacheKey {
+        solve_hash: 0,
+        logic_hash: 0,
+        shard_index: 0,
+        shard_count: 1,
+        chunk_states: cs as u64,
+        n_states: n_states as u64,
+        n_actions: n_actions as u64,
+        first_chunk: 0,
+        n_chunks: k as u64,
+        shared,
+        layer0: in_memory_cache.layer0,
+        steady_from: in_memory_cache.steady_from,
+    };
+    let mut writer = RowsCacheWriter::create(&cache_file, key)?;
+    let mut sampled = Vec::with_capacity(k);
+    let mut cache_build = 0.0f64;
     for i in 0..k {
         let c = if k == 1 {
             0
@@ -1030,13 +1193,68 @@ pub fn measure_backups<M: LayeredMdp>(
         );
         backup += t.stop().0;
         std::hint::black_box(&u_out);
+        drop(cached);
+        // What a worker with a rows cache does in its first step, besides the backup.
+        let t = Stopwatch::start();
+        let cached = build_chunk(mdp, first, len, shared, n_actions, in_memory_cache)?;
+        writer.append(&cached)?;
+        cache_build += t.stop().0;
+        sampled.push((first, len));
         states += len;
         updates += chunk_updates(&chunk, shared, n_actions);
         entries += chunk.corners.len() as u64;
         rows += (chunk.row_starts.len() - 1) as u64;
         bytes += chunk.bytes();
     }
+    let t = Stopwatch::start();
+    let cache_bytes = writer.finish()?;
+    cache_build += t.stop().0;
+    let reader = RowsCacheReader::open(&cache_file, &key)?;
+    let mut chunk = Chunk::empty();
+    let mut cached_backup = 0.0f64;
+    for (i, &(first, len)) in sampled.iter().enumerate() {
+        let t = Stopwatch::start();
+        reader.read_chunk(i, first, len, in_memory_cache.source(0), &mut chunk)?;
+        backup_chunk(
+            mdp,
+            in_memory_cache.source(0),
+            &chunk,
+            n_actions,
+            0,
+            options.discount,
+            &u_prev,
+            &mut u_out[..len],
+            Some(&mut q_out[..len * n_actions]),
+        );
+        cached_backup += t.stop().0;
+        std::hint::black_box(&u_out);
+    }
+    let per_state = |seconds: f64| seconds / states as f64;
+    // A whole solve with a rows cache: step 0 builds and writes (its backup uses the rewards it
+    // built), every later step reads; a step whose rewards vary by layer computes them (the
+    // measured difference between the two backups).
+    let compute_extra = per_state(streaming_backup - backup).max(0.0);
+    let steps = step_count(options);
+    let total: f64 = (0..steps)
+        .map(|step| {
+            let tau_index = step_layer(options, step).unwrap_or(0);
+            let rewards = match in_memory_cache.source(tau_index) {
+                RewardSource::Compute => compute_extra,
+                _ => 0.0,
+            };
+            let rows = if step == 0 {
+                per_state(cache_build) + per_state(backup)
+            } else {
+                per_state(cached_backup)
+            };
+            rows + rewards
+        })
+        .sum();
     Ok(BackupSample {
+        cache_build_seconds_per_state: per_state(cache_build),
+        cached_backup_seconds_per_state: per_state(cached_backup),
+        amortised_cached_seconds_per_state: total / steps as f64,
+        rows_cache_bytes_per_state: cache_bytes as f64 / states as f64,
         states,
         chunks: k,
         updates_per_state: updates as f64 / states as f64,
@@ -1068,6 +1286,26 @@ pub struct ShardPlan {
     pub core_hours: f64,
     /// What the in-memory solve would need (from [`estimate_memory`]), for comparison.
     pub in_memory_bytes: u64,
+    /// Disk of the rows caches of all shards (`--rows-cache`), from the measured bytes per
+    /// state; [`ShardPlan::rows_cache_bytes_per_worker`] for one worker's.
+    pub rows_cache_bytes: u64,
+    /// Core-hours of the whole solve with a rows cache (built in the first step, read after).
+    pub core_hours_with_rows_cache: f64,
+    /// Extra memory of a worker while it writes its rows cache (the batch's chunks wait to be
+    /// written in order).
+    pub rows_cache_write_memory_bytes: u64,
+    rows_cache_bytes_per_state: f64,
+    n_states: usize,
+    chunk_states: usize,
+}
+
+impl ShardPlan {
+    /// Disk of the rows cache of the largest shard of `shards`.
+    pub fn rows_cache_bytes_per_worker(&self, shards: usize) -> u64 {
+        let n_chunks = self.n_states.div_ceil(self.chunk_states);
+        let states = (n_chunks.div_ceil(shards.max(1)) * self.chunk_states).min(self.n_states);
+        (states as f64 * self.rows_cache_bytes_per_state) as u64
+    }
 }
 
 /// Plan a sharded solve from a measured sample.
@@ -1098,5 +1336,14 @@ pub fn plan<M: LayeredMdp>(
         table_bytes: q_bytes + 4096,
         core_hours,
         in_memory_bytes,
+        rows_cache_bytes: (sample.rows_cache_bytes_per_state * n as f64) as u64,
+        core_hours_with_rows_cache: sample.amortised_cached_seconds_per_state
+            * n as f64
+            * steps as f64
+            / 3600.0,
+        rows_cache_write_memory_bytes: (batch as f64 * sample.rows_cache_bytes_per_state) as u64,
+        rows_cache_bytes_per_state: sample.rows_cache_bytes_per_state,
+        n_states: sample.n_states,
+        chunk_states: options.chunk_states,
     })
 }

@@ -249,7 +249,7 @@ pub(crate) struct Chunk {
     pub(crate) corners: Vec<u32>,
     pub(crate) weights: Vec<f32>,
     /// Shared rows only: per-action offset added to every corner.
-    offsets: ActionOffsets,
+    pub(crate) offsets: ActionOffsets,
     /// Layer-0 rewards per (state, action), state-major, when cached (the warm start applies the
     /// layer-0 backup many times; rewards can be costly). Empty when not cached.
     pub(crate) layer0_rewards: Vec<f64>,
@@ -259,7 +259,7 @@ pub(crate) struct Chunk {
 }
 
 #[derive(Debug)]
-enum ActionOffsets {
+pub(crate) enum ActionOffsets {
     /// Rows are per (state, action): no offsets.
     None,
     /// The same offsets for every state of the chunk (one per action).
@@ -269,6 +269,21 @@ enum ActionOffsets {
 }
 
 impl Chunk {
+    /// A chunk with no rows, whose buffers a rows-cache reader fills (and reuses chunk after
+    /// chunk).
+    pub(crate) fn empty() -> Self {
+        Self {
+            first_state: 0,
+            states: 0,
+            row_starts: Vec::new(),
+            corners: Vec::new(),
+            weights: Vec::new(),
+            offsets: ActionOffsets::None,
+            layer0_rewards: Vec::new(),
+            steady_rewards: Vec::new(),
+        }
+    }
+
     /// The stored row of `(local state, action)` and the offset added to its corners.
     pub(crate) fn row_of(&self, local: usize, action: usize, n_actions: usize) -> (usize, i64) {
         match &self.offsets {
@@ -708,14 +723,14 @@ fn shared_action_offset(
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct RewardCache {
     /// Layer-0 rewards are cached (used by every warm-start iteration and layer 0).
-    layer0: bool,
+    pub(crate) layer0: bool,
     /// Rewards are constant from layer 0 on, so the layer-0 cache serves every layer.
     layer0_serves_all: bool,
     /// Rewards of this layer (> 0) are cached and serve it and every later layer.
-    steady_from: Option<usize>,
+    pub(crate) steady_from: Option<usize>,
 }
 
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum RewardSource {
     Layer0,
     Steady,

@@ -6,7 +6,8 @@ use clap::Args;
 #[derive(Debug, Args)]
 pub struct BenchArgs {
     /// Print one JSON object (keys `interp_3d_ns`, `interp_5d_ns`, `interp_6d_ns`,
-    /// `backup_updates_per_s_per_core`, `streaming_updates_per_s_per_core`, ...) instead of text.
+    /// `backup_updates_per_s_per_core`, `streaming_updates_per_s_per_core`,
+    /// `streaming_cached_to_in_memory_ratio`, ...) instead of text.
     #[arg(long)]
     pub json: bool,
     /// A fast run (a few seconds): fewer lookups and repeats, a smaller backup grid.
@@ -59,6 +60,10 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     let (sample, _) = casx_logics::sharded::plan(&config, if args.quick { 4 } else { 16 }, 1)?;
     let in_memory_rate = sample.updates_per_state / sample.backup_seconds_per_state;
     let streaming_rate = sample.updates_per_state / sample.streaming_seconds_per_state();
+    // The same chunks read back from a rows cache file (a later step of a worker with
+    // `--rows-cache`), and that averaged with the first step's build over a whole solve.
+    let cached_rate = sample.updates_per_state / sample.cached_backup_seconds_per_state;
+    let amortised_rate = sample.updates_per_state / sample.amortised_cached_seconds_per_state;
     if args.json {
         let out = serde_json::json!({
             "interp_3d_ns": report.interp_3d.median_ns,
@@ -93,6 +98,13 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             "streaming_build_s_per_state": sample.build_seconds_per_state,
             "streaming_backup_s_per_state": sample.streaming_backup_seconds_per_state,
             "in_memory_backup_s_per_state": sample.backup_seconds_per_state,
+            "streaming_cached_updates_per_s_per_core": cached_rate,
+            "streaming_cached_to_in_memory_ratio": cached_rate / in_memory_rate,
+            "streaming_cached_backup_s_per_state": sample.cached_backup_seconds_per_state,
+            "streaming_cache_build_s_per_state": sample.cache_build_seconds_per_state,
+            "streaming_cached_amortised_updates_per_s_per_core": amortised_rate,
+            "streaming_cached_amortised_to_in_memory_ratio": amortised_rate / in_memory_rate,
+            "streaming_rows_cache_bytes_per_state": sample.rows_cache_bytes_per_state,
             "clock": clock,
             "quick": args.quick,
         });
@@ -137,6 +149,14 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         streaming_rate,
         in_memory_rate,
         100.0 * streaming_rate / in_memory_rate
+    );
+    println!(
+        "  with a rows cache: {:.3e} updates/s per core reading the rows back ({:.1}% of in-memory), {:.3e} over a whole solve with the first step's build ({:.1}%); {:.0} bytes of cache per state",
+        cached_rate,
+        100.0 * cached_rate / in_memory_rate,
+        amortised_rate,
+        100.0 * amortised_rate / in_memory_rate,
+        sample.rows_cache_bytes_per_state
     );
     Ok(())
 }

@@ -60,7 +60,8 @@ pub fn run(args: &SolveArgs, config: &LogicConfig) -> anyhow::Result<()> {
         let shard = parse_shard(text)?;
         let work = args.work.as_deref().expect("clap requires --work");
         let step = args.layer.expect("clap requires --layer");
-        return pool.install(|| worker(config, work, step, shard));
+        let rows_cache = args.rows_cache.as_deref();
+        return pool.install(|| worker(config, work, step, shard, rows_cache));
     }
     if args.assemble {
         let work = args.work.as_deref().expect("clap requires --work");
@@ -104,7 +105,7 @@ pub fn run(args: &SolveArgs, config: &LogicConfig) -> anyhow::Result<()> {
             submit(args, config, work, out, shards)
         }
         _ => {
-            pool.install(|| local(config, work, out, shards))?;
+            pool.install(|| local(config, work, out, shards, args.rows_cache.as_deref()))?;
             if args.clean {
                 clean(config, work, true)?;
             }
@@ -129,18 +130,40 @@ fn clean(config: &LogicConfig, work: &Path, assembled: bool) -> anyhow::Result<(
     Ok(())
 }
 
-fn worker(config: &LogicConfig, work: &Path, step: usize, shard: Shard) -> anyhow::Result<()> {
+fn worker(
+    config: &LogicConfig,
+    work: &Path,
+    step: usize,
+    shard: Shard,
+    rows_cache: Option<&Path>,
+) -> anyhow::Result<()> {
     let bar = crate::progress::bar(
         1,
         &format!("step {step} shard {}/{}", shard.index, shard.count),
     );
-    let report = casx_logics::sharded::solve_shard(config, work, step, shard, &mut BarShard(&bar));
+    let report = casx_logics::sharded::solve_shard_cached(
+        config,
+        work,
+        step,
+        shard,
+        rows_cache,
+        &mut BarShard(&bar),
+    );
     bar.finish_and_clear();
     let report = report?;
+    let rows = match report.rows_cache {
+        sharded::RowsCacheUse::Off => String::new(),
+        sharded::RowsCacheUse::Written { bytes } => {
+            format!("; rows cache written ({:.3} GiB)", gib(bytes))
+        }
+        sharded::RowsCacheUse::Read { bytes } => {
+            format!("; rows read from the rows cache ({:.3} GiB)", gib(bytes))
+        }
+    };
     let peak = proc_kb("/proc/self/status", "VmHWM:")
         .map_or("unknown".to_string(), |b| format!("{:.2} GiB", gib(b)));
     println!(
-        "{} step {step} shard {}/{}: states {}..{}, {} in {:.2} s ({:.3e} successor-corner updates/s; previous step checked in {:.2} s), peak memory {peak}",
+        "{} step {step} shard {}/{}: states {}..{}, {} in {:.2} s ({:.3e} successor-corner updates/s; previous step checked in {:.2} s), peak memory {peak}{rows}",
         config.name(),
         shard.index,
         shard.count,
@@ -158,7 +181,13 @@ fn worker(config: &LogicConfig, work: &Path, step: usize, shard: Shard) -> anyho
     Ok(())
 }
 
-fn local(config: &LogicConfig, work: &Path, out: &Path, shards: usize) -> anyhow::Result<()> {
+fn local(
+    config: &LogicConfig,
+    work: &Path,
+    out: &Path,
+    shards: usize,
+    rows_cache: Option<&Path>,
+) -> anyhow::Result<()> {
     let (_, options, _) = casx_logics::sharded::setup(config)?;
     let steps = sharded::step_count(&options);
     let bar = crate::progress::bar(
@@ -172,11 +201,12 @@ fn local(config: &LogicConfig, work: &Path, out: &Path, shards: usize) -> anyhow
                 index,
                 count: shards,
             };
-            casx_logics::sharded::solve_shard(
+            casx_logics::sharded::solve_shard_cached(
                 config,
                 work,
                 step,
                 shard,
+                rows_cache,
                 &mut casx_mdp::solver::NoObserver,
             )?;
             bar.inc(1);
@@ -237,6 +267,15 @@ fn plan(args: &SolveArgs, config: &LogicConfig, threads: usize) -> anyhow::Resul
         "disk: work directory {:.2} GiB (every step's values and the layers' Q rows), table {:.2} GiB\n",
         gib(plan.work_disk_bytes),
         gib(plan.table_bytes)
+    ));
+    text.push_str(&format!(
+        "rows cache (--rows-cache, node-local scratch): {:.2} GiB per worker at {shards} shards, {:.2} GiB in all ({:.0} bytes per state, measured); with it {:.3e} core-seconds per state and step over the whole solve, {:.2} core-hours in all (the first step builds and writes, the others read); writing adds {:.2} GiB to a worker's memory\n",
+        gib(plan.rows_cache_bytes_per_worker(shards)),
+        gib(plan.rows_cache_bytes),
+        sample.rows_cache_bytes_per_state,
+        sample.amortised_cached_seconds_per_state,
+        plan.core_hours_with_rows_cache,
+        gib(plan.rows_cache_write_memory_bytes)
     ));
     text.push_str(&format!(
         "compute: {:.3e} core-seconds per state and step, {:.2} core-hours in all; wall time with {shards} workers x {threads} threads: {} (compute only; add the check of each previous layer, one sequential read of {:.2} GiB per worker and step)\n",
@@ -311,10 +350,20 @@ fn submit(
     let work_q = slurm::shell_quote(&work.to_string_lossy());
     let (_, solve_options, _) = casx_logics::sharded::setup(config)?;
     let steps = sharded::step_count(&solve_options);
+    // Passed as given: a node-local directory (the same path on every node). Slurm does not
+    // keep an array task on one node from step to step, so a task that lands elsewhere finds no
+    // file and rebuilds it (one step's row build), never a wrong one.
+    let rows_cache = match &args.rows_cache {
+        Some(dir) => format!(
+            " --rows-cache {}",
+            slurm::shell_quote(&absolute(dir)?.to_string_lossy())
+        ),
+        None => String::new(),
+    };
     let mut scripts = Vec::with_capacity(steps + 1);
     for step in 0..steps {
         let command = format!(
-            "exec {casx} solve --logic {logic} --shard \"${{SLURM_ARRAY_TASK_ID}}/{shards}\" --layer {step} --work {work_q} --threads \"${{SLURM_CPUS_PER_TASK:-1}}\""
+            "exec {casx} solve --logic {logic} --shard \"${{SLURM_ARRAY_TASK_ID}}/{shards}\" --layer {step} --work {work_q}{rows_cache} --threads \"${{SLURM_CPUS_PER_TASK:-1}}\""
         );
         scripts.push(slurm::write_script(
             &scripts_dir.join(format!("step-{step:04}.sbatch")),
