@@ -387,6 +387,8 @@ fn plan_reports_memory_disk_and_time_from_measured_backups() {
         "disk: work directory",
         "core-hours",
         "4 workers x 1 threads",
+        "rows cache (--rows-cache, node-local scratch)",
+        "GiB per worker at 4 shards",
     ] {
         assert!(text.contains(want), "missing `{want}` in:\n{text}");
     }

@@ -175,6 +175,57 @@ fn slurm_backend_solves_a_tiny_logic_bitwise_as_the_local_solve() {
         "the Slurm table differs from the local solve"
     );
 
+    // With a rows cache: the job scripts pass it on; on this one node every task after step 0
+    // finds its shard's file; the table is the same.
+    let cached_work = dir.path().join("cached-work");
+    let rows = dir.path().join("rows");
+    let cached_table = dir.path().join("cached.casxq");
+    let out = run_with_deadline(
+        &[
+            "solve",
+            "--logic",
+            s(&logic),
+            "--backend",
+            "slurm",
+            "--work",
+            s(&cached_work),
+            "--shards",
+            "3",
+            "--rows-cache",
+            s(&rows),
+            "--sbatch-config",
+            s(&sbatch),
+            "--out",
+            s(&cached_table),
+            "--wait",
+        ],
+        Duration::from_secs(600),
+    );
+    assert!(
+        out.status.success(),
+        "casx solve --backend slurm --rows-cache failed:\n{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let step1 = std::fs::read_to_string(cached_work.join("slurm/step-0001.sbatch")).unwrap();
+    assert!(
+        step1.contains(&format!("--rows-cache '{}'", s(&rows))),
+        "{step1}"
+    );
+    for task in 0..3 {
+        let log = cached_work.join(format!("slurm/logs/step-0001-{task}.log"));
+        let text = std::fs::read_to_string(&log).unwrap();
+        assert!(
+            text.contains("rows read from the rows cache"),
+            "{}: {text}",
+            log.display()
+        );
+    }
+    assert!(
+        std::fs::read(&cached_table).unwrap() == std::fs::read(&local).unwrap(),
+        "the Slurm table with a rows cache differs from the local solve"
+    );
+
     // A failing task stops the chain (the later jobs are cancelled, `--kill-on-invalid-dep`)
     // and the submitter reports the task's error: here a foreign file where step 0's markers go.
     let bad_work = dir.path().join("bad-work");

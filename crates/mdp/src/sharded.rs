@@ -1093,7 +1093,9 @@ impl BackupSample {
 
 /// Build and back up `sample_chunks` chunks spread evenly over the grid, on the calling thread,
 /// and time both parts, the backup twice: with the rewards computed (a streaming worker) and
-/// with the rewards the in-memory solver caches (its per-step cost). The previous values are
+/// with the rewards the in-memory solver caches (its per-step cost); then the chunks built with
+/// those rewards are written to a rows cache file in a temporary directory and read back, and
+/// that read and backup timed (a later step of a worker with a rows cache). The previous values are
 /// ones in real memory when they take at most 1 GiB (so a backup reads memory as in a solve)
 /// and the zero page otherwise (the paper grid's 11.6 GiB: the backup is then timed too
 /// short, since every load hits the one cached zero page).
