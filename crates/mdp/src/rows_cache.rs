@@ -542,7 +542,8 @@ impl RowsCacheReader {
     }
 }
 
-/// Read `len` little-endian values at `*at` into `out` (resized; its capacity is reused).
+/// Read `len` little-endian values at `*at` into `out` (resized; its capacity is reused, and
+/// only a grown tail is zeroed first: every element is overwritten by the read).
 fn read_into<T: bytemuck::Pod>(
     file: &File,
     path: &Path,
@@ -551,7 +552,6 @@ fn read_into<T: bytemuck::Pod>(
     out: &mut Vec<T>,
     crc: &mut crc32fast::Hasher,
 ) -> Result<(), MdpError> {
-    out.clear();
     out.resize(len, T::zeroed());
     let bytes: &mut [u8] = bytemuck::cast_slice_mut(out.as_mut_slice());
     file.read_exact_at(bytes, *at).map_err(io_err(path))?;

@@ -746,6 +746,14 @@ pub fn solve_shard_cached<M: LayeredMdp, O: ShardObserver>(
         }
     };
     let batch_chunks = (4 * rayon::current_num_threads()).max(8);
+    // A rows-cache reader's chunk buffers, one per thread, kept for the whole shard (fresh
+    // buffers per chunk would cost an allocation and its page faults, a good part of a read).
+    let read_buffers: Vec<std::sync::Mutex<Chunk>> = match rows {
+        RowsCache::Read(_) => (0..rayon::current_num_threads())
+            .map(|_| std::sync::Mutex::new(Chunk::empty()))
+            .collect(),
+        _ => Vec::new(),
+    };
     let mut values_crc = crc32fast::Hasher::new();
     let mut q_crc = crc32fast::Hasher::new();
     let mut updates = 0u64;
@@ -796,13 +804,22 @@ pub fn solve_shard_cached<M: LayeredMdp, O: ShardObserver>(
         let batch_updates: u64 = match &mut rows {
             RowsCache::Read(reader) => {
                 let reader = &*reader;
-                // One reusable chunk per rayon job: its buffers keep their capacity.
                 chunks
-                    .map_init(Chunk::empty, |chunk, ((c, u_out), q_out)| {
+                    .map(|((c, u_out), q_out)| -> Result<u64, MdpError> {
                         let first = c * chunk_states;
                         let states = chunk_states.min(n_states - first);
-                        reader.read_chunk(c - first_chunk, first, states, reward_source, chunk)?;
-                        Ok(backup(chunk, u_out, q_out))
+                        // Each thread locks only its own slot: no contention.
+                        let slot = rayon::current_thread_index().unwrap_or(0) % read_buffers.len();
+                        let mut chunk =
+                            read_buffers[slot].lock().unwrap_or_else(|e| e.into_inner());
+                        reader.read_chunk(
+                            c - first_chunk,
+                            first,
+                            states,
+                            reward_source,
+                            &mut chunk,
+                        )?;
+                        Ok(backup(&chunk, u_out, q_out))
                     })
                     .try_reduce(|| 0, |a, b| Ok(a + b))?
             }
@@ -1201,7 +1218,7 @@ pub fn measure_backups<M: LayeredMdp>(
         let cached = build_chunk(mdp, first, len, shared, n_actions, in_memory_cache)?;
         writer.append(&cached)?;
         cache_build += t.stop().0;
-        sampled.push((first, len));
+        sampled.push((first, len, cached.corners.len()));
         states += len;
         updates += chunk_updates(&chunk, shared, n_actions);
         entries += chunk.corners.len() as u64;
@@ -1212,9 +1229,14 @@ pub fn measure_backups<M: LayeredMdp>(
     let cache_bytes = writer.finish()?;
     cache_build += t.stop().0;
     let reader = RowsCacheReader::open(&cache_file, &key)?;
+    // A worker reads thousands of chunks into the same per-thread buffers, which soon have the
+    // capacity of its largest chunk: grow them to that untimed (growing costs page faults).
     let mut chunk = Chunk::empty();
+    if let Some((i, &(first, len, _))) = sampled.iter().enumerate().max_by_key(|(_, s)| s.2) {
+        reader.read_chunk(i, first, len, in_memory_cache.source(0), &mut chunk)?;
+    }
     let mut cached_backup = 0.0f64;
-    for (i, &(first, len)) in sampled.iter().enumerate() {
+    for (i, &(first, len, _)) in sampled.iter().enumerate() {
         let t = Stopwatch::start();
         reader.read_chunk(i, first, len, in_memory_cache.source(0), &mut chunk)?;
         backup_chunk(
