@@ -435,29 +435,105 @@ fn slurm_study_reports_a_failed_task_then_resumes_to_the_local_runs_files() {
     let submit = std::fs::read_to_string(scripts.join("submit.sh")).unwrap();
     assert!(submit.contains("--dependency=afterok:"), "{submit}");
 
-    // Submitted again, only what is missing runs, and the study ends with the local run's files.
+    // Submitted again (without --wait), only what is missing is submitted.
     std::fs::remove_dir(&obstruction).unwrap();
     let started = Instant::now();
-    let out = run(&slurm_args, Duration::from_secs(600));
-    eprintln!(
-        "Slurm tiny study resubmitted: {:.1} s",
-        started.elapsed().as_secs_f64()
-    );
-    wait_for_jobs_to_end(&slurm_out.join("slurm/jobs.txt"));
+    let no_wait: Vec<String> = slurm_args
+        .iter()
+        .filter(|a| *a != "--wait")
+        .cloned()
+        .collect();
+    let out = run(&no_wait, Duration::from_secs(120));
     assert!(
         out.status.success(),
-        "the resubmitted study failed:\n{}{}",
-        String::from_utf8_lossy(&out.stdout),
+        "the resubmission failed:\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let jobs: Vec<String> = std::fs::read_to_string(scripts.join("jobs.txt"))
-        .unwrap()
+    let listing = std::fs::read_to_string(scripts.join("jobs.txt")).unwrap();
+    let jobs: Vec<String> = listing
         .lines()
         .map(|l| l.split_whitespace().nth(1).unwrap().to_string())
         .collect();
     assert_eq!(
         jobs,
         ["run-hovering-eu-s", "merge-hovering-eu-s", "assemble"]
+    );
+    // `--wait` then follows that submission instead of submitting: the assembly is held until
+    // the follower says it follows, so the submission is still running when it looks.
+    let assemble_id = listing
+        .lines()
+        .last()
+        .and_then(|l| l.split_whitespace().next())
+        .unwrap()
+        .to_string();
+    let scontrol = |verb: &str| {
+        let status = Command::new("scontrol")
+            .args([verb, assemble_id.as_str()])
+            .status()
+            .unwrap();
+        assert!(status.success(), "scontrol {verb} {assemble_id}");
+    };
+    scontrol("hold");
+    let mut follower = Command::new(CASX)
+        .current_dir(casx_testutil::repo_root())
+        .args(&slurm_args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (lines_tx, lines_rx) = std::sync::mpsc::channel::<String>();
+    let stderr = follower.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        use std::io::BufRead;
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            let _ = lines_tx.send(line);
+        }
+    });
+    let mut follower_log = Vec::new();
+    loop {
+        let line = lines_rx
+            .recv_timeout(Duration::from_secs(120))
+            .unwrap_or_else(|e| panic!("the follower said nothing ({e}): {follower_log:?}"));
+        let follows = line.contains("following the earlier submission's 3 jobs");
+        follower_log.push(line);
+        if follows {
+            break;
+        }
+    }
+    scontrol("release");
+    let finished = Instant::now();
+    while follower.try_wait().unwrap().is_none() {
+        assert!(
+            finished.elapsed() < Duration::from_secs(600),
+            "the follower did not finish: {follower_log:?}"
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    reader.join().unwrap();
+    follower_log.extend(lines_rx.try_iter());
+    let status = follower.wait().unwrap();
+    eprintln!(
+        "Slurm tiny study resubmitted and followed: {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
+    wait_for_jobs_to_end(&slurm_out.join("slurm/jobs.txt"));
+    assert!(
+        status.success(),
+        "the followed study failed: {follower_log:?}"
+    );
+    assert!(
+        follower_log
+            .iter()
+            .any(|l| l.contains("slurm: 4 of 4 tasks done")),
+        "{follower_log:?}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(scripts.join("jobs.txt")).unwrap(),
+        listing,
+        "the follower submitted jobs"
     );
 
     let files = files_under(&local, &[]);

@@ -560,8 +560,8 @@ mod tests {
             ),
             (
                 "online.hmd_gate_ft",
-                SettingValue::Float(1000.0),
-                "only vertical logics",
+                SettingValue::Float(-1000.0),
+                "must be a finite number > 0",
             ),
             (
                 "online.look_ahead_gate",

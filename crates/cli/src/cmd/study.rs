@@ -66,7 +66,8 @@ pub struct StudyArgs {
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub shards: u64,
     /// Slurm: follow the jobs until all have ended, with progress lines, and fail naming a
-    /// failed task (without it: print the job ids and return).
+    /// failed task (without it: print the job ids and return). When an earlier submission into
+    /// DIR is still queued or running, follow it instead of submitting.
     #[arg(long)]
     pub wait: bool,
     /// Slurm: the sbatch options of every job.
@@ -248,6 +249,25 @@ fn slurm(
         casx: std::env::current_exe().context("locating the casx binary")?,
         workdir: std::env::current_dir().context("reading the working directory")?,
     };
+    // `--wait` on a directory whose submission is still running follows that submission (made
+    // by an earlier `casx study --backend slurm` without `--wait`, or one that was interrupted).
+    if wait && let Some(earlier) = crate::study::slurm::attach(options)? {
+        let ids: Vec<&str> = earlier.jobs.iter().map(|j| j.id.as_str()).collect();
+        observer.step(&format!(
+            "following the earlier submission's {} jobs, ids {} .. {} (listed in {}): nothing is submitted",
+            earlier.jobs.len(),
+            ids.first().expect("a submission has jobs"),
+            earlier.assemble().id,
+            earlier.scripts_dir.join("jobs.txt").display()
+        ));
+        crate::study::slurm::wait(&earlier, observer)?;
+        println!(
+            "study done on Slurm (followed the earlier submission) in {:.0} s: {}",
+            observer.start.elapsed().as_secs_f64(),
+            options.out.join("report.html").display()
+        );
+        return Ok(());
+    }
     let submission = crate::study::slurm::submit(options, &backend, observer)?;
     let tasks: usize = submission.jobs.iter().map(|j| j.array.unwrap_or(1)).sum();
     let ids: Vec<&str> = submission.jobs.iter().map(|j| j.id.as_str()).collect();

@@ -10,6 +10,9 @@
 //! options and `--task STEP`: a job checks `study.json` like a local run, so no job of another
 //! plan writes into the directory. The scripts, `submit.sh` (to resubmit by hand) and the
 //! submitted ids (`jobs.txt`) are in `OUT/slurm`, the jobs' logs in `OUT/slurm/logs`.
+//! `jobs.txt` has a line per job: `ID NAME TASKS SUBMITTED_AT OUTPUT` (the submission's start in
+//! seconds since the Unix epoch, and the file the job makes), which is all `--wait` needs to
+//! follow a submission made by another `casx` process ([`attach`]).
 
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
@@ -410,9 +413,11 @@ pub fn submit(
             }
         };
         listing.push_str(&format!(
-            "{id} {} {}\n",
+            "{id} {} {} {} {}\n",
             job.name,
-            job.array.map_or(1, |n| n)
+            job.array.map_or(1, |n| n),
+            unix_seconds(submitted_at),
+            job.output.display()
         ));
         // Written after every submission, so that a later one sees what is queued.
         std::fs::write(&jobs_txt, &listing)
@@ -429,6 +434,83 @@ pub fn submit(
         scripts_dir,
         submitted_at,
     })
+}
+
+fn unix_seconds(t: SystemTime) -> u64 {
+    t.duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs())
+}
+
+/// The submission into `options.out` whose jobs are still queued or running, read back from its
+/// `jobs.txt`, for `--wait` to follow; `None` when there is none (no `jobs.txt`, or every job
+/// has ended). The directory must hold this study's plan, as for a submission.
+pub fn attach(options: &StudyOptions) -> anyhow::Result<Option<Submission>> {
+    let Ok(out) = std::fs::canonicalize(&options.out) else {
+        return Ok(None);
+    };
+    let scripts_dir = out.join("slurm");
+    let jobs_txt = scripts_dir.join("jobs.txt");
+    let Ok(text) = std::fs::read_to_string(&jobs_txt) else {
+        return Ok(None);
+    };
+    prepare(
+        &StudyOptions {
+            out: out.clone(),
+            ..options.clone()
+        },
+        false,
+    )?;
+    let mut jobs = Vec::new();
+    let mut submitted_at = None;
+    for (n, line) in text.lines().enumerate() {
+        let bad = |what: &str| {
+            anyhow::anyhow!(
+                "{} line {}: {what} (expected `ID NAME TASKS SUBMITTED_AT OUTPUT`; a jobs.txt written by an older casx cannot be followed: use squeue)",
+                jobs_txt.display(),
+                n + 1
+            )
+        };
+        let mut fields = line.splitn(5, ' ');
+        let (Some(id), Some(name), Some(tasks), Some(at), Some(output)) = (
+            fields.next(),
+            fields.next(),
+            fields.next(),
+            fields.next(),
+            fields.next(),
+        ) else {
+            return Err(bad("fewer than 5 fields"));
+        };
+        let tasks: usize = tasks
+            .parse()
+            .map_err(|_| bad(&format!("TASKS `{tasks}` is not a count")))?;
+        let at: u64 = at
+            .parse()
+            .map_err(|_| bad(&format!("SUBMITTED_AT `{at}` is not a number of seconds")))?;
+        submitted_at.get_or_insert(at);
+        jobs.push(SubmittedJob {
+            name: name.to_string(),
+            id: id.to_string(),
+            // Only runs with more than one shard are arrays (`plan_jobs`).
+            array: (name.starts_with("run-") && tasks > 1).then_some(tasks),
+            output: PathBuf::from(output),
+        });
+    }
+    if jobs.is_empty() || jobs.last().is_some_and(|j| j.name != "assemble") {
+        bail!(
+            "{} does not end with the assembly job: it is not a whole submission",
+            jobs_txt.display()
+        );
+    }
+    let ids: HashSet<String> = jobs.iter().map(|j| j.id.clone()).collect();
+    if !sbatch::queue(&ids)?.iter().any(QueuedTask::is_active) {
+        return Ok(None);
+    }
+    Ok(Some(Submission {
+        jobs,
+        scripts_dir,
+        submitted_at: std::time::UNIX_EPOCH
+            + Duration::from_secs(submitted_at.expect("jobs.txt has a line")),
+    }))
 }
 
 /// A task's end as `--wait` saw it.
