@@ -1184,9 +1184,27 @@ impl InnermostAxis {
             }
         }
         let d = moved?;
-        (strides[d] > 1).then(|| Self {
+        if strides[d] == 1 {
+            return None;
+        }
+        // The promise of shared rows is one linear offset per action, which says nothing of how
+        // it splits into axis indices: a corner whose moved-axis index differed from the row's
+        // first corner's could carry into the next axis where the first did not. So every
+        // corner of a row must share that index (then the offset moves them all alike).
+        let size = grid.axis(d).len();
+        let uniform = chunks.par_iter().all(|chunk| {
+            (0..chunk.states).all(|local| {
+                let (row, _) = chunk.row_of(local, 0, n_actions);
+                let row = &chunk.corners
+                    [chunk.row_starts[row] as usize..chunk.row_starts[row + 1] as usize];
+                let index = |c: u32| (c as usize / strides[d]) % size;
+                row.first()
+                    .is_none_or(|&c0| row.iter().all(|&c| index(c) == index(c0)))
+            })
+        });
+        uniform.then_some(Self {
             stride: strides[d],
-            size: grid.axis(d).len(),
+            size,
         })
     }
 
@@ -1541,6 +1559,11 @@ mod tests {
             InnermostAxis::for_chunks(&grid, &[chunk(vec![0; 4])], 4),
             None
         );
+        // A row whose corners sit at different `prev` indices (here 0 and 1): one linear offset
+        // could carry into `z` for one and not the other, so grid order is kept.
+        let mut mixed = chunk(vec![0, 6, 12, 18]);
+        mixed.corners[1] = 4 + 6;
+        assert_eq!(InnermostAxis::for_chunks(&grid, &[mixed], 4), None);
     }
 
     /// The dense merge gives the corner index's rows bit for bit: same corners, same order,

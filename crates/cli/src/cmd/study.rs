@@ -262,7 +262,7 @@ fn slurm(
         ));
         crate::study::slurm::wait(&earlier, observer)?;
         println!(
-            "study done on Slurm (followed the earlier submission) in {:.0} s: {}",
+            "study done on Slurm (followed the earlier submission for {:.0} s): {}",
             observer.start.elapsed().as_secs_f64(),
             options.out.join("report.html").display()
         );

@@ -453,6 +453,13 @@ pub fn attach(options: &StudyOptions) -> anyhow::Result<Option<Submission>> {
     let Ok(text) = std::fs::read_to_string(&jobs_txt) else {
         return Ok(None);
     };
+    // Whether anything is still running comes first, from the ids alone: a listing that a
+    // failed submission left half-written, or that an older casx wrote, is only a problem when
+    // its jobs are still there to follow.
+    let earlier = earlier_jobs(&scripts_dir);
+    if earlier.is_empty() || !sbatch::queue(&earlier)?.iter().any(QueuedTask::is_active) {
+        return Ok(None);
+    }
     prepare(
         &StudyOptions {
             out: out.clone(),
@@ -465,7 +472,7 @@ pub fn attach(options: &StudyOptions) -> anyhow::Result<Option<Submission>> {
     for (n, line) in text.lines().enumerate() {
         let bad = |what: &str| {
             anyhow::anyhow!(
-                "{} line {}: {what} (expected `ID NAME TASKS SUBMITTED_AT OUTPUT`; a jobs.txt written by an older casx cannot be followed: use squeue)",
+                "{} line {}: {what} (expected `ID NAME TASKS SUBMITTED_AT OUTPUT`; its jobs are still queued or running, but a jobs.txt written by an older casx cannot be followed: use squeue)",
                 jobs_txt.display(),
                 n + 1
             )
@@ -497,13 +504,10 @@ pub fn attach(options: &StudyOptions) -> anyhow::Result<Option<Submission>> {
     }
     if jobs.is_empty() || jobs.last().is_some_and(|j| j.name != "assemble") {
         bail!(
-            "{} does not end with the assembly job: it is not a whole submission",
+            "{} does not end with the assembly job, and some of its jobs are still queued or running: a submission may be under way; wait for it, or cancel them with `scancel $(cut -d' ' -f1 {})`",
+            jobs_txt.display(),
             jobs_txt.display()
         );
-    }
-    let ids: HashSet<String> = jobs.iter().map(|j| j.id.clone()).collect();
-    if !sbatch::queue(&ids)?.iter().any(QueuedTask::is_active) {
-        return Ok(None);
     }
     Ok(Some(Submission {
         jobs,
@@ -567,6 +571,7 @@ pub fn wait(submission: &Submission, observer: &dyn StudyObserver) -> anyhow::Re
         };
         let mut active = 0usize;
         let mut running = 0usize;
+        let mut unjudged: Vec<(usize, Option<usize>)> = Vec::new();
         for (index, job) in submission.jobs.iter().enumerate() {
             let tasks: Vec<&QueuedTask> = queued.iter().filter(|t| t.job == job.id).collect();
             for t in &tasks {
@@ -599,17 +604,27 @@ pub fn wait(submission: &Submission, observer: &dyn StudyObserver) -> anyhow::Re
                 ended.insert(key, how);
             }
             // Slurm lists a job for `MinJobAge` after it ended, then forgets it: a forgotten
-            // job's tasks ended as its file says.
+            // job's tasks ended as its file says. A sharded run's file is written by its merge
+            // job, which may still be queued or running (a follower that attached late): so a
+            // forgotten job without its file is judged only once nothing is active.
             if tasks.is_empty() {
                 for task in job.array.map_or(vec![None], |n| (0..n).map(Some).collect()) {
-                    ended.entry((index, task)).or_insert_with(|| {
-                        if written_since(&job.output, submission.submitted_at) {
-                            Ended::Completed
-                        } else {
-                            Ended::Failed("ended, and Slurm no longer lists it".into())
-                        }
-                    });
+                    if ended.contains_key(&(index, task)) {
+                        continue;
+                    }
+                    if written_since(&job.output, submission.submitted_at) {
+                        ended.insert((index, task), Ended::Completed);
+                    } else {
+                        unjudged.push((index, task));
+                    }
                 }
+            }
+        }
+        if active == 0 {
+            for key in unjudged.drain(..) {
+                ended
+                    .entry(key)
+                    .or_insert_with(|| Ended::Failed("ended, and Slurm no longer lists it".into()));
             }
         }
         let failed = ended
