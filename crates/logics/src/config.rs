@@ -195,6 +195,15 @@ pub struct OnlineConfig {
     /// really unfold (docs/decisions/logics.md has the measurement).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub first_alert_lead_s: f64,
+    /// Speed and horizontal logics: the reported vertical separation below which the aircraft
+    /// are taken as co-altitude (tau 0), and toward which tau counts (ft; unset: the NMAC's
+    /// 100 ft, FORMULATION section 6). The logic sees reported altitudes, and the true
+    /// separation differs by the two altimeters' errors (Laplace, lambda 35-101 ft): a pass at a
+    /// reported 150-300 ft still has a fair chance of being an NMAC, which at 100 ft the logic
+    /// takes as no threat (docs/decisions/study.md measures where the horizontal logic's risk
+    /// comes from).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub coaltitude_ft: Option<f64>,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -237,6 +246,20 @@ impl OnlineConfig {
                     self.first_alert_lead_s
                 ),
             ));
+        }
+        if let Some(c) = self.coaltitude_ft {
+            if vertical {
+                return Err(v.err(
+                    "online.coaltitude_ft",
+                    "vertical logics' tau is the time to horizontal CPA, not to co-altitude".into(),
+                ));
+            }
+            if !(c.is_finite() && c >= 100.0) {
+                return Err(v.err(
+                    "online.coaltitude_ft",
+                    format!("must be a finite number >= 100 (ft, the NMAC's), got {c}"),
+                ));
+            }
         }
         if !(self.alert_threshold.is_finite() && self.alert_threshold >= 0.0) {
             return Err(v.err(

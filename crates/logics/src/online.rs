@@ -6,7 +6,8 @@
 //! - Speed and horizontal tables: `(r, theta, psi, v_own, v_int, prev, tau)` with tau the time
 //!   until the vertical separation falls below 100 ft: 0 when `|h| < 100 ft`, else
 //!   `(|h| - 100) / closing vertical rate`, and *no threat* when the aircraft do not close
-//!   vertically.
+//!   vertically. With `online.coaltitude_ft` the reported separation is compared with that
+//!   instead of 100 ft (a margin for the altimetry error the logic cannot see).
 //! - Vertical tables: `(h, own rate, intruder rate, prev, tau)` with tau the time to horizontal
 //!   closest approach, `(r - 500 ft) / range closure rate` (0 inside 500 ft), *no threat* when
 //!   the range is not decreasing.
@@ -101,13 +102,19 @@ impl RelativeState {
     /// Time until the vertical separation falls below 100 ft (s): 0 if it already is, `None`
     /// when the aircraft do not close vertically.
     pub fn vertical_tau_s(&self) -> Option<f64> {
+        self.vertical_tau_within_s(VERTICAL_NMAC_FT)
+    }
+
+    /// Time until the vertical separation falls below `coaltitude_ft` (s): 0 if it already is,
+    /// `None` when the aircraft do not close vertically.
+    pub fn vertical_tau_within_s(&self, coaltitude_ft: f64) -> Option<f64> {
         let sep = self.h_ft.abs();
-        if sep < VERTICAL_NMAC_FT {
+        if sep < coaltitude_ft {
             return Some(0.0);
         }
         let closing =
             -self.h_ft.signum() * (self.int_vertical_rate_fps - self.own_vertical_rate_fps);
-        (closing > 0.0).then(|| (sep - VERTICAL_NMAC_FT) / closing)
+        (closing > 0.0).then(|| (sep - coaltitude_ft) / closing)
     }
 
     /// Time until the range falls to 500 ft at the current range rate (s): 0 inside 500 ft,
@@ -139,10 +146,10 @@ pub struct BeliefBounds {
     pub tcpa_min_s: f64,
     /// No state's ownship plus intruder horizontal speed is above this (ft/s).
     pub speed_sum_max_fps: f64,
-    /// No state's time until the vertical separation falls below 100 ft
-    /// ([`RelativeState::vertical_tau_s`]) is below this (s): 0 when some state may be
-    /// co-altitude, infinite when no state closes vertically.
-    pub vertical_tau_min_s: f64,
+    /// No state's vertical separation is below this (ft; 0 when some state may be level).
+    pub vertical_separation_min_ft: f64,
+    /// No state closes vertically faster than this (ft/s; 0 or less when none closes).
+    pub vertical_closing_max_fps: f64,
 }
 
 impl BeliefBounds {
@@ -151,8 +158,22 @@ impl BeliefBounds {
         r_min_ft: 0.0,
         tcpa_min_s: 0.0,
         speed_sum_max_fps: f64::INFINITY,
-        vertical_tau_min_s: 0.0,
+        vertical_separation_min_ft: 0.0,
+        vertical_closing_max_fps: f64::INFINITY,
     };
+
+    /// No state's time until the vertical separation falls below `coaltitude_ft`
+    /// ([`RelativeState::vertical_tau_within_s`]) is below this (s): 0 when some state may be
+    /// co-altitude, infinite when no state closes vertically.
+    pub fn vertical_tau_min_s(&self, coaltitude_ft: f64) -> f64 {
+        if self.vertical_separation_min_ft < coaltitude_ft {
+            0.0
+        } else if self.vertical_closing_max_fps <= 0.0 {
+            f64::INFINITY
+        } else {
+            (self.vertical_separation_min_ft - coaltitude_ft) / self.vertical_closing_max_fps
+        }
+    }
 }
 
 /// The manoeuvre dimension of a logic.
@@ -447,6 +468,13 @@ impl OnlineLogic {
         &self.online
     }
 
+    /// The vertical separation below which a speed or horizontal logic takes the aircraft as
+    /// co-altitude (tau 0) and toward which its tau counts (ft): `online.coaltitude_ft`, or the
+    /// NMAC's 100 ft.
+    pub fn coaltitude_ft(&self) -> f64 {
+        self.online.coaltitude_ft.unwrap_or(VERTICAL_NMAC_FT)
+    }
+
     /// The logic's tau for this state (see the module docs); `None` is no threat (diverging, or
     /// beyond the last layer).
     pub fn tau_s(&self, s: &RelativeState) -> Option<f64> {
@@ -469,7 +497,7 @@ impl OnlineLogic {
                 s.horizontal_tau_s()
             }
             Dimension::Speed | Dimension::Horizontal => {
-                let tau = s.vertical_tau_s()?;
+                let tau = s.vertical_tau_within_s(self.coaltitude_ft())?;
                 // The cheap test first: most samples far out in time fail it.
                 if tau > self.tau_max {
                     return None;
@@ -668,7 +696,7 @@ impl OnlineLogic {
         let lead = self.online.first_alert_lead_s;
         match self.dimension() {
             Dimension::Speed | Dimension::Horizontal => {
-                if bounds.vertical_tau_min_s - lead > self.tau_max {
+                if bounds.vertical_tau_min_s(self.coaltitude_ft()) - lead > self.tau_max {
                     return false;
                 }
                 !(self.online.look_ahead_gate
@@ -1007,6 +1035,34 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(s.vertical_tau_s(), Some(0.0));
+        // Within a wider band: 60 ft is inside 250 ft, and 600 ft closing at 25 ft/s reaches
+        // 250 ft in 14 s.
+        assert_eq!(s.vertical_tau_within_s(250.0), Some(0.0));
+        let s = RelativeState {
+            h_ft: 600.0,
+            int_vertical_rate_fps: -10.0,
+            own_vertical_rate_fps: 15.0,
+            ..Default::default()
+        };
+        assert_eq!(s.vertical_tau_within_s(250.0), Some(14.0));
+    }
+
+    #[test]
+    fn bounds_tau_by_hand() {
+        let b = BeliefBounds {
+            vertical_separation_min_ft: 600.0,
+            vertical_closing_max_fps: 25.0,
+            ..BeliefBounds::NONE
+        };
+        assert_eq!(b.vertical_tau_min_s(100.0), 20.0);
+        assert_eq!(b.vertical_tau_min_s(250.0), 14.0);
+        assert_eq!(b.vertical_tau_min_s(700.0), 0.0);
+        let diverging = BeliefBounds {
+            vertical_closing_max_fps: -3.0,
+            ..b
+        };
+        assert_eq!(diverging.vertical_tau_min_s(100.0), f64::INFINITY);
+        assert_eq!(BeliefBounds::NONE.vertical_tau_min_s(100.0), 0.0);
     }
 
     #[test]

@@ -364,6 +364,64 @@ fn hmd_gate_filters_passes_abeam() {
 }
 
 #[test]
+fn the_coaltitude_band_takes_level_traffic_inside_it_as_co_altitude() {
+    // A head-on pass 1000 ft abeam, level, 200 ft below: no vertical closure, so with the
+    // NMAC's 100 ft it is no threat; with a 250 ft band it is co-altitude (tau 0) and alerts.
+    let below = RelativeState {
+        h_ft: -200.0,
+        ..head_on_passing_abeam(0.0)
+    };
+    let plain = solved("horizontal-tiny");
+    assert_eq!(plain.coaltitude_ft(), 100.0);
+    assert_eq!(plain.tau_s(&below), None);
+    assert_eq!(advise(&plain, below, 0), 0);
+    let banded = solved("horizontal-tiny")
+        .with_online(casx_logics::OnlineConfig {
+            coaltitude_ft: Some(250.0),
+            ..Default::default()
+        })
+        .unwrap();
+    assert_eq!(banded.tau_s(&below), Some(0.0));
+    assert_ne!(advise(&banded, below, 0), 0);
+    // The Q values are those of the co-altitude state: the band moves where tau counts to, not
+    // the table.
+    let level = RelativeState { h_ft: 0.0, ..below };
+    assert_eq!(q(&banded, below, 0), q(&plain, level, 0));
+    // Closing traffic outside the band counts down to the band's edge: 400 ft at 20 ft/s is
+    // 7.5 s to 250 ft (15 s to 100 ft).
+    let closing = RelativeState {
+        h_ft: -400.0,
+        int_vertical_rate_fps: 20.0,
+        ..below
+    };
+    assert_eq!(banded.tau_s(&closing), Some(7.5));
+    assert_eq!(plain.tau_s(&closing), Some(15.0));
+    // The bounds the simulator uses to skip lookups agree: a belief 200 ft below with no
+    // closure may threaten the banded logic, not the plain one.
+    let bounds = casx_logics::BeliefBounds {
+        vertical_separation_min_ft: 200.0,
+        vertical_closing_max_fps: 0.0,
+        ..casx_logics::BeliefBounds::NONE
+    };
+    assert!(banded.may_threaten(&bounds));
+    assert!(!plain.may_threaten(&bounds));
+    // Below the NMAC's 100 ft, or on a vertical logic, the band is refused by name.
+    for (logic, band) in [("horizontal-tiny", 50.0), ("vertical-tiny", 250.0)] {
+        let err = solved(logic)
+            .with_online(casx_logics::OnlineConfig {
+                coaltitude_ft: Some(band),
+                ..Default::default()
+            })
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("online.coaltitude_ft"),
+            "{logic} {band}: {err}"
+        );
+    }
+}
+
+#[test]
 fn alert_threshold_delays_only_first_alerts() {
     let l = horizontal();
     let s = co_altitude(4000.0, 0.1, -PI + 0.1, 200.0, 200.0);

@@ -436,21 +436,13 @@ fn belief_bounds(
     let dh = vertical_sd(own.h.p00) + vertical_sd(other.h.p00);
     let dvh = vertical_sd(own.h.p11) + vertical_sd(other.h.p11);
     let h = i.h_ft - o.h_ft;
-    let vertical_tau_min_s = if h.abs() - dh < casx_logics::online::VERTICAL_NMAC_FT {
-        0.0
-    } else {
-        let closing_max = -h.signum() * (i.vh_fps - o.vh_fps) + dvh;
-        if closing_max <= 0.0 {
-            f64::INFINITY
-        } else {
-            (h.abs() - dh - casx_logics::online::VERTICAL_NMAC_FT) / closing_max
-        }
-    };
+    let closing_max = -h.signum() * (i.vh_fps - o.vh_fps) + dvh;
     casx_logics::BeliefBounds {
         r_min_ft: (r - position).max(0.0),
         tcpa_min_s,
         speed_sum_max_fps: v_own + v_int + velocity,
-        vertical_tau_min_s,
+        vertical_separation_min_ft: (h.abs() - dh).max(0.0),
+        vertical_closing_max_fps: closing_max,
     }
 }
 

@@ -564,6 +564,11 @@ mod tests {
                 "must be a finite number > 0",
             ),
             (
+                "online.coaltitude_ft",
+                SettingValue::Float(50.0),
+                "must be a finite number >= 100",
+            ),
+            (
                 "online.look_ahead_gate",
                 SettingValue::Text("yes".into()),
                 "invalid type",
