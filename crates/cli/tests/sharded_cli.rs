@@ -544,15 +544,34 @@ fn sharded_cached(logic: &str, n: usize, work: &Path, rows: &Path, out: &Path) -
     std::fs::read(out).unwrap()
 }
 
+/// The rows caches of shard `index` of `count` in `rows`
+/// (`shard-IIII-of-NNNN-HHHHHHHHHHHHHHHH.rows`, one per solve), sorted.
+fn cache_files(rows: &Path, index: usize, count: usize) -> Vec<std::path::PathBuf> {
+    let prefix = format!("shard-{index:04}-of-{count:04}-");
+    let mut files: Vec<_> = std::fs::read_dir(rows)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            let name = p.file_name().unwrap().to_str().unwrap();
+            name.strip_prefix(&prefix)
+                .and_then(|rest| rest.strip_suffix(".rows"))
+                .is_some_and(|hash| hash.len() == 16 && hash.bytes().all(|b| b.is_ascii_hexdigit()))
+        })
+        .collect();
+    files.sort();
+    files
+}
+
 #[test]
 fn a_rows_cache_gives_the_in_memory_table_bitwise_built_or_preexisting() {
     let dir = tempfile::TempDir::new().unwrap();
     let d = dir.path();
-    for logic in ["horizontal-tiny", "vertical-tiny"] {
+    // One cache directory for every solve: each file is named by its solve's key.
+    let rows = d.join("rows");
+    for (l, logic) in ["horizontal-tiny", "vertical-tiny"].into_iter().enumerate() {
         let reference = in_memory(logic, d);
         for n in [1, 2, 3, 7] {
             // Step 0 writes every shard's cache, the later steps read it.
-            let rows = d.join(format!("{logic}-rows-{n}"));
             let out = d.join(format!("{logic}-cached-{n}.casxq"));
             let work = d.join(format!("{logic}-cached-work-{n}"));
             assert!(
@@ -560,9 +579,10 @@ fn a_rows_cache_gives_the_in_memory_table_bitwise_built_or_preexisting() {
                 "{logic}: {n} shards with a rows cache differ from the in-memory solve"
             );
             for index in 0..n {
-                assert!(
-                    rows.join(format!("shard-{index:04}.rows")).is_file(),
-                    "{logic}: no cache of shard {index}/{n}"
+                assert_eq!(
+                    cache_files(&rows, index, n).len(),
+                    l + 1,
+                    "{logic}: the caches of shard {index}/{n} (one per logic)"
                 );
             }
             // A fresh work directory with the caches already there: every step reads them.
@@ -574,6 +594,11 @@ fn a_rows_cache_gives_the_in_memory_table_bitwise_built_or_preexisting() {
             );
         }
     }
+    // Every solve's caches side by side, and nothing else (no temporary left behind).
+    assert_eq!(
+        std::fs::read_dir(&rows).unwrap().count(),
+        2 * (1 + 2 + 3 + 7)
+    );
 }
 
 #[test]
@@ -608,67 +633,148 @@ fn a_worker_writes_its_rows_cache_once_then_reads_it() {
 }
 
 #[test]
-fn a_corrupt_or_foreign_rows_cache_is_refused_naming_the_file() {
+fn solves_share_a_rows_cache_directory_and_a_corrupt_or_foreign_file_is_refused() {
     let dir = tempfile::TempDir::new().unwrap();
     let d = dir.path();
     let rows = d.join("rows");
     let logic = "horizontal-tiny";
     sharded_cached(logic, 2, &d.join("work-2"), &rows, &d.join("t2.casxq"));
-    let worker = |work: &Path, shard: &str| {
-        fails(&[
+    let two: Vec<_> = (0..2)
+        .map(|i| {
+            let files = cache_files(&rows, i, 2);
+            assert_eq!(files.len(), 1, "{files:?}");
+            files[0].clone()
+        })
+        .collect();
+    let bytes_of_two: Vec<Vec<u8>> = two.iter().map(|f| std::fs::read(f).unwrap()).collect();
+    let worker = |logic: &str, work: &Path, shard: &str| {
+        vec![
+            "solve".to_string(),
+            "--logic".into(),
+            logic.into(),
+            "--shard".into(),
+            shard.into(),
+            "--layer".into(),
+            "0".into(),
+            "--work".into(),
+            s(work).into(),
+            "--rows-cache".into(),
+            s(&rows).into(),
+        ]
+    };
+    let run_ok = |args: Vec<String>| {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        String::from_utf8_lossy(&ok(&args).stdout).into_owned()
+    };
+    let run_fails = |args: Vec<String>| {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        fails(&args)
+    };
+    // Another shard count and another logic, same directory: each writes a file of its own.
+    let text = run_ok(worker(logic, &d.join("work-3"), "0/3"));
+    assert!(text.contains("rows cache written to"), "{text}");
+    let three = cache_files(&rows, 0, 3);
+    assert_eq!(three.len(), 1, "{three:?}");
+    assert!(text.contains(s(&three[0])), "{text}");
+    let text = run_ok(worker("vertical-tiny", &d.join("work-v"), "0/2"));
+    assert!(text.contains("rows cache written to"), "{text}");
+    assert_eq!(cache_files(&rows, 0, 2).len(), 2);
+    // The 2-shard files are untouched, and still read.
+    for (file, bytes) in two.iter().zip(&bytes_of_two) {
+        assert!(&std::fs::read(file).unwrap() == bytes, "{}", file.display());
+    }
+    let text = run_ok(worker(logic, &d.join("work-2b"), "1/2"));
+    assert!(text.contains("rows read from the rows cache"), "{text}");
+    assert!(text.contains(s(&two[1])), "{text}");
+
+    // A file of another key at this worker's name (copied by hand): refused, naming the file
+    // and the field.
+    std::fs::copy(&two[0], &three[0]).unwrap();
+    let e = run_fails(worker(logic, &d.join("work-3b"), "0/3"));
+    assert!(e.contains(s(&three[0])), "{e}");
+    assert!(e.contains("a rows cache of another solve"), "{e}");
+    assert!(e.contains("shard count is 2, this worker expects 3"), "{e}");
+
+    // A flipped byte in a shard's rows: in the first chunk's corners (its record starts where
+    // the index's first entry, after the 160-byte header, says; 48 bytes of record header).
+    let file = &two[1];
+    let mut bytes = bytes_of_two[1].clone();
+    let first = u64::from_le_bytes(bytes[160..168].try_into().unwrap()) as usize;
+    let at = first + 48 + 4 * 300;
+    bytes[at] ^= 0x10;
+    std::fs::write(file, &bytes).unwrap();
+    let e = run_fails(worker(logic, &d.join("work-corrupt"), "1/2"));
+    assert!(
+        e.contains(s(file)) && e.contains("corrupted rows cache"),
+        "{e}"
+    );
+    // Cut off.
+    bytes[at] ^= 0x10;
+    bytes.truncate(bytes.len() - 100);
+    std::fs::write(file, &bytes).unwrap();
+    let e = run_fails(worker(logic, &d.join("work-cut"), "1/2"));
+    assert!(e.contains(s(file)) && e.contains("cut-off"), "{e}");
+}
+
+/// This host's name as a rows cache's temporary carries it.
+fn host_tag() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .unwrap()
+        .trim()
+        .chars()
+        .take(64)
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect()
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_worker_removes_the_temporaries_a_killed_writer_left_of_its_file() {
+    let dir = tempfile::TempDir::new().unwrap();
+    let (work, rows) = (dir.path().join("work"), dir.path().join("rows"));
+    let worker = |work: &Path| {
+        let out = ok(&[
             "solve",
             "--logic",
-            logic,
+            "vertical-tiny",
             "--shard",
-            shard,
+            "0/2",
             "--layer",
             "0",
             "--work",
             s(work),
             "--rows-cache",
             s(&rows),
-        ])
+            "--threads",
+            "2",
+        ]);
+        String::from_utf8_lossy(&out.stdout).into_owned()
     };
-    // Another shard count, same directory: refused, naming the file and the field.
-    let e = worker(&d.join("work-3"), "0/3");
-    let file = rows.join("shard-0000.rows");
-    assert!(e.contains(s(&file)), "{e}");
-    assert!(e.contains("shard count is 2, this worker expects 3"), "{e}");
-    // Another logic, same directory.
-    let e = fails(&[
-        "solve",
-        "--logic",
-        "vertical-tiny",
-        "--shard",
-        "0/2",
-        "--layer",
-        "0",
-        "--work",
-        s(&d.join("work-v")),
-        "--rows-cache",
-        s(&rows),
-    ]);
+    worker(&work);
+    let file = cache_files(&rows, 0, 2).remove(0);
+    let name = file.file_name().unwrap().to_str().unwrap().to_string();
+    std::fs::remove_file(&file).unwrap();
+    // What a killed writer leaves: a temporary of a dead process on this host; and a live
+    // one's (this test's own process), which stays.
+    let mut child = Command::new("true").spawn().unwrap();
+    let dead = child.id();
+    child.wait().unwrap();
+    let host = host_tag();
+    let stale = rows.join(format!(".{name}.tmp.{dead}.{host}.Ab12Cd"));
+    let live = rows.join(format!(".{name}.tmp.{}.{host}.Ef34Gh", std::process::id()));
+    std::fs::write(&stale, vec![0u8; 4096]).unwrap();
+    std::fs::write(&live, b"live").unwrap();
+    let text = worker(&dir.path().join("work-again"));
+    assert!(text.contains("rows cache written to"), "{text}");
     assert!(
-        e.contains(s(&file)) && e.contains("a rows cache of another solve"),
-        "{e}"
+        text.contains("removed 1 temporary file(s) of killed writers"),
+        "{text}"
     );
-    // A flipped byte in a shard's rows: in the first chunk's corners (its record starts where
-    // the index's first entry, after the 128-byte header, says; 48 bytes of record header).
-    let file = rows.join("shard-0001.rows");
-    let mut bytes = std::fs::read(&file).unwrap();
-    let first = u64::from_le_bytes(bytes[128..136].try_into().unwrap()) as usize;
-    let at = first + 48 + 4 * 300;
-    bytes[at] ^= 0x10;
-    std::fs::write(&file, &bytes).unwrap();
-    let e = worker(&d.join("work-corrupt"), "1/2");
-    assert!(
-        e.contains(s(&file)) && e.contains("corrupted rows cache"),
-        "{e}"
-    );
-    // Cut off.
-    bytes[at] ^= 0x10;
-    bytes.truncate(bytes.len() - 100);
-    std::fs::write(&file, &bytes).unwrap();
-    let e = worker(&d.join("work-cut"), "1/2");
-    assert!(e.contains(s(&file)) && e.contains("cut-off"), "{e}");
+    assert!(!stale.exists() && live.exists() && file.is_file());
 }

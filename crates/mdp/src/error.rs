@@ -202,11 +202,13 @@ pub enum MdpError {
         /// What is wrong and what to do.
         reason: String,
     },
-    /// A sharded worker's rows cache belongs to another solve, shard count, chunk size or
-    /// format version.
+    /// A sharded worker's rows cache, at the file name of this worker's key, records another
+    /// key (solve, shard count, chunk size, casx-mdp or format version): a file copied or
+    /// renamed by hand, or a collision of the key's 64-bit hash.
     #[error(
-        "{}: a rows cache of another solve: its {field} is {found}, this worker expects {expected} \
-         (remove the file, or give --rows-cache a directory of this solve's own)",
+        "{}: a rows cache of another solve under this worker's file name (copied or renamed by \
+         hand, or a collision of the key's hash): its {field} is {found}, this worker expects \
+         {expected} (remove the file: the next worker rebuilds it)",
         path.display()
     )]
     RowsCacheMismatch {

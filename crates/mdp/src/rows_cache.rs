@@ -2,12 +2,20 @@
 //! and the rewards the in-memory solver caches (layer 0, steady), written by the first step a
 //! worker runs and read by its later steps instead of rebuilding them.
 //!
+//! # Name
+//! A cache file is named by its key: `shard-IIII-of-NNNN-HHHHHHHHHHHHHHHH.rows`, where `H` is
+//! the FNV-1a 64 hash (16 hex digits) of the whole key: the casx-mdp version, the format
+//! version, the solve hash, logic hash, shard I/N, chunk size, states, actions, first chunk,
+//! chunks, shared rows and which rewards are stored. So the files of different solves, shard
+//! counts, chunk sizes or casx versions coexist in one directory and a worker only ever opens
+//! the file of its own key (see [`cache_path`]).
+//!
 //! # File
 //! ```text
-//! header   128 bytes: magic, format version, header CRC-32 (of the rest of the header and the
-//!          index), and the key: solve hash (of the work directory's manifest), logic hash,
-//!          shard I/N, chunk size, states, actions, first chunk, chunks, shared rows, which
-//!          rewards are cached, file length
+//! header   160 bytes: magic, format version, header CRC-32 (of the rest of the header and the
+//!          index), the key: solve hash (of the work directory's manifest), logic hash, shard
+//!          I/N, chunk size, states, actions, first chunk, chunks, shared rows, which rewards
+//!          are cached; the casx-mdp version (32 bytes, NUL-padded UTF-8), file length
 //! index    per chunk: record offset, CRC-32 of its rows, of its layer-0 and of its steady rewards
 //! records  per chunk: 48-byte record header (first state, states, rows, entries, offset kind,
 //!          offsets), row starts (u32), corners (u32), weights (f32), action offsets (i64),
@@ -15,32 +23,61 @@
 //! ```
 //! A record's arrays are the [`Chunk`] `build_chunk` returns, byte for byte, so a backup from a
 //! read chunk is bitwise the backup from a built one. A reader checks the header against the
-//! key the worker expects (a file of another solve, shard count or chunk size is refused, the
-//! error naming the field) and each part's CRC-32 as it reads it, and reads only the rewards the
-//! step uses. Records are read with `pread` into the caller's reusable [`Chunk`], one chunk per
-//! thread: the shard's rows are never held in memory.
+//! key the worker expects, field by field, the error naming the file and the field (at the
+//! keyed name that only happens to a file copied or renamed by hand, or on a collision of the
+//! 64-bit hash), and each part's CRC-32 as it reads it, and reads only the rewards the step
+//! uses. A cut-off file or a failed CRC-32 is an error too, not a rebuild: a chunk's CRC is
+//! checked in the middle of a step, after other chunks' values are computed, and a damaged
+//! file on a node's scratch disk is worth a look, not a silent rewrite. Records are read with
+//! `pread` into the caller's reusable [`Chunk`], one chunk per thread: the shard's rows are
+//! never held in memory.
 //!
-//! A writer writes a temporary sibling, syncs it and renames it over the final name, so a killed
-//! worker never leaves a partial file under that name.
+//! # Temporary files
+//! A writer writes the temporary sibling `.NAME.tmp.PID.HOST.XXXXXX` (`NAME` the final name,
+//! `PID` the writer's process id, `HOST` its host name, `XXXXXX` random), syncs it and renames
+//! it over the final name, so a killed worker never leaves a partial file under that name.
+//! Before it starts, a writer removes the temporaries of the *same* final name left by killed
+//! writers ([`remove_stale_temporaries`]): one of this host (its host name), of this user, whose
+//! process `/proc/PID` no longer exists; and, where that cannot be told (no `/proc`, another
+//! host, another user, a name it cannot parse), one not modified for [`STALE_AFTER`] (a live
+//! writer writes its temporary every batch of chunks). A temporary of a live process on this
+//! host is never removed, however old; nor is any other file of the directory.
 
 use std::fs::File;
-use std::os::unix::fs::FileExt;
+use std::os::unix::fs::{FileExt, MetadataExt};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, SystemTime};
 
 use crate::error::MdpError;
 use crate::solver::{ActionOffsets, Chunk, RewardSource};
+use crate::table::fnv1a64;
 
 const MAGIC: &[u8; 16] = b"casx rows cache\0";
-/// Format version; a file of another version is refused.
-pub const FORMAT_VERSION: u32 = 1;
-const HEADER_BYTES: usize = 128;
+/// Format version; part of the key (and so of the file name). A file of another version is
+/// refused.
+pub const FORMAT_VERSION: u32 = 2;
+/// The version of casx-mdp, whose code builds the rows; part of the key (and so of the file
+/// name), so a cache kept across an upgrade is never read by another version.
+pub(crate) const CRATE_VERSION: &str = env!("CARGO_PKG_VERSION");
+const VERSION_BYTES: usize = 32;
+const _: () = assert!(CRATE_VERSION.len() <= VERSION_BYTES);
+const KEY_FIELDS: usize = 12;
+const KEY_AT: usize = 24;
+const VERSION_AT: usize = KEY_AT + 8 * KEY_FIELDS;
+const LENGTH_AT: usize = VERSION_AT + VERSION_BYTES;
+const HEADER_BYTES: usize = LENGTH_AT + 8;
 const INDEX_ENTRY_BYTES: usize = 24;
 const RECORD_HEADER_BYTES: usize = 48;
 const NO_STEADY: u64 = u64::MAX;
+/// A temporary whose writer cannot be checked is stale once unmodified for this long.
+pub(crate) const STALE_AFTER: Duration = Duration::from_secs(24 * 3600);
 
-/// What a rows cache file is for: a file whose key differs is refused.
+/// What a rows cache file is for: its name is a hash of the key, and a file whose header
+/// records another key is refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct RowsCacheKey {
+    /// The casx-mdp version that builds the rows: [`CRATE_VERSION`] (another one in tests).
+    pub(crate) crate_version: &'static str,
     /// FNV-1a 64 of the work directory's manifest (grid, actions, tau, options, logic hash).
     pub(crate) solve_hash: u64,
     pub(crate) logic_hash: u64,
@@ -59,8 +96,8 @@ pub(crate) struct RowsCacheKey {
 }
 
 impl RowsCacheKey {
-    /// The key fields in header order, with their names for messages.
-    fn fields(&self) -> [(&'static str, u64); 12] {
+    /// The numeric key fields in header order, with their names for messages.
+    fn fields(&self) -> [(&'static str, u64); KEY_FIELDS] {
         [
             (
                 "solve hash (the work directory's manifest)",
@@ -85,6 +122,29 @@ impl RowsCacheKey {
 
     fn rewards_per_chunk(&self, states: usize) -> usize {
         states * self.n_actions as usize
+    }
+
+    /// FNV-1a 64 of the whole key, with the file format version `format`.
+    fn hash(&self, format: u32) -> u64 {
+        let mut bytes = Vec::with_capacity(64 + 8 * KEY_FIELDS);
+        bytes.extend_from_slice(MAGIC);
+        bytes.extend_from_slice(&format.to_le_bytes());
+        bytes.extend_from_slice(&(self.crate_version.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(self.crate_version.as_bytes());
+        for (_, value) in self.fields() {
+            bytes.extend_from_slice(&value.to_le_bytes());
+        }
+        fnv1a64(&bytes)
+    }
+
+    /// The file name of the key's cache with the file format version `format`.
+    fn file_name(&self, format: u32) -> String {
+        format!(
+            "shard-{:04}-of-{:04}-{:016x}.rows",
+            self.shard_index,
+            self.shard_count,
+            self.hash(format)
+        )
     }
 }
 
@@ -113,11 +173,133 @@ fn check_host() -> Result<(), MdpError> {
     Ok(())
 }
 
-/// Where the rows cache of `shard_index` lives in the cache directory `dir`. The name carries
-/// only the shard index, so a directory reused for another solve or shard count is refused
-/// (by the key in the header), never silently mixed.
-pub(crate) fn cache_path(dir: &Path, shard_index: usize) -> PathBuf {
-    dir.join(format!("shard-{shard_index:04}.rows"))
+/// Where the rows cache of `key` lives in the cache directory `dir`:
+/// `dir/shard-IIII-of-NNNN-HHHHHHHHHHHHHHHH.rows`, `H` the hash of the whole key (with the
+/// casx-mdp and format versions). Another solve, shard count, chunk size or version has
+/// another name, so caches of different solves share a directory without colliding.
+pub(crate) fn cache_path(dir: &Path, key: &RowsCacheKey) -> PathBuf {
+    dir.join(key.file_name(FORMAT_VERSION))
+}
+
+/// The start of the temporaries' names of the cache `path`: `.NAME.tmp.`.
+fn temp_prefix(path: &Path) -> String {
+    let name = path.file_name().map_or_else(
+        || path.to_string_lossy().into_owned(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    format!(".{name}.tmp.")
+}
+
+/// This host's name as it goes into a temporary's name (characters other than ASCII letters,
+/// digits and `-` replaced by `-`), or `None` when it cannot be read (then no temporary is
+/// judged by its process id).
+fn host_tag() -> Option<String> {
+    let name = std::fs::read_to_string("/proc/sys/kernel/hostname").ok()?;
+    let tag: String = name
+        .trim()
+        .chars()
+        .take(64)
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    (!tag.is_empty()).then_some(tag)
+}
+
+/// What is known of a temporary's writer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Writer {
+    Alive,
+    Dead,
+    /// Another host's or user's, no `/proc`, or a name that does not parse.
+    Unknown,
+}
+
+/// Whether the writer of the temporary named `rest` (what follows its prefix: `PID.HOST.XXXXXX`)
+/// with metadata `meta` still runs, judged from this host (`host`) with `/proc`.
+fn writer_of(rest: &str, meta: &std::fs::Metadata, host: Option<&str>) -> Writer {
+    let mut parts = rest.split('.');
+    let (Some(pid), Some(their_host), Some(_), None) =
+        (parts.next(), parts.next(), parts.next(), parts.next())
+    else {
+        return Writer::Unknown;
+    };
+    let Ok(pid) = pid.parse::<u32>() else {
+        return Writer::Unknown;
+    };
+    if host != Some(their_host) {
+        return Writer::Unknown;
+    }
+    if pid == std::process::id() {
+        return Writer::Alive;
+    }
+    // `/proc/self` is owned by this process's user; another user's processes may be hidden
+    // (`hidepid`), so only this user's temporaries are judged by their process.
+    match std::fs::metadata("/proc/self") {
+        Ok(me) if me.uid() == meta.uid() => {
+            if Path::new("/proc").join(pid.to_string()).exists() {
+                Writer::Alive
+            } else {
+                Writer::Dead
+            }
+        }
+        _ => Writer::Unknown,
+    }
+}
+
+/// Temporaries of killed writers a writer removed before writing.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(crate) struct StaleTemporaries {
+    /// Files removed.
+    pub(crate) files: usize,
+    /// Their bytes.
+    pub(crate) bytes: u64,
+}
+
+/// Remove the temporaries of the cache `path` (`.NAME.tmp.*` beside it) whose writer is dead:
+/// of this host and user and no longer in `/proc`, or, when that cannot be told, unmodified
+/// for `stale_after`. A temporary of a live writer is kept, and so is every other file. A file
+/// that cannot be removed (gone meanwhile, no permission) is left as it is.
+pub(crate) fn remove_stale_temporaries(
+    path: &Path,
+    stale_after: Duration,
+) -> Result<StaleTemporaries, MdpError> {
+    let dir = crate::table::destination_dir(path);
+    let prefix = temp_prefix(path);
+    let host = host_tag();
+    let now = SystemTime::now();
+    let mut removed = StaleTemporaries::default();
+    for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
+        let entry = entry.map_err(io_err(dir))?;
+        let name = entry.file_name();
+        let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(prefix.as_str())) else {
+            continue;
+        };
+        let Ok(meta) = entry.metadata() else {
+            continue;
+        };
+        if !meta.is_file() {
+            continue;
+        }
+        let stale = match writer_of(rest, &meta, host.as_deref()) {
+            Writer::Alive => false,
+            Writer::Dead => true,
+            Writer::Unknown => meta
+                .modified()
+                .ok()
+                .and_then(|m| now.duration_since(m).ok())
+                .is_some_and(|age| age >= stale_after),
+        };
+        if stale && std::fs::remove_file(entry.path()).is_ok() {
+            removed.files += 1;
+            removed.bytes += meta.len();
+        }
+    }
+    Ok(removed)
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -136,6 +318,9 @@ fn encode_header(key: &RowsCacheKey, file_bytes: u64, index: &[IndexEntry]) -> V
     for (_, value) in key.fields() {
         out.extend_from_slice(&value.to_le_bytes());
     }
+    let mut version = [0u8; VERSION_BYTES];
+    version[..key.crate_version.len()].copy_from_slice(key.crate_version.as_bytes());
+    out.extend_from_slice(&version);
     out.extend_from_slice(&file_bytes.to_le_bytes());
     debug_assert_eq!(out.len(), HEADER_BYTES);
     for e in index {
@@ -145,8 +330,8 @@ fn encode_header(key: &RowsCacheKey, file_bytes: u64, index: &[IndexEntry]) -> V
         out.extend_from_slice(&e.steady_crc.to_le_bytes());
         out.extend_from_slice(&0u32.to_le_bytes());
     }
-    let crc = crc32fast::hash(&out[24..]);
-    out[20..24].copy_from_slice(&crc.to_le_bytes());
+    let crc = crc32fast::hash(&out[KEY_AT..]);
+    out[20..KEY_AT].copy_from_slice(&crc.to_le_bytes());
     out
 }
 
@@ -166,15 +351,28 @@ pub(crate) struct RowsCacheWriter {
     index: Vec<IndexEntry>,
     position: u64,
     buffer: Vec<u8>,
+    stale: StaleTemporaries,
 }
 
 impl RowsCacheWriter {
-    /// Start the cache `path` (its directory is created if needed).
+    /// Start the cache `path` (its directory is created if needed), first removing the
+    /// temporaries of killed writers of the same name ([`remove_stale_temporaries`]).
     pub(crate) fn create(path: &Path, key: RowsCacheKey) -> Result<Self, MdpError> {
         check_host()?;
         let dir = crate::table::destination_dir(path);
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
-        let temp = tempfile::NamedTempFile::new_in(dir).map_err(io_err(path))?;
+        let stale = remove_stale_temporaries(path, STALE_AFTER)?;
+        let prefix = format!(
+            "{}{}.{}.",
+            temp_prefix(path),
+            std::process::id(),
+            host_tag().as_deref().unwrap_or("unknown-host")
+        );
+        let temp = tempfile::Builder::new()
+            .prefix(&prefix)
+            .rand_bytes(6)
+            .tempfile_in(dir)
+            .map_err(io_err(path))?;
         Ok(Self {
             temp,
             path: path.to_path_buf(),
@@ -182,7 +380,19 @@ impl RowsCacheWriter {
             index: Vec::with_capacity(key.n_chunks as usize),
             position: (HEADER_BYTES + key.n_chunks as usize * INDEX_ENTRY_BYTES) as u64,
             buffer: Vec::new(),
+            stale,
         })
+    }
+
+    /// The temporaries of killed writers removed by [`RowsCacheWriter::create`].
+    pub(crate) fn stale_removed(&self) -> StaleTemporaries {
+        self.stale
+    }
+
+    /// The temporary file being written.
+    #[cfg(test)]
+    fn temp_path(&self) -> &Path {
+        self.temp.path()
     }
 
     /// Append the next chunk (built with the rewards the key says are stored).
@@ -281,18 +491,19 @@ impl RowsCacheReader {
         let io = io_err(path);
         let file = File::open(path).map_err(&io)?;
         let file_bytes = file.metadata().map_err(&io)?.len();
-        if file_bytes < HEADER_BYTES as u64 {
+        // Magic and format version first: a file of another format may have another header.
+        if file_bytes < KEY_AT as u64 {
             return Err(corrupt(
                 path,
-                format!("{file_bytes} bytes, shorter than the {HEADER_BYTES}-byte header"),
+                format!("{file_bytes} bytes, shorter than a rows cache's magic and format version"),
             ));
         }
-        let mut header = vec![0u8; HEADER_BYTES];
-        file.read_exact_at(&mut header, 0).map_err(&io)?;
-        if &header[..16] != MAGIC {
+        let mut head = [0u8; KEY_AT];
+        file.read_exact_at(&mut head, 0).map_err(&io)?;
+        if &head[..16] != MAGIC {
             return Err(corrupt(path, "not a casx rows cache (bad magic)"));
         }
-        let version = u32_at(&header, 16);
+        let version = u32_at(&head, 16);
         if version != FORMAT_VERSION {
             return Err(MdpError::RowsCacheMismatch {
                 path: path.to_path_buf(),
@@ -301,8 +512,16 @@ impl RowsCacheReader {
                 found: version.to_string(),
             });
         }
+        if file_bytes < HEADER_BYTES as u64 {
+            return Err(corrupt(
+                path,
+                format!("{file_bytes} bytes, shorter than the {HEADER_BYTES}-byte header"),
+            ));
+        }
+        let mut header = vec![0u8; HEADER_BYTES];
+        file.read_exact_at(&mut header, 0).map_err(&io)?;
         // Length before the key: a cut-off file is corrupt, whatever its header says.
-        let recorded_bytes = u64_at(&header, 24 + 8 * 12);
+        let recorded_bytes = u64_at(&header, LENGTH_AT);
         if recorded_bytes != file_bytes {
             return Err(corrupt(
                 path,
@@ -311,7 +530,7 @@ impl RowsCacheReader {
                 ),
             ));
         }
-        let n_chunks = u64_at(&header, 24 + 8 * 8);
+        let n_chunks = u64_at(&header, KEY_AT + 8 * 8);
         let index_bytes = n_chunks
             .checked_mul(INDEX_ENTRY_BYTES as u64)
             .filter(|&b| b <= file_bytes - HEADER_BYTES as u64)
@@ -321,7 +540,7 @@ impl RowsCacheReader {
         file.read_exact_at(&mut all[HEADER_BYTES..], HEADER_BYTES as u64)
             .map_err(&io)?;
         let stored = u32_at(&all, 20);
-        let computed = crc32fast::hash(&all[24..]);
+        let computed = crc32fast::hash(&all[KEY_AT..]);
         if stored != computed {
             return Err(corrupt(
                 path,
@@ -330,8 +549,19 @@ impl RowsCacheReader {
                 ),
             ));
         }
+        // The version before the other fields: another version may lay out its rows otherwise.
+        let version = &all[VERSION_AT..LENGTH_AT];
+        let found = String::from_utf8_lossy(version.split(|&b| b == 0).next().unwrap_or(&[]));
+        if found != key.crate_version {
+            return Err(MdpError::RowsCacheMismatch {
+                path: path.to_path_buf(),
+                field: "casx-mdp version",
+                expected: key.crate_version.to_string(),
+                found: found.into_owned(),
+            });
+        }
         for (i, (field, want)) in key.fields().into_iter().enumerate() {
-            let found = u64_at(&all, 24 + 8 * i);
+            let found = u64_at(&all, KEY_AT + 8 * i);
             if found != want {
                 let show = |v: u64| {
                     if field.contains("hash") {
@@ -573,6 +803,7 @@ mod tests {
         cache: RewardCache,
     ) -> RowsCacheKey {
         RowsCacheKey {
+            crate_version: CRATE_VERSION,
             solve_hash: 0x1234,
             logic_hash: 0x5678,
             shard_index: 0,
@@ -605,8 +836,8 @@ mod tests {
             })
             .collect();
         let dir = tempfile::tempdir().unwrap();
-        let path = cache_path(dir.path(), 0);
         let key = key(n_states, 100, n_chunks, cache);
+        let path = cache_path(dir.path(), &key);
         let mut writer = RowsCacheWriter::create(&path, key).unwrap();
         for chunk in &built {
             writer.append(chunk).unwrap();
@@ -648,7 +879,8 @@ mod tests {
             assert!(chunk.layer0_rewards.is_empty());
         }
 
-        // Another shard count: refused by name.
+        // A file at this name that records another key (copied by hand, or a hash
+        // collision): refused, naming the field.
         let other = RowsCacheKey {
             shard_count: 2,
             ..key
@@ -688,5 +920,211 @@ mod tests {
         std::fs::write(&path, &data).unwrap();
         let e = RowsCacheReader::open(&path, &key).unwrap_err();
         assert!(e.to_string().contains("cut-off"), "{e}");
+    }
+
+    /// A small cache of `key`'s chunks of a bench MDP (3 actions, 6 x 5 x 4 x 16 states), with
+    /// no rewards stored.
+    fn write_cache(dir: &Path, key: RowsCacheKey) -> PathBuf {
+        let mdp = BackupBenchMdp::new(6, 5, 4).unwrap();
+        let cache = no_rewards();
+        assert!(!key.layer0 && key.steady_from.is_none());
+        let path = cache_path(dir, &key);
+        let mut writer = RowsCacheWriter::create(&path, key).unwrap();
+        let cs = key.chunk_states as usize;
+        for c in 0..key.n_chunks as usize {
+            let first = c * cs;
+            let states = cs.min(key.n_states as usize - first);
+            writer
+                .append(&build_chunk(&mdp, first, states, false, 3, cache).unwrap())
+                .unwrap();
+        }
+        writer.finish().unwrap();
+        path
+    }
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        names.sort();
+        names
+    }
+
+    fn no_rewards() -> RewardCache {
+        let mut options = SolveOptions::new(vec![0.0, 1.0]);
+        options.cache_rewards = false;
+        let cache = RewardCache::plan(&BackupBenchMdp::new(6, 5, 4).unwrap(), &options);
+        assert!(!cache.layer0 && cache.steady_from.is_none());
+        cache
+    }
+
+    #[test]
+    fn caches_of_different_keys_coexist_in_one_directory() {
+        let dir = tempfile::tempdir().unwrap();
+        let n_states = 6 * 5 * 4 * 16;
+        let a = key(n_states, 100, n_states.div_ceil(100), no_rewards());
+        // Another solve, another shard count, another chunk size.
+        let b = RowsCacheKey {
+            solve_hash: 0x9999,
+            ..a
+        };
+        let c = RowsCacheKey {
+            shard_count: 2,
+            n_chunks: 1,
+            ..a
+        };
+        let d = key(n_states, 200, n_states.div_ceil(200), no_rewards());
+        let paths: Vec<PathBuf> = [a, b, c, d]
+            .iter()
+            .map(|&k| write_cache(dir.path(), k))
+            .collect();
+        let mut want: Vec<String> = paths
+            .iter()
+            .map(|p| p.file_name().unwrap().to_str().unwrap().to_string())
+            .collect();
+        want.sort();
+        want.dedup();
+        assert_eq!(want.len(), 4, "four keys, four names: {want:?}");
+        assert_eq!(
+            names(dir.path()),
+            want,
+            "only the four caches, no temporary"
+        );
+        for name in &want {
+            assert!(
+                name.starts_with("shard-0000-of-000") && name.ends_with(".rows"),
+                "{name}"
+            );
+            let hash = &name["shard-0000-of-0001-".len()..name.len() - ".rows".len()];
+            assert_eq!(hash.len(), 16, "{name}");
+            assert!(hash.bytes().all(|b| b.is_ascii_hexdigit()), "{name}");
+        }
+        assert!(want.iter().any(|n| n.starts_with("shard-0000-of-0002-")));
+        // Each reads back under its own key; the later writers left the earlier files alone.
+        for (path, k) in paths.iter().zip([a, b, c, d]) {
+            let reader = RowsCacheReader::open(path, &k).unwrap();
+            assert_eq!(reader.index.len() as u64, k.n_chunks);
+        }
+        // The name is the key's: the same key, the same name.
+        assert_eq!(cache_path(dir.path(), &a), paths[0]);
+        // A file at another key's name (renamed by hand) is refused, naming the field.
+        let e = RowsCacheReader::open(&paths[1], &a).unwrap_err();
+        assert!(
+            matches!(&e, MdpError::RowsCacheMismatch { path, field, .. }
+                if path == &paths[1] && field.starts_with("solve hash")),
+            "{e}"
+        );
+        assert!(e.to_string().contains(paths[1].to_str().unwrap()), "{e}");
+    }
+
+    #[test]
+    fn another_casx_or_format_version_has_another_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let n_states = 6 * 5 * 4 * 16;
+        let now = key(n_states, 100, n_states.div_ceil(100), no_rewards());
+        let old = RowsCacheKey {
+            crate_version: "0.0.1-old",
+            ..now
+        };
+        assert_ne!(cache_path(dir.path(), &old), cache_path(dir.path(), &now));
+        assert_ne!(
+            now.file_name(FORMAT_VERSION + 1),
+            now.file_name(FORMAT_VERSION)
+        );
+        let old_path = write_cache(dir.path(), old);
+        // The current version does not see the old file: its name is another.
+        assert!(!cache_path(dir.path(), &now).exists());
+        // Moved to the current name by hand: the header names the version.
+        let moved = cache_path(dir.path(), &now);
+        std::fs::rename(&old_path, &moved).unwrap();
+        let e = RowsCacheReader::open(&moved, &now).unwrap_err();
+        assert!(
+            matches!(&e, MdpError::RowsCacheMismatch { field: "casx-mdp version", expected, found, .. }
+                if expected == CRATE_VERSION && found == "0.0.1-old"),
+            "{e}"
+        );
+        // Another format version is named before anything else is read.
+        let mut data = std::fs::read(&moved).unwrap();
+        data[16..20].copy_from_slice(&1u32.to_le_bytes());
+        data.truncate(64);
+        std::fs::write(&moved, &data).unwrap();
+        let e = RowsCacheReader::open(&moved, &now).unwrap_err();
+        assert!(
+            matches!(&e, MdpError::RowsCacheMismatch { field: "format version", expected, found, .. }
+                if *expected == FORMAT_VERSION.to_string() && found == "1"),
+            "{e}"
+        );
+    }
+
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_writer_removes_dead_writers_temporaries_of_its_file_only() {
+        let dir = tempfile::tempdir().unwrap();
+        let n_states = 6 * 5 * 4 * 16;
+        let key = key(n_states, 100, n_states.div_ceil(100), no_rewards());
+        let other = RowsCacheKey {
+            shard_index: 1,
+            ..key
+        };
+        let path = cache_path(dir.path(), &key);
+        let host = host_tag().expect("a Linux host has /proc/sys/kernel/hostname");
+        // A process that has exited (and been reaped): its pid is dead.
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let dead = child.id();
+        child.wait().unwrap();
+        assert!(!Path::new(&format!("/proc/{dead}")).exists());
+        let me = std::process::id();
+        let parent = std::os::unix::process::parent_id();
+        let prefix = temp_prefix(&path);
+        let other_prefix = temp_prefix(&cache_path(dir.path(), &other));
+        let day_ago = SystemTime::now() - STALE_AFTER - Duration::from_secs(3600);
+        let files = [
+            // (name, bytes, modified a day ago, removed)
+            (format!("{prefix}{dead}.{host}.aaaaaa"), 1000, false, true),
+            (format!("{prefix}{me}.{host}.bbbbbb"), 10, true, false),
+            (format!("{prefix}{parent}.{host}.cccccc"), 10, true, false),
+            (format!("{prefix}{dead}.elsewhere.dddddd"), 10, false, false),
+            (format!("{prefix}{dead}.elsewhere.eeeeee"), 200, true, true),
+            (format!("{prefix}unparsable"), 10, false, false),
+            (
+                format!("{other_prefix}{dead}.{host}.ffffff"),
+                10,
+                true,
+                false,
+            ),
+            ("unrelated.tmp".to_string(), 10, true, false),
+        ];
+        for (name, bytes, old, _) in &files {
+            let f = File::create(dir.path().join(name)).unwrap();
+            f.set_len(*bytes).unwrap();
+            if *old {
+                f.set_modified(day_ago).unwrap();
+            }
+        }
+        let writer = RowsCacheWriter::create(&path, key).unwrap();
+        assert_eq!(
+            writer.stale_removed(),
+            StaleTemporaries {
+                files: 2,
+                bytes: 1200
+            }
+        );
+        // The writer's own temporary carries its pid and host.
+        let own = writer.temp_path().file_name().unwrap().to_str().unwrap();
+        let own = own.to_string();
+        assert!(own.starts_with(&format!("{prefix}{me}.{host}.")), "{own}");
+        let mut want: Vec<String> = files
+            .iter()
+            .filter(|f| !f.3)
+            .map(|f| f.0.clone())
+            .chain([own.clone()])
+            .collect();
+        want.sort();
+        assert_eq!(names(dir.path()), want);
+        drop(writer);
+        // A writer that fails is dropped and takes its temporary with it.
+        want.retain(|n| *n != own);
+        assert_eq!(names(dir.path()), want);
     }
 }

@@ -34,11 +34,13 @@
 //! With [`solve_shard_cached`] and a cache directory (`casx solve --rows-cache DIR`, meant for
 //! node-local scratch disk), the first step a worker runs for its shard also writes the shard's
 //! rows and the rewards the in-memory solver caches (layer 0, steady) to
-//! `DIR/shard-IIII.rows`; its later steps read them chunk by chunk (one reusable chunk per
-//! thread, nothing held beyond it) instead of building them, and compute only the rewards that
-//! vary by layer. A missing file is built; a file of another solve, shard count, chunk size or
-//! format, or one that fails its length or a CRC-32, is an error naming it (see
-//! `crate::rows_cache`).
+//! `DIR/shard-IIII-of-NNNN-HHHHHHHHHHHHHHHH.rows` (`H` a hash of the whole key: solve, shard,
+//! chunk size, casx-mdp and format versions); its later steps read them chunk by chunk (one
+//! reusable chunk per thread, nothing held beyond it) instead of building them, and compute
+//! only the rewards that vary by layer. A missing file is built (and the temporaries of killed
+//! writers of that file are removed first); the files of other solves, shard counts or
+//! versions have other names and are left alone. A file at the keyed name that records another
+//! key, or that fails its length or a CRC-32, is an error naming it (see `crate::rows_cache`).
 //!
 //! # Determinism
 //! Shards are unions of the solver's chunks, the rows of a chunk are built by the same code
@@ -567,17 +569,26 @@ pub struct ShardReport {
 }
 
 /// What a worker did with its rows cache ([`solve_shard_cached`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub enum RowsCacheUse {
     /// No rows cache: every chunk's rows were built.
     Off,
-    /// No cache existed: the rows were built and written (a file of `bytes`).
+    /// No cache existed: the rows were built and written to `path` (a file of `bytes`), after
+    /// removing the temporaries of killed writers of the same file.
     Written {
+        /// The cache file (named by its key: `shard-IIII-of-NNNN-HHHHHHHHHHHHHHHH.rows`).
+        path: PathBuf,
         /// Bytes of the cache file.
         bytes: u64,
+        /// Temporaries of killed writers of this file removed before writing.
+        stale_files_removed: usize,
+        /// Their bytes.
+        stale_bytes_removed: u64,
     },
-    /// The rows were read from the cache (a file of `bytes`).
+    /// The rows were read from the cache `path` (a file of `bytes`).
     Read {
+        /// The cache file.
+        path: PathBuf,
         /// Bytes of the cache file.
         bytes: u64,
     },
@@ -586,8 +597,8 @@ pub enum RowsCacheUse {
 /// The rows cache of a running worker.
 enum RowsCache {
     Off,
-    Read(RowsCacheReader),
-    Write(RowsCacheWriter),
+    Read(RowsCacheReader, PathBuf),
+    Write(RowsCacheWriter, PathBuf),
 }
 
 fn chunk_updates(chunk: &Chunk, shared: bool, n_actions: usize) -> u64 {
@@ -616,9 +627,10 @@ pub fn solve_shard<M: LayeredMdp, O: ShardObserver>(
 
 /// [`solve_shard`] with an on-disk rows cache in the directory `rows_cache` (when given): the
 /// shard's rows and the rewards the in-memory solver caches are read from
-/// `rows_cache/shard-IIII.rows` when it exists, and built and written there when it does not
-/// (see the module docs, "Rows cache"). The values are bitwise the same either way. A cache of
-/// another solve, shard count or chunk size, or a corrupted one, is an error naming the file.
+/// `rows_cache/shard-IIII-of-NNNN-HHHHHHHHHHHHHHHH.rows` (named by a hash of the cache's key)
+/// when it exists, and built and written there when it does not (see the module docs, "Rows
+/// cache"). The values are bitwise the same either way. A file at that name that records
+/// another key, or a corrupted one, is an error naming the file.
 #[allow(clippy::too_many_arguments)]
 pub fn solve_shard_cached<M: LayeredMdp, O: ShardObserver>(
     mdp: &M,
@@ -724,6 +736,7 @@ pub fn solve_shard_cached<M: LayeredMdp, O: ShardObserver>(
         None => RowsCache::Off,
         Some(dir) => {
             let key = RowsCacheKey {
+                crate_version: rows_cache::CRATE_VERSION,
                 solve_hash: fnv1a64(manifest_text(header, options).as_bytes()),
                 logic_hash: header.logic_hash,
                 shard_index: shard.index as u64,
@@ -737,11 +750,11 @@ pub fn solve_shard_cached<M: LayeredMdp, O: ShardObserver>(
                 layer0: cache.layer0,
                 steady_from: cache.steady_from,
             };
-            let path = rows_cache::cache_path(dir, shard.index);
+            let path = rows_cache::cache_path(dir, &key);
             if path.exists() {
-                RowsCache::Read(RowsCacheReader::open(&path, &key)?)
+                RowsCache::Read(RowsCacheReader::open(&path, &key)?, path)
             } else {
-                RowsCache::Write(RowsCacheWriter::create(&path, key)?)
+                RowsCache::Write(RowsCacheWriter::create(&path, key)?, path)
             }
         }
     };
@@ -749,7 +762,7 @@ pub fn solve_shard_cached<M: LayeredMdp, O: ShardObserver>(
     // A rows-cache reader's chunk buffers, one per thread, kept for the whole shard (fresh
     // buffers per chunk would cost an allocation and its page faults, a good part of a read).
     let read_buffers: Vec<std::sync::Mutex<Chunk>> = match rows {
-        RowsCache::Read(_) => (0..rayon::current_num_threads())
+        RowsCache::Read(..) => (0..rayon::current_num_threads())
             .map(|_| std::sync::Mutex::new(Chunk::empty()))
             .collect(),
         _ => Vec::new(),
@@ -802,7 +815,7 @@ pub fn solve_shard_cached<M: LayeredMdp, O: ShardObserver>(
             chunk_updates(chunk, shared, n_actions)
         };
         let batch_updates: u64 = match &mut rows {
-            RowsCache::Read(reader) => {
+            RowsCache::Read(reader, _) => {
                 let reader = &*reader;
                 chunks
                     .map(|((c, u_out), q_out)| -> Result<u64, MdpError> {
@@ -831,7 +844,7 @@ pub fn solve_shard_cached<M: LayeredMdp, O: ShardObserver>(
                     Ok(backup(&chunk, u_out, q_out))
                 })
                 .try_reduce(|| 0, |a, b| Ok(a + b))?,
-            RowsCache::Write(writer) => {
+            RowsCache::Write(writer, _) => {
                 // The batch's chunks are kept until they are written in order (4 per thread).
                 let built: Vec<(u64, Chunk)> = chunks
                     .map(|((c, u_out), q_out)| -> Result<(u64, Chunk), MdpError> {
@@ -866,12 +879,19 @@ pub fn solve_shard_cached<M: LayeredMdp, O: ShardObserver>(
     }
     let rows_cache = match rows {
         RowsCache::Off => RowsCacheUse::Off,
-        RowsCache::Read(reader) => RowsCacheUse::Read {
+        RowsCache::Read(reader, path) => RowsCacheUse::Read {
             bytes: reader.file_bytes(),
+            path,
         },
-        RowsCache::Write(writer) => RowsCacheUse::Written {
-            bytes: writer.finish()?,
-        },
+        RowsCache::Write(writer, path) => {
+            let stale = writer.stale_removed();
+            RowsCacheUse::Written {
+                bytes: writer.finish()?,
+                path,
+                stale_files_removed: stale.files,
+                stale_bytes_removed: stale.bytes,
+            }
+        }
     };
     let marker = Marker {
         step,
@@ -1153,8 +1173,8 @@ pub fn measure_backups<M: LayeredMdp>(
         path: std::env::temp_dir(),
         error,
     })?;
-    let cache_file = rows_cache::cache_path(scratch.path(), 0);
     let key = RowsCacheKey {
+        crate_version: rows_cache::CRATE_VERSION,
         solve_hash: 0,
         logic_hash: 0,
         shard_index: 0,
@@ -1168,6 +1188,7 @@ pub fn measure_backups<M: LayeredMdp>(
         layer0: in_memory_cache.layer0,
         steady_from: in_memory_cache.steady_from,
     };
+    let cache_file = rows_cache::cache_path(scratch.path(), &key);
     let mut writer = RowsCacheWriter::create(&cache_file, key)?;
     let mut sampled = Vec::with_capacity(k);
     let mut cache_build = 0.0f64;

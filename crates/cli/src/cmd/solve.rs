@@ -33,10 +33,12 @@ pub struct SolveArgs {
     #[arg(long, value_name = "DIR")]
     pub work: Option<PathBuf>,
     /// Sharded workers: keep each shard's successor rows (and the rewards the in-memory solve
-    /// caches) in DIR/shard-IIII.rows, built by the first step a worker runs and read by its
+    /// caches) in DIR/shard-IIII-of-NNNN-HASH.rows (HASH: 16 hex digits of the solve, shard,
+    /// chunk size and casx version), built by the first step a worker runs and read by its
     /// later steps instead of rebuilding them (same table, bitwise). Meant for node-local
-    /// scratch disk: a missing file is rebuilt; a file of another solve or shard count is
-    /// refused. `--plan` reports its size. Default: off (rows built every step).
+    /// scratch disk, shareable by several solves: a missing file is rebuilt, other solves'
+    /// files are left alone; a corrupt file is refused. `--plan` reports its size. Default:
+    /// off (rows built every step).
     #[arg(long, value_name = "DIR", requires = "work", conflicts_with_all = ["assemble", "plan"])]
     pub rows_cache: Option<PathBuf>,
     /// Run one sharded worker: shard I of N (0-based) of step `--layer`.

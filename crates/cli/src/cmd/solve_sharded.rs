@@ -153,11 +153,32 @@ fn worker(
     let report = report?;
     let rows = match report.rows_cache {
         sharded::RowsCacheUse::Off => String::new(),
-        sharded::RowsCacheUse::Written { bytes } => {
-            format!("; rows cache written ({:.3} GiB)", gib(bytes))
+        sharded::RowsCacheUse::Written {
+            path,
+            bytes,
+            stale_files_removed,
+            stale_bytes_removed,
+        } => {
+            let stale = if stale_files_removed > 0 {
+                format!(
+                    "; removed {stale_files_removed} temporary file(s) of killed writers of it ({:.3} GiB)",
+                    gib(stale_bytes_removed)
+                )
+            } else {
+                String::new()
+            };
+            format!(
+                "; rows cache written to {} ({:.3} GiB){stale}",
+                path.display(),
+                gib(bytes)
+            )
         }
-        sharded::RowsCacheUse::Read { bytes } => {
-            format!("; rows read from the rows cache ({:.3} GiB)", gib(bytes))
+        sharded::RowsCacheUse::Read { path, bytes } => {
+            format!(
+                "; rows read from the rows cache {} ({:.3} GiB)",
+                path.display(),
+                gib(bytes)
+            )
         }
     };
     let peak = proc_kb("/proc/self/status", "VmHWM:")
