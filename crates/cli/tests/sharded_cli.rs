@@ -716,23 +716,6 @@ fn solves_share_a_rows_cache_directory_and_a_corrupt_or_foreign_file_is_refused(
     assert!(e.contains(s(file)) && e.contains("cut-off"), "{e}");
 }
 
-/// This host's name as a rows cache's temporary carries it.
-fn host_tag() -> String {
-    std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .unwrap()
-        .trim()
-        .chars()
-        .take(64)
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' {
-                c
-            } else {
-                '-'
-            }
-        })
-        .collect()
-}
-
 #[cfg(target_os = "linux")]
 #[test]
 fn a_worker_removes_the_temporaries_a_killed_writer_left_of_its_file() {
@@ -765,7 +748,7 @@ fn a_worker_removes_the_temporaries_a_killed_writer_left_of_its_file() {
     let mut child = Command::new("true").spawn().unwrap();
     let dead = child.id();
     child.wait().unwrap();
-    let host = host_tag();
+    let host = casx_mdp::sharded::rows_cache_host_tag().expect("a Linux host has a host name");
     let stale = rows.join(format!(".{name}.tmp.{dead}.{host}.Ab12Cd"));
     let live = rows.join(format!(".{name}.tmp.{}.{host}.Ef34Gh", std::process::id()));
     std::fs::write(&stale, vec![0u8; 4096]).unwrap();

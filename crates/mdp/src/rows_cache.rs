@@ -193,7 +193,7 @@ fn temp_prefix(path: &Path) -> String {
 /// This host's name as it goes into a temporary's name (characters other than ASCII letters,
 /// digits and `-` replaced by `-`), or `None` when it cannot be read (then no temporary is
 /// judged by its process id).
-fn host_tag() -> Option<String> {
+pub(crate) fn host_tag() -> Option<String> {
     let name = std::fs::read_to_string("/proc/sys/kernel/hostname").ok()?;
     let tag: String = name
         .trim()

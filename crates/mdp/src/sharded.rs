@@ -71,6 +71,13 @@ use crate::solver::{
 use crate::table::mapped::MappedValues;
 use crate::table::{TableHeader, encode_body, fnv1a64, write_parts};
 
+/// This host's name as the rows cache's temporary file names carry it
+/// (`.NAME.tmp.PID.HOST.XXXXXX`; see `--rows-cache`), or `None` when it cannot be read. For tools
+/// and tests that need to recognise a writer's temporary.
+pub fn rows_cache_host_tag() -> Option<String> {
+    crate::rows_cache::host_tag()
+}
+
 /// The manifest's file name in a work directory.
 pub const MANIFEST: &str = "manifest.txt";
 /// Left in a step directory by [`clean`] in place of the values it removed.
