@@ -570,6 +570,7 @@ fn online_settings_can_be_changed_for_a_run() {
             "horizontal.first_alert_lead_s=-1",
             "online.first_alert_lead_s",
         ),
+        ("horizontal.coaltitude_ft=50", "online.coaltitude_ft"),
         ("lateral.alert_threshold=0", "not a dimension"),
         ("horizontal-alert_threshold", "DIM.KEY=VALUE"),
     ] {
