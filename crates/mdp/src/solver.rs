@@ -384,27 +384,8 @@ impl RowBuilder {
         let mut fits = true;
         self.brackets.clear();
         for (k, sample) in self.samples.iter().enumerate() {
-            if !(sample.weight >= 0.0 && sample.weight.is_finite()) {
-                return Err(MdpError::InvalidMdp {
-                    reason: format!(
-                        "state {state}, action {action}: sample {k} has weight {}",
-                        sample.weight
-                    ),
-                });
-            }
-            total_weight += sample.weight;
-            // As the Julia solver: samples of zero probability contribute nothing.
-            if sample.weight == 0.0 {
+            if !check_sample(grid, state, action, k, sample, &mut total_weight)? {
                 continue;
-            }
-            if let Some(d) = sample.point[..dims].iter().position(|c| !c.is_finite()) {
-                return Err(MdpError::InvalidMdp {
-                    reason: format!(
-                        "state {state}, action {action}: sample {k} has coordinate `{}` = {}",
-                        grid.axis(d).name(),
-                        sample.point[d]
-                    ),
-                });
             }
             if !fits {
                 continue;
@@ -424,13 +405,7 @@ impl RowBuilder {
             }
             self.brackets.push(b);
         }
-        if total_weight > 1.0 + 1e-6 {
-            return Err(MdpError::InvalidMdp {
-                reason: format!(
-                    "state {state}, action {action}: sample weights sum to {total_weight} (> 1)"
-                ),
-            });
-        }
+        check_total_weight(state, action, total_weight)?;
         if !fits {
             return Ok(None);
         }
@@ -545,32 +520,12 @@ impl RowBuilder {
         weights: &mut Vec<f32>,
     ) -> Result<usize, MdpError> {
         self.entries.clear();
-        let dims = grid.dims();
         let mut total_weight = 0.0;
         // Raw (unmerged) entries so far: bounds the merged count, so sizes the index.
         let mut raw = 0usize;
         for (k, sample) in self.samples.iter().enumerate() {
-            if !(sample.weight >= 0.0 && sample.weight.is_finite()) {
-                return Err(MdpError::InvalidMdp {
-                    reason: format!(
-                        "state {state}, action {action}: sample {k} has weight {}",
-                        sample.weight
-                    ),
-                });
-            }
-            total_weight += sample.weight;
-            // As the Julia solver: samples of zero probability contribute nothing.
-            if sample.weight == 0.0 {
+            if !check_sample(grid, state, action, k, sample, &mut total_weight)? {
                 continue;
-            }
-            if let Some(d) = sample.point[..dims].iter().position(|c| !c.is_finite()) {
-                return Err(MdpError::InvalidMdp {
-                    reason: format!(
-                        "state {state}, action {action}: sample {k} has coordinate `{}` = {}",
-                        grid.axis(d).name(),
-                        sample.point[d]
-                    ),
-                });
             }
             grid.interpolants(&sample.point, &mut self.interp);
             let needed = 2 * (raw + self.interp.len());
@@ -600,13 +555,7 @@ impl RowBuilder {
                 }
             }
         }
-        if total_weight > 1.0 + 1e-6 {
-            return Err(MdpError::InvalidMdp {
-                reason: format!(
-                    "state {state}, action {action}: sample weights sum to {total_weight} (> 1)"
-                ),
-            });
-        }
+        check_total_weight(state, action, total_weight)?;
         // Clear the index (only the slots this row used), then sort the merged entries by
         // corner: corners are unique now, so the unstable sort is deterministic.
         let mask = self.slots.len() - 1;
@@ -627,6 +576,56 @@ impl RowBuilder {
         }
         Ok(corners.len() - before)
     }
+}
+
+/// Check sample `k` of the row of `(state, action)` (a finite, non-negative weight and, when it
+/// has weight, finite coordinates) and add its weight to `total_weight`. `false` when its weight
+/// is zero: as in the Julia solver, such a sample contributes nothing.
+fn check_sample(
+    grid: &RectilinearGrid,
+    state: usize,
+    action: usize,
+    k: usize,
+    sample: &SuccessorSample,
+    total_weight: &mut f64,
+) -> Result<bool, MdpError> {
+    if !(sample.weight >= 0.0 && sample.weight.is_finite()) {
+        return Err(MdpError::InvalidMdp {
+            reason: format!(
+                "state {state}, action {action}: sample {k} has weight {}",
+                sample.weight
+            ),
+        });
+    }
+    *total_weight += sample.weight;
+    if sample.weight == 0.0 {
+        return Ok(false);
+    }
+    if let Some(d) = sample.point[..grid.dims()]
+        .iter()
+        .position(|c| !c.is_finite())
+    {
+        return Err(MdpError::InvalidMdp {
+            reason: format!(
+                "state {state}, action {action}: sample {k} has coordinate `{}` = {}",
+                grid.axis(d).name(),
+                sample.point[d]
+            ),
+        });
+    }
+    Ok(true)
+}
+
+/// A row's sample weights may sum to less than 1 (the rest is absorbed), never to more.
+fn check_total_weight(state: usize, action: usize, total_weight: f64) -> Result<(), MdpError> {
+    if total_weight > 1.0 + 1e-6 {
+        return Err(MdpError::InvalidMdp {
+            reason: format!(
+                "state {state}, action {action}: sample weights sum to {total_weight} (> 1)"
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// Replace the corner index `slots` by one of `len` slots, re-indexing `entries` (the merged
