@@ -21,7 +21,7 @@ use crate::logic::{
     ALL_ACTIONS, AdvisoryInfo, AdvisoryLogic, Dimension, LogicSet, Maneuver, Sense,
     coordination_mask,
 };
-use crate::outcome::EncounterRecord;
+use crate::outcome::{DimensionBehaviour, EncounterRecord};
 use crate::relative::{RelativeState, relative_state};
 use crate::rng::{StreamTag, stream_rng};
 use crate::separation::{RelativeSample, SeparationMonitor, SeparationSummary, wrap_pi};
@@ -174,6 +174,8 @@ pub struct AlertStats {
     pub strengthenings: u32,
     /// The sense of each dimension's first advisory (coordination checks).
     pub first_sense: [Option<Sense>; 3],
+    /// Each dimension's advisory behaviour (S, H, V); the sums above add these up.
+    pub by_dimension: [DimensionBehaviour; 3],
 }
 
 impl AlertStats {
@@ -372,6 +374,12 @@ impl<L: AdvisoryLogic> System<'_, L> {
                     state.issued_at_s = t_s;
                 }
             }
+            if state.current != 0 {
+                // The advisory is in force for the second flown from `t_s`.
+                let b = &mut self.stats.by_dimension[d.slot()];
+                b.alert_s += 1.0;
+                b.alert_span_s = t_s + 1.0 - b.first_alert_s.unwrap_or(t_s);
+            }
             let current = &infos[state.current];
             // Coordination: the first aircraft with an advisory in a dimension leads it.
             let slot = &mut leaders[d.slot()];
@@ -468,21 +476,30 @@ fn record_change(
     t_s: f64,
 ) {
     let slot = d.slot();
+    let b = &mut stats.by_dimension[slot];
     if stats.first_alert_s[slot].is_none() {
         // The first alert of the dimension is not a "change".
         stats.first_alert_s[slot] = Some(t_s);
         stats.first_sense[slot] = Some(infos[next].sense);
+        b.first_alert_s = Some(t_s);
         return;
     }
     stats.changes += 1;
+    b.changes += 1;
+    b.first_change_s.get_or_insert(t_s);
+    if prev == 0 {
+        b.realerts += 1;
+    }
     if prev == 0 || next == 0 {
         return;
     }
     let (p, n) = (&infos[prev], &infos[next]);
     if opposite(p.sense, n.sense) {
         stats.reversals += 1;
+        b.reversals += 1;
     } else if p.sense == n.sense && n.strength > p.strength {
         stats.strengthenings += 1;
+        b.strengthenings += 1;
     }
 }
 
@@ -809,6 +826,7 @@ pub fn simulate_encounter_traced<L: AdvisoryLogic>(
     let p_nmac_nominal = p_nmac_of(&nominal, config.altimetry, false, false);
     let tca = &separation.at_tca;
     let first_alert_s = own_alerts.first_alert();
+    let [speed, horizontal, vertical] = own_alerts.by_dimension;
     let record = EncounterRecord {
         index,
         id,
@@ -847,6 +865,27 @@ pub fn simulate_encounter_traced<L: AdvisoryLogic>(
         vertical_dev_ft: deviations.1,
         along_track_dev_ft: deviations.2,
         intruder_nacp: intruder_nacp.number(),
+        speed_changes: speed.changes,
+        speed_strengthenings: speed.strengthenings,
+        speed_reversals: speed.reversals,
+        speed_realerts: speed.realerts,
+        speed_first_change_s: speed.first_change_s,
+        speed_alert_s: speed.alert_s,
+        speed_alert_span_s: speed.alert_span_s,
+        horizontal_changes: horizontal.changes,
+        horizontal_strengthenings: horizontal.strengthenings,
+        horizontal_reversals: horizontal.reversals,
+        horizontal_realerts: horizontal.realerts,
+        horizontal_first_change_s: horizontal.first_change_s,
+        horizontal_alert_s: horizontal.alert_s,
+        horizontal_alert_span_s: horizontal.alert_span_s,
+        vertical_changes: vertical.changes,
+        vertical_strengthenings: vertical.strengthenings,
+        vertical_reversals: vertical.reversals,
+        vertical_realerts: vertical.realerts,
+        vertical_first_change_s: vertical.first_change_s,
+        vertical_alert_s: vertical.alert_s,
+        vertical_alert_span_s: vertical.alert_span_s,
     };
     Ok(EncounterRun {
         record,

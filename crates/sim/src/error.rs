@@ -96,6 +96,15 @@ pub enum SimError {
         /// What is wrong and what was expected.
         reason: String,
     },
+    /// A per-encounter CSV file of an older casx, without the per-dimension advisory columns.
+    #[error(
+        "{path}: line 1: a simulation CSV of an older casx, without the per-dimension advisory \
+columns (`speed_changes` ... `vertical_alert_span_s`); fly the run again (delete the file)"
+    )]
+    OldRecordLayout {
+        /// The file.
+        path: PathBuf,
+    },
     /// Shard files do not add up to one whole run.
     #[error("cannot merge: {reason}")]
     Merge {

@@ -37,7 +37,8 @@ pub use logic::{
     AdvisoryInfo, AdvisoryLogic, Dimension, LogicSelection, LogicSet, Maneuver, Sense,
 };
 pub use outcome::{
-    CSV_HEADER, EncounterRecord, RecordWriter, Summary, SummaryAccumulator, read_records,
+    CSV_HEADER, CSV_HEADER_WITHOUT_BEHAVIOUR, DimensionBehaviour, EncounterRecord, RecordWriter,
+    Summary, SummaryAccumulator, read_records,
 };
 pub use relative::RelativeState;
 pub use runner::{NoObserver, RunObserver, Shard, simulate_batch, simulate_stream};

@@ -1,6 +1,7 @@
 //! The per-encounter record (one CSV row), the CSV files holding them, and the run summary.
 
 use crate::error::SimError;
+use crate::logic::Dimension;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::Path;
@@ -75,6 +76,122 @@ pub struct EncounterRecord {
     pub along_track_dev_ft: f64,
     /// The intruder's NACp category (8, 9, 10).
     pub intruder_nacp: u8,
+    /// Speed dimension: advisory changes after its first alert (returns to COC included).
+    pub speed_changes: u32,
+    /// Speed dimension: strengthenings.
+    pub speed_strengthenings: u32,
+    /// Speed dimension: sense reversals.
+    pub speed_reversals: u32,
+    /// Speed dimension: advisories issued after a return to COC that followed an earlier alert.
+    pub speed_realerts: u32,
+    /// Speed dimension: the first change after its first alert (s).
+    pub speed_first_change_s: Option<f64>,
+    /// Speed dimension: seconds with a non-COC advisory in force.
+    pub speed_alert_s: f64,
+    /// Speed dimension: from its first alert to the end of its last second with a non-COC
+    /// advisory (s).
+    pub speed_alert_span_s: f64,
+    /// Horizontal dimension: advisory changes after its first alert (returns to COC included).
+    pub horizontal_changes: u32,
+    /// Horizontal dimension: strengthenings.
+    pub horizontal_strengthenings: u32,
+    /// Horizontal dimension: sense reversals.
+    pub horizontal_reversals: u32,
+    /// Horizontal dimension: advisories issued after a return to COC that followed an earlier
+    /// alert.
+    pub horizontal_realerts: u32,
+    /// Horizontal dimension: the first change after its first alert (s).
+    pub horizontal_first_change_s: Option<f64>,
+    /// Horizontal dimension: seconds with a non-COC advisory in force.
+    pub horizontal_alert_s: f64,
+    /// Horizontal dimension: from its first alert to the end of its last second with a non-COC
+    /// advisory (s).
+    pub horizontal_alert_span_s: f64,
+    /// Vertical dimension: advisory changes after its first alert (returns to COC included).
+    pub vertical_changes: u32,
+    /// Vertical dimension: strengthenings.
+    pub vertical_strengthenings: u32,
+    /// Vertical dimension: sense reversals.
+    pub vertical_reversals: u32,
+    /// Vertical dimension: advisories issued after a return to COC that followed an earlier
+    /// alert.
+    pub vertical_realerts: u32,
+    /// Vertical dimension: the first change after its first alert (s).
+    pub vertical_first_change_s: Option<f64>,
+    /// Vertical dimension: seconds with a non-COC advisory in force.
+    pub vertical_alert_s: f64,
+    /// Vertical dimension: from its first alert to the end of its last second with a non-COC
+    /// advisory (s).
+    pub vertical_alert_span_s: f64,
+}
+
+/// The ownship's advisory behaviour in one dimension of one encounter (the per-dimension
+/// columns of [`EncounterRecord`]; see `docs/decisions/sim.md`, "Advisory behaviour").
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct DimensionBehaviour {
+    /// The dimension's first advisory (s); `None` when it never alerted.
+    pub first_alert_s: Option<f64>,
+    /// Changes of the advisory after the first alert, returns to COC included.
+    pub changes: u32,
+    /// Changes to a stronger advisory of the same sense.
+    pub strengthenings: u32,
+    /// Changes between non-COC advisories of opposite senses.
+    pub reversals: u32,
+    /// Advisories issued from COC after the first alert (each return to COC followed by a new
+    /// alert counts once).
+    pub realerts: u32,
+    /// The first change after the first alert (s).
+    pub first_change_s: Option<f64>,
+    /// Seconds with a non-COC advisory in force.
+    pub alert_s: f64,
+    /// From the first alert to the end of the last second with a non-COC advisory in force
+    /// (s): the alert's duration with its COC gaps included.
+    pub alert_span_s: f64,
+}
+
+impl DimensionBehaviour {
+    /// Whether the dimension alerted.
+    pub fn alerted(&self) -> bool {
+        self.first_alert_s.is_some()
+    }
+}
+
+impl EncounterRecord {
+    /// The ownship's advisory behaviour in one dimension.
+    pub fn behaviour(&self, dimension: Dimension) -> DimensionBehaviour {
+        match dimension {
+            Dimension::Speed => DimensionBehaviour {
+                first_alert_s: self.speed_first_alert_s,
+                changes: self.speed_changes,
+                strengthenings: self.speed_strengthenings,
+                reversals: self.speed_reversals,
+                realerts: self.speed_realerts,
+                first_change_s: self.speed_first_change_s,
+                alert_s: self.speed_alert_s,
+                alert_span_s: self.speed_alert_span_s,
+            },
+            Dimension::Horizontal => DimensionBehaviour {
+                first_alert_s: self.horizontal_first_alert_s,
+                changes: self.horizontal_changes,
+                strengthenings: self.horizontal_strengthenings,
+                reversals: self.horizontal_reversals,
+                realerts: self.horizontal_realerts,
+                first_change_s: self.horizontal_first_change_s,
+                alert_s: self.horizontal_alert_s,
+                alert_span_s: self.horizontal_alert_span_s,
+            },
+            Dimension::Vertical => DimensionBehaviour {
+                first_alert_s: self.vertical_first_alert_s,
+                changes: self.vertical_changes,
+                strengthenings: self.vertical_strengthenings,
+                reversals: self.vertical_reversals,
+                realerts: self.vertical_realerts,
+                first_change_s: self.vertical_first_change_s,
+                alert_s: self.vertical_alert_s,
+                alert_span_s: self.vertical_alert_span_s,
+            },
+        }
+    }
 }
 
 /// The CSV header line (without the newline), the field names in order.
@@ -82,7 +199,21 @@ pub const CSV_HEADER: &str = "index,id,weight,p_nmac,p_nmac_nominal,nmac,nmac_no
 first_alert_s,alert_lead_s,min_hsep_ft,min_vsep_ft,hmd_ft,vmd_ft,tca_s,cpa_s,rel_heading_deg,\
 speed_alerted,speed_first_alert_s,horizontal_alerted,horizontal_first_alert_s,vertical_alerted,\
 vertical_first_alert_s,intruder_alerted,intruder_first_alert_s,advisory_changes,reversals,\
-strengthenings,cross_track_dev_ft,vertical_dev_ft,along_track_dev_ft,intruder_nacp";
+strengthenings,cross_track_dev_ft,vertical_dev_ft,along_track_dev_ft,intruder_nacp,\
+speed_changes,speed_strengthenings,speed_reversals,speed_realerts,speed_first_change_s,\
+speed_alert_s,speed_alert_span_s,horizontal_changes,horizontal_strengthenings,\
+horizontal_reversals,horizontal_realerts,horizontal_first_change_s,horizontal_alert_s,\
+horizontal_alert_span_s,vertical_changes,vertical_strengthenings,vertical_reversals,\
+vertical_realerts,vertical_first_change_s,vertical_alert_s,vertical_alert_span_s";
+
+/// The header of the simulation CSVs casx wrote before the per-dimension advisory columns
+/// (`speed_changes` ... `vertical_alert_span_s`) were added: [`read_records`] refuses such a
+/// file with [`SimError::OldRecordLayout`], so that a caller can fly the run again.
+pub const CSV_HEADER_WITHOUT_BEHAVIOUR: &str = "index,id,weight,p_nmac,p_nmac_nominal,nmac,\
+nmac_nominal,alerted,first_alert_s,alert_lead_s,min_hsep_ft,min_vsep_ft,hmd_ft,vmd_ft,tca_s,cpa_s,\
+rel_heading_deg,speed_alerted,speed_first_alert_s,horizontal_alerted,horizontal_first_alert_s,\
+vertical_alerted,vertical_first_alert_s,intruder_alerted,intruder_first_alert_s,advisory_changes,\
+reversals,strengthenings,cross_track_dev_ft,vertical_dev_ft,along_track_dev_ft,intruder_nacp";
 
 /// Writes records as CSV rows (header first), to any writer.
 pub struct RecordWriter<W: Write> {
@@ -126,8 +257,9 @@ impl<W: Write> RecordWriter<W> {
 /// Read every record of a simulation CSV file, checking the header.
 ///
 /// # Errors
-/// [`SimError::Io`] when the file cannot be read, [`SimError::Csv`] naming the line when the
-/// header differs from [`CSV_HEADER`] or a row does not parse.
+/// [`SimError::Io`] when the file cannot be read, [`SimError::OldRecordLayout`] when the header
+/// is [`CSV_HEADER_WITHOUT_BEHAVIOUR`] (a file of an older casx), [`SimError::Csv`] naming the
+/// line when the header is otherwise not [`CSV_HEADER`] or a row does not parse.
 pub fn read_records(path: &Path) -> Result<Vec<EncounterRecord>, SimError> {
     let file = std::fs::File::open(path).map_err(|source| SimError::Io {
         path: path.into(),
@@ -141,8 +273,11 @@ pub fn read_records(path: &Path) -> Result<Vec<EncounterRecord>, SimError> {
         line: 1,
         reason: e.to_string(),
     })?;
-    let found: Vec<&str> = headers.iter().collect();
-    if found.join(",") != CSV_HEADER {
+    let found = headers.iter().collect::<Vec<&str>>().join(",");
+    if found == CSV_HEADER_WITHOUT_BEHAVIOUR {
+        return Err(SimError::OldRecordLayout { path: path.into() });
+    }
+    if found != CSV_HEADER {
         return Err(SimError::Csv {
             path: path.into(),
             line: 1,
@@ -296,6 +431,27 @@ mod tests {
             vertical_dev_ft: 0.0,
             along_track_dev_ft: 3.25,
             intruder_nacp: 9,
+            speed_changes: 0,
+            speed_strengthenings: 0,
+            speed_reversals: 0,
+            speed_realerts: 0,
+            speed_first_change_s: None,
+            speed_alert_s: 0.0,
+            speed_alert_span_s: 0.0,
+            horizontal_changes: 2,
+            horizontal_strengthenings: 1,
+            horizontal_reversals: 0,
+            horizontal_realerts: 1,
+            horizontal_first_change_s: alerted.then_some(15.0),
+            horizontal_alert_s: 7.0,
+            horizontal_alert_span_s: 9.5,
+            vertical_changes: 0,
+            vertical_strengthenings: 0,
+            vertical_reversals: 0,
+            vertical_realerts: 0,
+            vertical_first_change_s: None,
+            vertical_alert_s: 0.0,
+            vertical_alert_span_s: 0.0,
         }
     }
 
@@ -317,6 +473,47 @@ mod tests {
         let path = dir.path().join("r.csv");
         std::fs::write(&path, &bytes).unwrap();
         assert_eq!(read_records(&path).unwrap(), records);
+    }
+
+    #[test]
+    fn a_file_of_the_older_layout_is_refused_by_name() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("old.csv");
+        std::fs::write(&path, format!("{CSV_HEADER_WITHOUT_BEHAVIOUR}\n")).unwrap();
+        let err = read_records(&path).unwrap_err();
+        assert!(matches!(err, SimError::OldRecordLayout { .. }), "{err}");
+        let text = err.to_string();
+        assert!(
+            text.contains("old.csv: line 1") && text.contains("fly the run again"),
+            "{text}"
+        );
+        // The current header extends the older one by the per-dimension columns only.
+        assert!(CSV_HEADER.starts_with(&format!("{CSV_HEADER_WITHOUT_BEHAVIOUR},speed_changes,")));
+        // Any other header is a plain CSV error naming line 1.
+        std::fs::write(&path, "index,id\n").unwrap();
+        let err = read_records(&path).unwrap_err();
+        assert!(matches!(err, SimError::Csv { line: 1, .. }), "{err}");
+    }
+
+    #[test]
+    fn behaviour_reads_each_dimensions_columns() {
+        let r = record(0, 1.0, 0.0, 0.0, true);
+        assert_eq!(r.behaviour(Dimension::Speed), DimensionBehaviour::default());
+        let h = r.behaviour(Dimension::Horizontal);
+        assert_eq!(
+            h,
+            DimensionBehaviour {
+                first_alert_s: Some(12.0),
+                changes: 2,
+                strengthenings: 1,
+                reversals: 0,
+                realerts: 1,
+                first_change_s: Some(15.0),
+                alert_s: 7.0,
+                alert_span_s: 9.5,
+            }
+        );
+        assert!(h.alerted() && !r.behaviour(Dimension::Vertical).alerted());
     }
 
     #[test]

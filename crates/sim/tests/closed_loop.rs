@@ -278,3 +278,134 @@ fn no_logic_is_queried_before_the_track_is_established() {
             .contains("track_initiation_reports")
     );
 }
+
+/// The ownship's behaviour in one dimension recomputed from a trace's advisory names alone:
+/// the advisory in force each second, looked up in the logic's advisory list.
+fn behaviour_from_trace(
+    trace: &[casx_sim::TraceStep],
+    dimension: Dimension,
+) -> casx_sim::DimensionBehaviour {
+    use casx_sim::AdvisoryLogic;
+    let infos = tables()[dimension.slot()].advisories();
+    let mut b = casx_sim::DimensionBehaviour::default();
+    let mut prev = 0usize;
+    for step in trace {
+        let Some(name) = &step.own_advisories[dimension.slot()] else {
+            return b;
+        };
+        let now = infos
+            .iter()
+            .position(|a| &a.name == name)
+            .expect("a name of the logic's advisories");
+        if now != prev {
+            if b.first_alert_s.is_none() {
+                b.first_alert_s = Some(step.t_s);
+            } else {
+                b.changes += 1;
+                b.first_change_s.get_or_insert(step.t_s);
+                b.realerts += u32::from(prev == 0);
+                if prev != 0 && now != 0 {
+                    let (p, n) = (&infos[prev], &infos[now]);
+                    let reversed = matches!(
+                        (p.sense, n.sense),
+                        (Sense::Up, Sense::Down)
+                            | (Sense::Down, Sense::Up)
+                            | (Sense::Left, Sense::Right)
+                            | (Sense::Right, Sense::Left)
+                            | (Sense::Accelerate, Sense::Decelerate)
+                            | (Sense::Decelerate, Sense::Accelerate)
+                    );
+                    b.reversals += u32::from(reversed);
+                    b.strengthenings +=
+                        u32::from(!reversed && p.sense == n.sense && n.strength > p.strength);
+                }
+            }
+        }
+        if now != 0 {
+            b.alert_s += 1.0;
+            b.alert_span_s = step.t_s + 1.0 - b.first_alert_s.expect("alerted");
+        }
+        prev = now;
+    }
+    b
+}
+
+#[test]
+fn per_dimension_behaviour_agrees_with_the_trace() {
+    // Head-ons and offset passes, alone and against an equipped intruder: the record's
+    // per-dimension columns are what the second-by-second trace shows, and they add up to the
+    // summed columns.
+    let mut totals = casx_sim::DimensionBehaviour::default();
+    let mut flown = 0;
+    for (k, (offset, dh)) in [
+        (0.0, 0.0),
+        (300.0, 150.0),
+        (-600.0, -250.0),
+        (1200.0, 400.0),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        for (own, intruder) in [
+            (&[S, H, V][..], &[][..]),
+            (&[V], &[]),
+            (&[H], &[]),
+            (&[S], &[]),
+            (&[S, H, V], &[S, H, V]),
+        ] {
+            for seed in 1..=3 {
+                let e = head_on(20 + k as u64, offset, dh);
+                let (own_set, int_set) = (set(own), set(intruder));
+                let mut trace = Vec::new();
+                let run = casx_sim::simulate_encounter_traced(
+                    &e,
+                    0,
+                    Equipage {
+                        own: &own_set,
+                        intruder: &int_set,
+                    },
+                    &SimConfig::default(),
+                    seed,
+                    Some(&mut trace),
+                )
+                .expect("run");
+                let r = &run.record;
+                let mut sums = (0, 0, 0);
+                for d in Dimension::ALL {
+                    let from_trace = behaviour_from_trace(&trace, d);
+                    assert_eq!(
+                        r.behaviour(d),
+                        from_trace,
+                        "{own:?} vs {intruder:?}, offset {offset}, dh {dh}, seed {seed}, {d:?}"
+                    );
+                    assert_eq!(
+                        from_trace.first_alert_s,
+                        run.own_alerts.first_alert_s[d.slot()]
+                    );
+                    sums.0 += from_trace.changes;
+                    sums.1 += from_trace.reversals;
+                    sums.2 += from_trace.strengthenings;
+                    totals.changes += from_trace.changes;
+                    totals.realerts += from_trace.realerts;
+                    totals.strengthenings += from_trace.strengthenings;
+                    totals.alert_s += from_trace.alert_s;
+                }
+                assert_eq!(
+                    sums,
+                    (r.advisory_changes, r.reversals, r.strengthenings),
+                    "summed columns"
+                );
+                flown += 1;
+            }
+        }
+    }
+    assert_eq!(flown, 60);
+    // The comparison saw changes, strengthenings, re-alerts and alert time, not only zeros.
+    assert!(
+        totals.changes > 0
+            && totals.strengthenings > 0
+            && totals.realerts > 0
+            && totals.alert_s > 0.0,
+        "{totals:?}"
+    );
+}

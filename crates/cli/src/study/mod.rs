@@ -627,8 +627,17 @@ fn ensure_run(
     let path = prepared.layout.run(key);
     let what = format!("run {} {} {}", key.set, key.equipage, key.logics);
     if path.exists() {
-        observer.reused(&what);
-        return Ok(read_records(&path)?);
+        match read_records(&path) {
+            // A run file of an older casx lacks the per-dimension advisory columns: the local
+            // run flies it again (a Slurm step refuses it, naming the file).
+            Err(casx_sim::SimError::OldRecordLayout { .. }) if missing == Missing::Make => {
+                observer.step(&format!("{what}: {} has the older layout", path.display()));
+            }
+            records => {
+                observer.reused(&what);
+                return Ok(records?);
+            }
+        }
     }
     require(&path, missing, "run")?;
     observer.step(&format!(
