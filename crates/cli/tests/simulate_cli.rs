@@ -579,3 +579,116 @@ fn online_settings_can_be_changed_for_a_run() {
     }
     assert!(!o.exists());
 }
+
+#[test]
+fn summary_gives_the_advisory_behaviour_of_each_dimension_flown() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("vh.csv");
+    let (_, tables, set) = fixture();
+    let stdout = run_ok(&[
+        "simulate",
+        "--encounters",
+        set.to_str().unwrap(),
+        "--own",
+        "V+H",
+        "--tables",
+        tables.to_str().unwrap(),
+        "--seed",
+        "11",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("vh.summary.json")).unwrap())
+            .unwrap();
+    let dims = summary["advisory_behaviour"].as_array().expect("an array");
+    // Dimension order S, H, V; speed is not flown.
+    let names: Vec<&str> = dims
+        .iter()
+        .map(|d| d["dimension"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["horizontal", "vertical"]);
+    // Recompute the per-encounter figures from the CSV's per-dimension columns.
+    let records = casx_sim::read_records(&out).unwrap();
+    let mut checked = 0;
+    for (d, json) in [
+        casx_sim::Dimension::Horizontal,
+        casx_sim::Dimension::Vertical,
+    ]
+    .into_iter()
+    .zip(dims)
+    {
+        let alerted: Vec<casx_sim::DimensionBehaviour> = records
+            .iter()
+            .map(|r| r.behaviour(d))
+            .filter(|b| b.alerted())
+            .collect();
+        let b = &json["per_encounter"];
+        if alerted.is_empty() {
+            assert!(b.is_null(), "{json}");
+            continue;
+        }
+        checked += 1;
+        let n = alerted.len() as f64;
+        let share = |f: fn(&casx_sim::DimensionBehaviour) -> bool| {
+            alerted.iter().filter(|b| f(b)).count() as f64 / n
+        };
+        let mut changes: Vec<u32> = alerted.iter().map(|b| b.changes).collect();
+        changes.sort_unstable();
+        assert_eq!(b["alerted"], alerted.len());
+        assert_eq!(
+            b["changes_median"].as_f64().unwrap(),
+            f64::from(changes[(changes.len() - 1) / 2]),
+            "lower median"
+        );
+        let mean = changes.iter().map(|&c| f64::from(c)).sum::<f64>() / n;
+        assert!((b["changes_mean"].as_f64().unwrap() - mean).abs() < 1e-12);
+        for (field, value) in [
+            ("strengthened", share(|b| b.strengthenings > 0)),
+            ("reversed", share(|b| b.reversals > 0)),
+            ("realerted", share(|b| b.realerts > 0)),
+            (
+                "changed_early",
+                share(|b| {
+                    b.first_change_s
+                        .is_some_and(|t| t - b.first_alert_s.unwrap() <= 5.0)
+                }),
+            ),
+        ] {
+            assert!(
+                (b[field].as_f64().unwrap() - value).abs() < 1e-12,
+                "{field}: {b} vs {value}"
+            );
+        }
+        let alert_s = alerted.iter().map(|b| b.alert_s).sum::<f64>() / n;
+        assert!((b["alert_s_mean"].as_f64().unwrap() - alert_s).abs() < 1e-9);
+        assert!(b["alert_s_mean"].as_f64().unwrap() > 0.0);
+        assert!(b["alert_span_s_mean"].as_f64().unwrap() >= b["alert_s_mean"].as_f64().unwrap());
+        assert_eq!(json["by_weight"]["weighting"], "by_weight");
+        assert!(
+            stdout.contains(&format!(
+                "{} advisories {} alerted encounters: changes median",
+                d.name(),
+                alerted.len()
+            )),
+            "{stdout}"
+        );
+    }
+    assert!(checked >= 1, "no dimension alerted: {summary}");
+    // A merge of shards gives the same figures.
+    let mut shards = Vec::new();
+    for i in 0..2 {
+        let path = dir.path().join(format!("part{i}.csv"));
+        simulate(&path, "V+H", &["--shard", &format!("{i}/2")]);
+        shards.push(path);
+    }
+    let merged = dir.path().join("merged.csv");
+    let mut args = vec!["merge", "--out", merged.to_str().unwrap()];
+    args.extend(shards.iter().map(|p| p.to_str().unwrap()));
+    run_ok(&args);
+    let merged: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("merged.summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(merged["advisory_behaviour"], summary["advisory_behaviour"]);
+}

@@ -53,6 +53,17 @@ pub enum MetricsError {
         /// The offending value.
         value: f64,
     },
+    /// A dimension's advisory activity contradicts itself (changes without a first alert, a
+    /// negative duration, ...).
+    #[error("encounter {id} (record {index}): inconsistent advisory activity: {reason}")]
+    InconsistentActivity {
+        /// Position of the record in the input slice.
+        index: usize,
+        /// The encounter's id.
+        id: u64,
+        /// What is inconsistent.
+        reason: String,
+    },
     /// The weights of the encounters sum to zero, so no weighted mean exists.
     #[error("{what}: the {encounters} encounters have total weight 0 (expected a positive total)")]
     ZeroTotalWeight {

@@ -5,6 +5,8 @@
 //!   ([`bootstrap_risk_ratio`]), the [`induced_risk`] (MIT LL DEGAS).
 //! - Operations: the weighted [`alert_rate`], [`alert_timing`] (first alert before CPA),
 //!   [`path_deviation`] summaries, and the [`heading_histogram`] of NMACs by relative heading at CPA.
+//! - Advisory behaviour per dimension over the alerted encounters ([`advisory_behaviour`]:
+//!   changes, strengthenings, reversals, re-alerts after COC, early changes, alert duration).
 //! - The probabilistic pilot-response system model ([`ResponseModel`], FORMULATION section 7).
 //! - The report: SVG figures and the self-contained HTML page ([`report`]).
 //!
@@ -27,6 +29,7 @@
 //! ```
 #![forbid(unsafe_code)]
 
+mod behaviour;
 mod error;
 mod histogram;
 mod operational;
@@ -38,6 +41,10 @@ mod risk;
 mod seed;
 mod summary;
 
+pub use behaviour::{
+    AdvisoryBehaviour, BehaviourWeighting, DimensionActivity, EARLY_CHANGE_WINDOW_S,
+    advisory_behaviour, changes_counts,
+};
 pub use error::{MetricsError, Result};
 pub use histogram::{HeadingHistogram, PAPER_HEADING_BINS, heading_bin, heading_histogram};
 pub use operational::{

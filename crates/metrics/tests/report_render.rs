@@ -213,3 +213,47 @@ fn html_report_holds_every_figure_and_escapes_text() {
             .contains("`fig-eu` is used twice")
     );
 }
+
+#[test]
+fn advisory_changes_figure_draws_a_line_per_series() {
+    use casx_metrics::report::{ChangesSeries, advisory_changes_figure};
+    let series = |label: &str, logics: &str, changes: &[u32]| ChangesSeries {
+        label: label.into(),
+        logics: logics.into(),
+        counts: casx_metrics::changes_counts(changes.iter().copied()),
+    };
+    let svg = advisory_changes_figure(
+        "Advisory changes per alerted encounter (LLCEM, eu)",
+        &[
+            series("V", "V", &[7, 7, 8, 3, 19, 1]),
+            series("H", "H", &[1, 1, 0, 2]),
+            series("S+V+H: vertical", "S+V+H", &[2, 40]),
+            series("S+V+H: speed", "S+V+H", &[6, 5]),
+        ],
+    )
+    .unwrap();
+    check_svg(&svg, 60);
+    // Four lines, the second S+V+H one dashed; 21 bins (0..=20+, 40 folded into 20+) each.
+    assert_eq!(svg.markup.matches("<polyline").count(), 4);
+    assert_eq!(svg.markup.matches(r#"r="3""#).count(), 4 * 21);
+    assert!(svg.markup.contains(">20+</text>"));
+    // The legend gives sizes and lower medians: V's six counts 1, 3, 7, 7, 8, 19 -> 7.
+    assert!(svg.markup.contains("V (n 6, median 7)"), "legend");
+    assert!(svg.markup.contains("H (n 4, median 1)"));
+    assert_eq!(
+        svg.markup
+            .matches(r#"stroke-dasharray="5 3" stroke-opacity"#)
+            .count(),
+        1,
+        "one dashed legend line"
+    );
+    // H: two of four encounters with one change: 50%, at the top of a 0..60% axis.
+    assert!(svg.markup.contains(">60</text>"), "y axis to 60%");
+    let err = advisory_changes_figure("t", &[]).unwrap_err();
+    assert!(err.to_string().contains("no series"), "{err}");
+    let err = advisory_changes_figure("t", &[series("S", "S", &[])]).unwrap_err();
+    assert!(
+        err.to_string().contains("`S` has no alerted encounters"),
+        "{err}"
+    );
+}

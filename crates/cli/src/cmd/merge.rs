@@ -1,7 +1,9 @@
 //! `casx merge`: join the per-encounter CSV files of a sharded simulation into exactly the file
 //! an unsharded run writes (rows in index order), with its summary.
 
-use crate::cmd::simulate::{RunInfo, SummaryFile, report_summary, summary_path, write_atomically};
+use crate::cmd::simulate::{
+    BehaviourCollector, RunInfo, SummaryFile, report_summary, summary_path, write_atomically,
+};
 use anyhow::{Context, bail};
 use casx_sim::{CSV_HEADER, Summary};
 use clap::Args;
@@ -158,14 +160,32 @@ pub fn run(args: MergeArgs) -> anyhow::Result<()> {
         tables: vec![],
     });
     let mut at_start = casx_metrics::AlertsAtStartCounter::default();
+    // The dimensions flown, from the shards' summaries, else those that alerted.
+    let flown = run
+        .own
+        .parse::<casx_sim::LogicSelection>()
+        .unwrap_or_else(|_| {
+            let alerted: Vec<String> = casx_sim::Dimension::ALL
+                .into_iter()
+                .filter(|&d| records.iter().any(|r| r.behaviour(d).alerted()))
+                .map(|d| d.letter().to_string())
+                .collect();
+            alerted
+                .join("+")
+                .parse()
+                .unwrap_or(casx_sim::LogicSelection::NONE)
+        });
+    let mut behaviour = BehaviourCollector::new(flown);
     for r in &records {
         at_start.add(r.first_alert_s, r.weight);
+        behaviour.add(r);
     }
     report_summary(
         &args.out,
         &SummaryFile {
             summary: Summary::of(&records),
             alerts_at_start: at_start.finish(),
+            advisory_behaviour: behaviour.finish()?,
             run,
         },
     )

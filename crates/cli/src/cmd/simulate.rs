@@ -141,8 +141,89 @@ pub struct SummaryFile {
     /// when nothing alerted).
     #[serde(default)]
     pub alerts_at_start: Option<casx_metrics::AlertsAtStart>,
+    /// The ownship's advisory behaviour over its alerted encounters, for each dimension flown.
+    #[serde(default)]
+    pub advisory_behaviour: Vec<DimensionBehaviourSummary>,
     /// What produced them.
     pub run: RunInfo,
+}
+
+/// One dimension's advisory behaviour in a run's summary (`null` figures: the dimension never
+/// alerted).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DimensionBehaviourSummary {
+    /// The dimension (`speed`, `horizontal`, `vertical`).
+    pub dimension: String,
+    /// Every alerted encounter counted once: the figures the text summary prints.
+    pub per_encounter: Option<casx_metrics::AdvisoryBehaviour>,
+    /// Each alerted encounter counted with its importance weight.
+    pub by_weight: Option<casx_metrics::AdvisoryBehaviour>,
+}
+
+/// The metrics crate's view of one dimension of a record.
+pub fn dimension_activity(
+    r: &casx_sim::EncounterRecord,
+    dimension: casx_sim::Dimension,
+) -> casx_metrics::DimensionActivity {
+    let b = r.behaviour(dimension);
+    casx_metrics::DimensionActivity {
+        id: r.id,
+        weight: r.weight,
+        first_alert_s: b.first_alert_s,
+        changes: b.changes,
+        strengthenings: b.strengthenings,
+        reversals: b.reversals,
+        realerts: b.realerts,
+        first_change_s: b.first_change_s,
+        alert_s: b.alert_s,
+        alert_span_s: b.alert_span_s,
+    }
+}
+
+/// Collects the alerted encounters' activity of the dimensions flown, one record at a time.
+pub struct BehaviourCollector {
+    dimensions: Vec<(casx_sim::Dimension, Vec<casx_metrics::DimensionActivity>)>,
+}
+
+impl BehaviourCollector {
+    /// A collector for the dimensions of `flown`.
+    pub fn new(flown: LogicSelection) -> Self {
+        Self {
+            dimensions: flown.dimensions().map(|d| (d, Vec::new())).collect(),
+        }
+    }
+
+    /// Adds one record.
+    pub fn add(&mut self, r: &casx_sim::EncounterRecord) {
+        for (d, alerted) in &mut self.dimensions {
+            let a = dimension_activity(r, *d);
+            if a.first_alert_s.is_some() {
+                alerted.push(a);
+            }
+        }
+    }
+
+    /// The summaries, in dimension order.
+    ///
+    /// # Errors
+    /// A record the metrics refuse (a negative weight, inconsistent counts).
+    pub fn finish(&self) -> anyhow::Result<Vec<DimensionBehaviourSummary>> {
+        use casx_metrics::{BehaviourWeighting, advisory_behaviour};
+        self.dimensions
+            .iter()
+            .map(|(d, alerted)| {
+                let of = |w| {
+                    advisory_behaviour(alerted, w)
+                        .with_context(|| format!("{} advisory behaviour", d.name()))
+                };
+                Ok(DimensionBehaviourSummary {
+                    dimension: d.name().to_owned(),
+                    per_encounter: of(BehaviourWeighting::PerEncounter)?,
+                    by_weight: of(BehaviourWeighting::ByWeight)?,
+                })
+            })
+            .collect()
+    }
 }
 
 /// Provenance of a simulation summary.
@@ -348,6 +429,25 @@ pub fn report_summary(csv: &Path, file: &SummaryFile) -> anyhow::Result<()> {
         "NMACs            {} (no CAS {})",
         s.nmac_count, s.nmac_nominal_count
     );
+    for d in &file.advisory_behaviour {
+        let name = format!("{} advisories", d.dimension);
+        match &d.per_encounter {
+            Some(b) => println!(
+                "{name:<16} {} alerted encounters: changes median {} mean {:.2}; strengthened {:.1}%, reversed {:.1}%, alerted again after COC {:.1}%, changed within {} s of the first alert {:.1}%; alert {:.1} s with an advisory (first alert to last clear {:.1} s)",
+                b.alerted,
+                b.changes_median,
+                b.changes_mean,
+                100.0 * b.strengthened,
+                100.0 * b.reversed,
+                100.0 * b.realerted,
+                casx_metrics::EARLY_CHANGE_WINDOW_S,
+                100.0 * b.changed_early,
+                b.alert_s_mean,
+                b.alert_span_s_mean,
+            ),
+            None => println!("{name:<16} n/a (no alerts)"),
+        }
+    }
     println!("wrote {} and {}", csv.display(), path.display());
     Ok(())
 }
@@ -424,6 +524,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     let mut writer = RecordWriter::new(std::io::BufWriter::new(tmp.as_file().try_clone()?))?;
     let mut acc = SummaryAccumulator::default();
     let mut at_start = casx_metrics::AlertsAtStartCounter::default();
+    let mut behaviour = BehaviourCollector::new(own_sel);
     let bar = crate::progress::bar(total, "simulate");
     let observer = Bar(bar.clone());
     let encounters = reader
@@ -447,6 +548,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
             |record| {
                 acc.add(record);
                 at_start.add(record.first_alert_s, record.weight);
+                behaviour.add(record);
                 writer
                     .write(record)
                     .with_context(|| format!("writing {}", args.out.display()))
@@ -486,6 +588,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     let file = SummaryFile {
         summary: acc.finish(),
         alerts_at_start: at_start.finish(),
+        advisory_behaviour: behaviour.finish()?,
         run: RunInfo {
             encounters_file: args.encounters.display().to_string(),
             set_encounters: set_count,

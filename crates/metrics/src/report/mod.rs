@@ -13,11 +13,14 @@
 //! - [`frontier_figure`]: a logic's risk ratio (log scale) against its alert rate over a settings
 //!   sweep, the non-dominated points joined, the paper's point labelled.
 //! - [`pilot_response_curve`]: system P(NMAC) over P(NMAC | no response) against P_none.
+//! - [`advisory_changes_figure`]: the share of alerted encounters by number of advisory
+//!   changes, one line per logic set (or per dimension of a blend).
 //!
 //! [`render_html`] assembles figures, tables and text into one HTML page with inline SVG.
 
 mod alerting;
 mod bars;
+mod changes;
 mod frontier;
 mod html;
 mod pilot;
@@ -28,6 +31,7 @@ pub use alerting::{ALERT_H, ALERT_S, ALERT_V, AlertingProfile, alert_category, a
 pub use bars::{
     HistogramQuantity, HistogramSeries, RiskBar, heading_histogram_overlay, risk_ratio_bars,
 };
+pub use changes::{CHANGES_FIGURE_LAST_BIN, ChangesSeries, advisory_changes_figure};
 pub use frontier::{
     EE_COLOR, EU_COLOR, FrontierFigure, FrontierPoint, FrontierSeries, frontier_figure,
     non_dominated,
