@@ -43,6 +43,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         model_dir: Some(model_dir),
         bootstrap_resamples: 200,
         pilot_delay: casx::dynamics::DelayModel::CLASSIC,
+        made_by: "examples/sweep_reward_weight.rs".into(),
     };
     let outcome = run_sweep(&options, &Quiet)?;
     println!(

@@ -1,9 +1,9 @@
-//! `study`: the paper's study (`casx study`), run through the command line's library.
+//! `study`: the paper's study (`casx study`), run through the study library.
 
 use std::path::PathBuf;
 use std::sync::Mutex;
 
-use casx_cli::study::{StudyObserver, StudyOptions};
+use casx_study::{StudyObserver, StudyOptions};
 use pyo3::prelude::*;
 
 use crate::errors;
@@ -71,7 +71,7 @@ fn study(
         seed,
         threads,
         model_dir,
-        operating_point: casx_cli::study::OperatingPointChoice::parse(operating_point),
+        operating_point: casx_study::OperatingPointChoice::parse(operating_point),
         pilot_delay,
     };
     let observer = PyStudyObserver {
@@ -80,14 +80,14 @@ fn study(
         log_error: Mutex::new(None),
     };
     let outcome =
-        py.detach(|| crate::with_threads(threads, || casx_cli::study::run(&options, &observer)))?;
+        py.detach(|| crate::with_threads(threads, || casx_study::run(&options, &observer)))?;
     if let Some(e) = observer.progress.take_error() {
         return Err(e);
     }
     if let Some(e) = observer.log_error.lock().expect("log lock").take() {
         return Err(e);
     }
-    let outcome = outcome.map_err(|e| errors::chain(&e))?;
+    let outcome = outcome.map_err(|e| errors::chain(&anyhow::Error::from(e)))?;
     Ok((outcome.wall_s, outcome.report))
 }
 

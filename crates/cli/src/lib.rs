@@ -1,9 +1,9 @@
 //! The modules of the `casx` command line as a library: the subcommands, the terminal progress
-//! bars, the Slurm submission of sharded solves and the study. The binary (`main.rs`) parses arguments and calls them; the Python package
-//! runs the study through [`study::run`].
+//! bars and the Slurm submission of sharded solves and of the study (`casx_study` is the study
+//! itself).
 #![forbid(unsafe_code)]
 
 pub mod cmd;
 pub mod progress;
 pub mod slurm;
-pub mod study;
+pub mod study_slurm;

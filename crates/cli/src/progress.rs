@@ -100,3 +100,51 @@ impl TermLike for PlainLines {
         Ok(())
     }
 }
+
+/// The terminal observer of the study's and the sweep's steps ([`casx_sweep::StepObserver`]):
+/// one progress bar per step on stderr and a line per step, timed from the start.
+pub struct StepLines {
+    bar: Mutex<Option<ProgressBar>>,
+    /// When the command started.
+    pub start: Instant,
+}
+
+impl Default for StepLines {
+    fn default() -> Self {
+        Self {
+            bar: Mutex::new(None),
+            start: Instant::now(),
+        }
+    }
+}
+
+impl StepLines {
+    /// Clears the current step's bar.
+    pub fn finish_bar(&self) {
+        if let Some(bar) = self.bar.lock().expect("progress lock").take() {
+            bar.finish_and_clear();
+        }
+    }
+    fn line(&self, what: &str) {
+        self.finish_bar();
+        eprintln!("[{:>6.1}s] {what}", self.start.elapsed().as_secs_f64());
+    }
+}
+
+impl casx_sweep::StepObserver for StepLines {
+    fn step(&self, what: &str) {
+        self.line(what);
+    }
+    fn reused(&self, what: &str) {
+        self.line(&format!("reusing {what}"));
+    }
+    fn warning(&self, what: &str) {
+        self.line(&format!("WARNING: {what}"));
+    }
+    fn progress(&self, done: u64, total: u64) {
+        let mut guard = self.bar.lock().expect("progress lock");
+        let bar = guard.get_or_insert_with(|| bar(total, ""));
+        bar.set_length(total);
+        bar.set_position(done);
+    }
+}

@@ -16,6 +16,7 @@
 //! documents why it is sound.
 #![deny(unsafe_code)]
 
+pub mod atomic;
 pub mod bench;
 pub mod error;
 pub mod export;

@@ -52,7 +52,6 @@
 //! of shards.
 
 use std::fs::{File, OpenOptions};
-use std::io::Write;
 use std::ops::Range;
 use std::os::unix::fs::FileExt;
 use std::path::{Path, PathBuf};
@@ -180,33 +179,14 @@ fn work_err(path: &Path, reason: impl Into<String>) -> MdpError {
     }
 }
 
-fn perms(temp: &tempfile::NamedTempFile, path: &Path) -> Result<std::fs::Permissions, MdpError> {
-    Ok(temp
-        .as_file()
-        .metadata()
-        .map_err(io_err(path))?
-        .permissions())
-}
-
-/// Write `text` to `path` through a temporary sibling and a rename.
+/// Write `text` to `path` atomically ([`crate::atomic`]); with `no_clobber`, an existing file is
+/// kept and `false` returned.
 fn write_atomic(path: &Path, text: &str, no_clobber: bool) -> Result<bool, MdpError> {
     let io = io_err(path);
-    let dir = crate::table::destination_dir(path);
-    let mut temp = tempfile::NamedTempFile::new_in(dir).map_err(&io)?;
-    temp.write_all(text.as_bytes()).map_err(&io)?;
-    // Readable by the other users of a shared work directory (tempfile creates 0600).
-    let mut p = perms(&temp, path)?;
-    std::os::unix::fs::PermissionsExt::set_mode(&mut p, 0o644);
-    temp.as_file().set_permissions(p).map_err(&io)?;
-    temp.as_file().sync_all().map_err(&io)?;
     if no_clobber {
-        match temp.persist_noclobber(path) {
-            Ok(_) => Ok(true),
-            Err(e) if e.error.kind() == std::io::ErrorKind::AlreadyExists => Ok(false),
-            Err(e) => Err(io(e.error)),
-        }
+        crate::atomic::write_new(path, text.as_bytes()).map_err(io)
     } else {
-        temp.persist(path).map_err(|e| io(e.error))?;
+        crate::atomic::write(path, text.as_bytes()).map_err(io)?;
         Ok(true)
     }
 }

@@ -261,7 +261,7 @@ pub fn load_tables(
             return Err(SimError::Tables {
                 dir: dir.into(),
                 reason: format!(
-                    "no {} table (needed for logic {}); solve one with `casx solve`",
+                    "no {} table (needed for logic {}); solve one first",
                     d.name(),
                     d.letter()
                 ),

@@ -28,18 +28,14 @@ mod plan;
 pub mod settings;
 pub mod store;
 
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use casx_encounters::{ModelLocator, SetReader};
+use casx_encounters::ModelLocator;
 use casx_metrics::{
-    BootstrapConfig, DeviationScope, EncounterOutcome, alert_rate, alerts_at_start,
+    BootstrapConfig, DeviationScope, EncounterOutcome, alert_rate, alert_timing, alerts_at_start,
     bootstrap_risk_ratio, induced_risk, path_deviation, weighted_p_nmac, weighted_p_nmac_nominal,
 };
-use casx_sim::{
-    EncounterRecord, Equipage, LogicSet, RecordWriter, SimConfig, TableLogic, read_records,
-    simulate_stream,
-};
+use casx_sim::{EncounterRecord, Equipage, LogicSet, SimConfig, TableLogic};
 use serde::Serialize;
 
 pub use error::{Result, SweepError};
@@ -51,7 +47,8 @@ pub use plan::{
 pub use settings::{SettingValue, Settings, Vary, VaryValues, apply_settings};
 pub use store::{Quiet, StepObserver};
 
-/// The metrics of one flight of a point (one set, one equipage case).
+/// The metrics of one flight (one set, one equipage case): the one definition of the numbers of
+/// `casx sweep`'s `sweep.csv` and `casx study`'s `results.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunMetrics {
     /// Encounters flown.
@@ -70,14 +67,37 @@ pub struct RunMetrics {
     pub induced_risk: Option<f64>,
     /// Weighted fraction of encounters with an alert.
     pub alert_rate: f64,
+    /// Number of encounters whose flight had an NMAC.
+    pub nmac_count: u64,
+    /// Weighted median time from first alert to CPA (s).
+    pub alert_lead_median_s: Option<f64>,
     /// Weighted mean largest cross-track deviation over alerted encounters (ft).
     pub cross_track_dev_mean_ft: Option<f64>,
     /// Weighted mean largest vertical deviation over alerted encounters (ft).
     pub vertical_dev_mean_ft: Option<f64>,
     /// Weighted mean largest along-track deviation over alerted encounters (ft).
     pub along_track_dev_mean_ft: Option<f64>,
-    /// Fraction of the alerted encounters alerting in the first 5 s of surveillance.
+    /// Weighted mean number of advisory changes per alerted encounter.
+    pub changes_per_alert: Option<f64>,
+    /// Weighted mean number of reversals per alerted encounter.
+    pub reversals_per_alert: Option<f64>,
+    /// Weighted fraction of the alerted encounters whose first alert is in the first 5 s of
+    /// surveillance (the encounter began inside the alerting region); `None` without alerts.
+    /// Weighted like the alert rate: on an importance-sampled set it is the model's share.
     pub alerts_at_start: Option<f64>,
+    /// The same, unweighted (the share of the encounters flown).
+    pub alerts_at_start_unweighted: Option<f64>,
+}
+
+impl RunMetrics {
+    /// Whether more than 1% of the alerted encounters alert at the start (weighted or
+    /// unweighted).
+    pub fn alerts_at_start_exceeded(&self) -> bool {
+        [self.alerts_at_start, self.alerts_at_start_unweighted]
+            .iter()
+            .flatten()
+            .any(|&f| f > casx_metrics::ALERTS_AT_START_LIMIT)
+    }
 }
 
 /// One point's results in one equipage case.
@@ -154,7 +174,7 @@ pub fn outcome(r: &EncounterRecord) -> EncounterOutcome {
 }
 
 /// The metrics of one flight; the bootstrap is seeded from the master seed, so every point's
-/// interval resamples the same encounters.
+/// (and every logic set's) interval resamples the same encounters.
 pub fn run_metrics(records: &[EncounterRecord], seed: u64, resamples: usize) -> Result<RunMetrics> {
     let outcomes: Vec<EncounterOutcome> = records.iter().map(outcome).collect();
     let p_nmac = weighted_p_nmac(&outcomes)?;
@@ -177,7 +197,16 @@ pub fn run_metrics(records: &[EncounterRecord], seed: u64, resamples: usize) -> 
     } else {
         (None, None, None, None)
     };
+    let alerted: Vec<&EncounterOutcome> = outcomes
+        .iter()
+        .filter(|o| o.alerted && o.weight > 0.0)
+        .collect();
+    let per_alert = |f: fn(&EncounterOutcome) -> f64| {
+        let w: f64 = alerted.iter().map(|o| o.weight).sum();
+        (w > 0.0).then(|| alerted.iter().map(|o| o.weight * f(o)).sum::<f64>() / w)
+    };
     let deviation = path_deviation(&outcomes, DeviationScope::AlertedOnly)?;
+    let at_start = alerts_at_start(&outcomes)?;
     Ok(RunMetrics {
         encounters: records.len() as u64,
         p_nmac,
@@ -187,10 +216,15 @@ pub fn run_metrics(records: &[EncounterRecord], seed: u64, resamples: usize) -> 
         ci_high,
         induced_risk: induced,
         alert_rate: alert_rate(&outcomes)?,
+        nmac_count: outcomes.iter().filter(|o| o.nmac).count() as u64,
+        alert_lead_median_s: alert_timing(&outcomes)?.map(|s| s.median),
         cross_track_dev_mean_ft: deviation.map(|d| d.cross_track_ft.mean),
         vertical_dev_mean_ft: deviation.map(|d| d.vertical_ft.mean),
         along_track_dev_mean_ft: deviation.map(|d| d.along_track_ft.mean),
-        alerts_at_start: alerts_at_start(&outcomes)?.map(|a| a.fraction),
+        changes_per_alert: per_alert(|o| f64::from(o.advisory_changes)),
+        reversals_per_alert: per_alert(|o| f64::from(o.reversals)),
+        alerts_at_start: at_start.map(|a| a.weighted_fraction),
+        alerts_at_start_unweighted: at_start.map(|a| a.fraction),
     })
 }
 
@@ -209,7 +243,7 @@ fn check_manifest(path: &Path, plan: &SweepPlan) -> Result<()> {
                 path: path.parent().unwrap_or(Path::new(".")).to_path_buf(),
                 reason: format!(
                     "holds a sweep with other options ({}); rerun it with the same options to resume it, or use a new --out directory",
-                    existing.command()
+                    serde_json::to_string(&existing).unwrap_or_default()
                 ),
             });
         }
@@ -217,68 +251,6 @@ fn check_manifest(path: &Path, plan: &SweepPlan) -> Result<()> {
     }
     let text = serde_json::to_string_pretty(plan).map_err(json("the sweep plan".into()))?;
     store::write_atomic(path, format!("{text}\n").as_bytes())
-}
-
-/// Flies (or reuses) one point on one set; returns its records.
-fn ensure_flight(
-    path: &Path,
-    set_path: &Path,
-    logic: &TableLogic,
-    equipage: &str,
-    seed: u64,
-    config: &SimConfig,
-    observer: &dyn StepObserver,
-    what: &str,
-) -> Result<(Vec<EncounterRecord>, bool)> {
-    if path.exists() {
-        observer.reused(what);
-        return Ok((read_records(path)?, false));
-    }
-    observer.step(&format!("flying {what}"));
-    let own = LogicSet::new([logic])?;
-    let intruder = if equipage == "ee" {
-        LogicSet::new([logic])?
-    } else {
-        LogicSet::default()
-    };
-    let reader = SetReader::open(set_path)?;
-    let total = reader.header().count;
-    let mut records = Vec::with_capacity(total as usize);
-    simulate_stream(
-        reader.map(|e| e.map_err(SweepError::from)),
-        0,
-        total,
-        Equipage {
-            own: &own,
-            intruder: &intruder,
-        },
-        config,
-        seed,
-        256,
-        &store::ProgressAdapter(observer),
-        |r: &EncounterRecord| -> Result<()> {
-            records.push(*r);
-            Ok(())
-        },
-    )?;
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let temp = tempfile::NamedTempFile::new_in(dir)
-        .map_err(|e| SweepError::io("creating a temporary file in", dir, e))?;
-    let mut writer =
-        RecordWriter::new(BufWriter::new(temp)).map_err(|e| SweepError::io("writing", path, e))?;
-    for r in &records {
-        writer
-            .write(r)
-            .map_err(|e| SweepError::io("writing", path, e))?;
-    }
-    let temp = writer
-        .finish()
-        .map_err(|e| SweepError::io("writing", path, e))?
-        .into_inner()
-        .map_err(|e| SweepError::io("writing", path, e.into_error()))?;
-    temp.persist(path)
-        .map_err(|e| SweepError::io("renaming the finished", path, e.error))?;
-    Ok((records, true))
 }
 
 /// Runs a sweep (see the crate documentation). Call it inside a rayon pool to bound its threads;
@@ -340,7 +312,8 @@ pub fn run_sweep(options: &SweepOptions, observer: &dyn StepObserver) -> Result<
             let table = store::table_path(&tables_dir, &table_label(&plan.logic), config);
             let logic =
                 casx_logics::OnlineLogic::open(&table)?.with_online(config.online().clone())?;
-            let logic = TableLogic::new(logic);
+            let own = LogicSet::new([TableLogic::new(logic)])?;
+            let unequipped = LogicSet::default();
             let mut metrics = Vec::new();
             for (set, set_path) in plan.sets.iter().zip(&set_paths) {
                 let path = root
@@ -352,8 +325,17 @@ pub fn run_sweep(options: &SweepOptions, observer: &dyn StepObserver) -> Result<
                     set.name,
                     settings::describe(&point.settings)
                 );
-                let (records, made) = ensure_flight(
-                    &path, set_path, &logic, equipage, plan.seed, &sim, observer, &what,
+                let (records, made) = store::ensure_flight(
+                    &path,
+                    set_path,
+                    Equipage {
+                        own: &own,
+                        intruder: if equipage == "ee" { &own } else { &unequipped },
+                    },
+                    &sim,
+                    plan.seed,
+                    observer,
+                    &what,
                 )?;
                 flights_made += usize::from(made);
                 metrics.push(run_metrics(&records, plan.seed, plan.bootstrap_resamples)?);
@@ -372,13 +354,12 @@ pub fn run_sweep(options: &SweepOptions, observer: &dyn StepObserver) -> Result<
     output::mark_non_dominated(&mut results);
     for r in &results {
         for (set, m) in [("llcem", &r.llcem), ("opsuit", &r.opsuit)] {
-            if m.alerts_at_start
-                .is_some_and(|f| f > casx_metrics::ALERTS_AT_START_LIMIT)
-            {
+            if m.alerts_at_start_exceeded() {
                 observer.warning(&format!(
-                    "{} {set} {}: {:.1}% of the alerted encounters alert within {} s of the first surveillance report (limit {}%): these encounters begin inside the alerting region",
+                    "{} {set} {}: {:.1}% of the alerted encounters ({:.1}% by weight) alert within {} s of the first surveillance report (limit {}%): these encounters begin inside the alerting region",
                     r.point.id,
                     r.equipage,
+                    100.0 * m.alerts_at_start_unweighted.unwrap_or(0.0),
                     100.0 * m.alerts_at_start.unwrap_or(0.0),
                     casx_metrics::ALERT_AT_START_WINDOW_S,
                     100.0 * casx_metrics::ALERTS_AT_START_LIMIT
@@ -387,7 +368,8 @@ pub fn run_sweep(options: &SweepOptions, observer: &dyn StepObserver) -> Result<
         }
     }
     observer.step("writing sweep.csv, frontier.svg, sweep.html and operating_points.json");
-    let files = output::write_outputs(root, &plan, &results, options.base.kind())?;
+    let files =
+        output::write_outputs(root, &plan, &results, options.base.kind(), &options.made_by)?;
     Ok(SweepOutcome {
         plan,
         results,

@@ -304,6 +304,7 @@ pub(crate) fn write_outputs(
     plan: &SweepPlan,
     results: &[PointResult],
     kind: LogicKind,
+    made_by: &str,
 ) -> Result<SweepFiles> {
     let csv_path = root.join("sweep.csv");
     write_atomic(&csv_path, csv(plan, results).as_bytes())?;
@@ -353,7 +354,7 @@ pub(crate) fn write_outputs(
                 plan.seed,
                 plan.equipages.join(", ")
             ),
-            format!("Made by: {}", plan.command()),
+            format!("Made by: {made_by}"),
             "Every number is also in sweep.csv; the plan is in sweep.json.".into(),
         ],
         warnings: Vec::new(),
@@ -369,7 +370,7 @@ pub(crate) fn write_outputs(
         format: crate::operating_points::FORMAT.into(),
         logic: plan.logic.clone(),
         kind: plan.kind.clone(),
-        command: plan.command(),
+        command: made_by.to_string(),
         sets: plan.sets.clone(),
         seed: plan.seed,
         pilot_delay: plan.pilot_delay,

@@ -160,6 +160,9 @@ pub struct SweepOptions {
     pub bootstrap_resamples: usize,
     /// When the pilot starts following an advisory ([`DelayModel::CLASSIC`] in the study).
     pub pilot_delay: DelayModel,
+    /// How the sweep was made, recorded in `sweep.html` and `operating_points.json` (`casx
+    /// sweep` passes its command line; only the CLI knows command lines).
+    pub made_by: String,
 }
 
 /// One point of the plan.
@@ -449,36 +452,6 @@ impl SweepPlan {
         hashes.dedup();
         hashes.len()
     }
-
-    /// The `casx sweep` command line that makes this plan (with `--out DIR`).
-    pub fn command(&self) -> String {
-        let mut parts = vec![format!("casx sweep --logic {}", self.logic)];
-        for vary in &self.vary {
-            parts.push(format!("--vary {}", vary.spec));
-        }
-        parts.push(format!("--sample {}", self.sample));
-        parts.push(format!(
-            "--sets {}",
-            self.sets
-                .iter()
-                .map(|s| format!("{}:{}", s.name, s.encounters))
-                .collect::<Vec<_>>()
-                .join(",")
-        ));
-        parts.push(format!(
-            "--equipage {}",
-            if self.equipages.len() == 2 {
-                "both".to_string()
-            } else {
-                self.equipages.join(",")
-            }
-        ));
-        if self.pilot_delay != DelayModel::CLASSIC {
-            parts.push(format!("--pilot-delay {}", self.pilot_delay));
-        }
-        parts.push(format!("--seed {} --out DIR", self.seed));
-        parts.join(" ")
-    }
 }
 
 #[cfg(test)]
@@ -498,6 +471,7 @@ mod tests {
             model_dir: None,
             bootstrap_resamples: 100,
             pilot_delay: DelayModel::CLASSIC,
+            made_by: String::new(),
         }
     }
 
@@ -524,18 +498,10 @@ mod tests {
         );
         assert_eq!(plan.points[2].table_hash, plan.points[3].table_hash);
         assert_ne!(plan.points[2].full_hash, plan.points[3].full_hash);
-        assert!(
-            plan.command()
-                .contains("--vary reward.alert_cost=1e-4..1e-2:3:log")
-        );
-        assert!(
-            !plan.command().contains("--pilot-delay"),
-            "the classic pilot is the default"
-        );
     }
 
-    /// The pilot is part of the plan: its command names it, and a plan written before the field
-    /// existed reads back with the classic pilot (so its directory still resumes).
+    /// The pilot is part of the plan, and a plan written before the field existed reads back
+    /// with the classic pilot (so its directory still resumes).
     #[test]
     fn the_pilot_delay_is_part_of_the_plan() {
         let mut automated = options(&["online.alert_threshold=0.01"], Sample::Grid);
@@ -544,11 +510,6 @@ mod tests {
             subsequent_s: 0.0,
         };
         let (plan, _) = SweepPlan::new(&automated).unwrap();
-        assert!(
-            plan.command().contains("--pilot-delay 0,0 "),
-            "{}",
-            plan.command()
-        );
         let (classic, _) =
             SweepPlan::new(&options(&["online.alert_threshold=0.01"], Sample::Grid)).unwrap();
         assert_ne!(plan, classic);

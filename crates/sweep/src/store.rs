@@ -1,6 +1,7 @@
 //! The resumable file store shared by `casx sweep` and `casx study`: atomic writes, the removal
 //! of temporaries a killed run left behind, tables solved once and named by their
-//! configuration hash, and encounter sets generated once and checked against the generator.
+//! configuration hash, encounter sets generated once and checked against the generator, and
+//! flights (a set flown in one equipage case, or a shard of it) written once.
 //!
 //! Every output is written to a temporary name in its destination directory and renamed when
 //! complete, so a file that exists is complete and is reused.
@@ -12,6 +13,10 @@ use casx_encounters::{
     GenerationObserver, ModelLocator, ModelSource, SetHeader, SetReader, SetWriter, generate_range,
 };
 use casx_logics::LogicConfig;
+use casx_sim::{
+    AdvisoryLogic, EncounterRecord, Equipage, RecordWriter, Shard, SimConfig, read_records,
+    simulate_stream,
+};
 
 use crate::error::{Result, SweepError};
 
@@ -54,19 +59,10 @@ impl casx_sim::RunObserver for ProgressAdapter<'_> {
     }
 }
 
-/// Writes `contents` to `path` through a temporary file in the same directory.
+/// Writes `contents` to `path` through a temporary file in the same directory
+/// ([`casx_mdp::atomic::write`]).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let mut temp = tempfile::NamedTempFile::new_in(dir)
-        .map_err(|e| SweepError::io("creating a temporary file in", dir, e))?;
-    std::io::Write::write_all(&mut temp, contents)
-        .map_err(|e| SweepError::io("writing", path, e))?;
-    temp.persist(path)
-        .map_err(|e| SweepError::io("renaming the finished", path, e.error))?;
-    Ok(())
+    casx_mdp::atomic::write(path, contents).map_err(|e| SweepError::io("writing", path, e))
 }
 
 /// Whether a file name is one of the temporaries [`write_atomic`] and the table and set writers
@@ -238,6 +234,97 @@ pub fn ensure_set(
     )?;
     writer.finish()?;
     Ok(path.to_path_buf())
+}
+
+/// Flies the encounters `range` of the set at `set_path` (`None`: all of them) in `equipage`;
+/// returns their records in index order. Every encounter's random streams come from `seed` and
+/// its index, so a shard's records are the whole flight's records of its range.
+pub fn fly<L: AdvisoryLogic>(
+    set_path: &Path,
+    range: Option<Shard>,
+    equipage: Equipage<'_, L>,
+    config: &SimConfig,
+    seed: u64,
+    observer: &dyn StepObserver,
+) -> Result<Vec<EncounterRecord>> {
+    let reader = SetReader::open(set_path)?;
+    let range = range.unwrap_or(Shard::WHOLE).range(reader.header().count);
+    let total = range.end - range.start;
+    let mut records = Vec::with_capacity(total as usize);
+    simulate_stream(
+        reader
+            .skip(range.start as usize)
+            .take(total as usize)
+            .map(|e| e.map_err(SweepError::from)),
+        range.start,
+        total,
+        equipage,
+        config,
+        seed,
+        256,
+        &ProgressAdapter(observer),
+        |r: &EncounterRecord| -> Result<()> {
+            records.push(*r);
+            Ok(())
+        },
+    )?;
+    if records.len() as u64 != total {
+        return Err(SweepError::Directory {
+            path: set_path.to_path_buf(),
+            reason: format!(
+                "ended after {} of the {total} encounters of the flight",
+                records.len()
+            ),
+        });
+    }
+    Ok(records)
+}
+
+/// Writes records as a simulation CSV (temporary name, then rename).
+pub fn write_records(path: &Path, records: &[EncounterRecord]) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let temp = tempfile::NamedTempFile::new_in(dir)
+        .map_err(|e| SweepError::io("creating a temporary file in", dir, e))?;
+    let mut writer = RecordWriter::new(std::io::BufWriter::new(temp))
+        .map_err(|e| SweepError::io("writing", path, e))?;
+    for r in records {
+        writer
+            .write(r)
+            .map_err(|e| SweepError::io("writing", path, e))?;
+    }
+    let temp = writer
+        .finish()
+        .map_err(|e| SweepError::io("writing", path, e))?
+        .into_inner()
+        .map_err(|e| SweepError::io("writing", path, e.into_error()))?;
+    temp.persist(path)
+        .map_err(|e| SweepError::io("renaming the finished", path, e.error))?;
+    Ok(())
+}
+
+/// Flies (or reuses) one flight into `path`: the whole set at `set_path` in `equipage`. Returns
+/// its records and whether it was flown now (`false`: read back from `path`). `what` names it
+/// for the observer.
+pub fn ensure_flight<L: AdvisoryLogic>(
+    path: &Path,
+    set_path: &Path,
+    equipage: Equipage<'_, L>,
+    config: &SimConfig,
+    seed: u64,
+    observer: &dyn StepObserver,
+    what: &str,
+) -> Result<(Vec<EncounterRecord>, bool)> {
+    if path.exists() {
+        observer.reused(what);
+        return Ok((read_records(path)?, false));
+    }
+    observer.step(&format!("flying {what}"));
+    let records = fly(set_path, None, equipage, config, seed, observer)?;
+    write_records(path, &records)?;
+    Ok((records, true))
 }
 
 #[cfg(test)]

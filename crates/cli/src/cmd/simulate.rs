@@ -96,19 +96,19 @@ fn apply_online_overrides(
         let Some(logic) = tables[dimension.slot()].take() else {
             bail!("--online `{text}`: no {dim} logic is flown in this run");
         };
+        // The one way to set a logic's settings by key (`casx_sweep::apply_settings`, as `casx
+        // sweep --vary` does), on the table's configuration with the online settings in use.
         let inner = logic.into_inner();
-        let mut section = toml::Table::try_from(inner.online())?;
-        let value: toml::Value = format!("v = {value}")
-            .parse::<toml::Table>()
-            .ok()
-            .and_then(|mut t| t.remove("v"))
-            .with_context(|| format!("--online `{text}`: `{value}` is not a TOML value"))?;
-        section.insert(key.to_owned(), value);
-        let online: casx_logics::OnlineConfig = section
-            .try_into()
-            .map_err(|e| anyhow::anyhow!("--online `{text}`: {}", e.message()))?;
+        let mut config = inner.config().clone();
+        *config.online_mut() = inner.online().clone();
+        let setting = (
+            format!("online.{key}"),
+            casx_sweep::SettingValue::parse(value),
+        );
+        let config = casx_sweep::apply_settings(&config, &[setting])
+            .with_context(|| format!("--online `{text}`"))?;
         let inner = inner
-            .with_online(online)
+            .with_online(config.online().clone())
             .with_context(|| format!("--online `{text}`"))?;
         tables[dimension.slot()] = Some(TableLogic::new(inner));
     }
@@ -292,22 +292,12 @@ own_speed_adv,own_horizontal_adv,own_vertical_adv,int_speed_adv,int_horizontal_a
 
 /// Write `bytes` atomically to `path` (temporary file in the same directory, then rename).
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let dir = parent_dir(path);
-    let mut tmp = tempfile::NamedTempFile::new_in(dir)
-        .with_context(|| format!("creating a file in {}", dir.display()))?;
-    tmp.write_all(bytes)
-        .with_context(|| format!("writing {}", path.display()))?;
-    tmp.persist(path)
-        .with_context(|| format!("renaming into {}", path.display()))?;
-    Ok(())
+    casx_mdp::atomic::write(path, bytes).with_context(|| format!("writing {}", path.display()))
 }
 
 /// The directory a file is written in (`.` for a bare file name).
 pub fn parent_dir(path: &Path) -> &Path {
-    match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    }
+    casx_mdp::atomic::destination_dir(path)
 }
 
 /// Print the summary figures and write the summary JSON beside `csv`.
@@ -401,7 +391,9 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
                 args.intruder
             );
         };
-        apply_online_overrides(load_tables(dir, wanted)?, &args.online)?
+        let tables = load_tables(dir, wanted)
+            .context("--tables (solve a missing table with `casx solve`)")?;
+        apply_online_overrides(tables, &args.online)?
     } else if let Some(text) = args.online.first() {
         bail!("--online `{text}`: no logic is flown in this run");
     } else {

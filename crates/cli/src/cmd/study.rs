@@ -1,15 +1,13 @@
-//! `casx study`: the paper's whole study on built-in defaults (see `crate::study`).
+//! `casx study`: the paper's whole study on built-in defaults (the library `casx_study`).
 
 use std::path::PathBuf;
-use std::sync::Mutex;
 
 use anyhow::Context;
 use clap::{Args, ValueEnum};
-use indicatif::ProgressBar;
 
 use crate::slurm::SbatchFlags;
-use crate::study::slurm::SlurmBackend;
-use crate::study::{StudyObserver, StudyOptions, StudyTask};
+use crate::study_slurm::SlurmBackend;
+use casx_study::{StudyObserver, StudyOptions, StudyTask};
 
 /// Arguments of `casx study`.
 #[derive(Debug, Args)]
@@ -96,48 +94,6 @@ pub enum Backend {
     Slurm,
 }
 
-/// One progress bar per step on stderr (hidden when stderr is not a terminal), and a line per
-/// step.
-struct TerminalObserver {
-    bar: Mutex<Option<ProgressBar>>,
-    start: std::time::Instant,
-}
-
-impl TerminalObserver {
-    fn finish_bar(&self) {
-        if let Some(bar) = self.bar.lock().expect("progress lock").take() {
-            bar.finish_and_clear();
-        }
-    }
-}
-
-impl StudyObserver for TerminalObserver {
-    fn step(&self, what: &str) {
-        self.finish_bar();
-        eprintln!("[{:>6.1}s] {what}", self.start.elapsed().as_secs_f64());
-    }
-    fn reused(&self, what: &str) {
-        self.finish_bar();
-        eprintln!(
-            "[{:>6.1}s] reusing {what}",
-            self.start.elapsed().as_secs_f64()
-        );
-    }
-    fn warning(&self, what: &str) {
-        self.finish_bar();
-        eprintln!(
-            "[{:>6.1}s] WARNING: {what}",
-            self.start.elapsed().as_secs_f64()
-        );
-    }
-    fn progress(&self, done: u64, total: u64) {
-        let mut guard = self.bar.lock().expect("progress lock");
-        let bar = guard.get_or_insert_with(|| crate::progress::bar(total, ""));
-        bar.set_length(total);
-        bar.set_position(done);
-    }
-}
-
 impl StudyArgs {
     /// The study's options (what the plan is made from).
     pub fn options(&self) -> anyhow::Result<StudyOptions> {
@@ -151,7 +107,7 @@ impl StudyArgs {
             seed: self.seed,
             threads: self.threads,
             model_dir: self.model_dir.clone(),
-            operating_point: crate::study::OperatingPointChoice::parse(&self.operating_point),
+            operating_point: casx_study::OperatingPointChoice::parse(&self.operating_point),
             pilot_delay: super::simulate::parse_pilot_delay(&self.pilot_delay)?,
         })
     }
@@ -160,10 +116,7 @@ impl StudyArgs {
 /// Run `casx study`.
 pub fn run(args: StudyArgs) -> anyhow::Result<()> {
     let options = args.options()?;
-    let observer = TerminalObserver {
-        bar: Mutex::new(None),
-        start: std::time::Instant::now(),
-    };
+    let observer = crate::progress::StepLines::default();
     if args.backend == Backend::Slurm {
         anyhow::ensure!(
             args.task.is_none(),
@@ -201,7 +154,9 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
                 Some(args.shards),
                 args.started_at,
             )?;
-            let outcome = pool.install(|| crate::study::run_task(&options, &task, &observer))?;
+            let outcome = pool.install(|| {
+                casx_study::run_task(&options, &task, &observer).map_err(anyhow::Error::from)
+            })?;
             observer.finish_bar();
             match outcome {
                 Some(outcome) => outcome,
@@ -211,7 +166,9 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
                 }
             }
         }
-        None => pool.install(|| crate::study::run(&options, &observer))?,
+        None => {
+            pool.install(|| casx_study::run(&options, &observer).map_err(anyhow::Error::from))?
+        }
     };
     observer.finish_bar();
     println!(
@@ -241,7 +198,7 @@ fn slurm(
     flags: &SbatchFlags,
     shards: u64,
     wait: bool,
-    observer: &TerminalObserver,
+    observer: &crate::progress::StepLines,
 ) -> anyhow::Result<()> {
     let backend = SlurmBackend {
         shards,
@@ -251,7 +208,7 @@ fn slurm(
     };
     // `--wait` on a directory whose submission is still running follows that submission (made
     // by an earlier `casx study --backend slurm` without `--wait`, or one that was interrupted).
-    if wait && let Some(earlier) = crate::study::slurm::attach(options)? {
+    if wait && let Some(earlier) = crate::study_slurm::attach(options)? {
         let ids: Vec<&str> = earlier.jobs.iter().map(|j| j.id.as_str()).collect();
         observer.step(&format!(
             "following the earlier submission's {} jobs, ids {} .. {} (listed in {}): nothing is submitted",
@@ -260,7 +217,7 @@ fn slurm(
             earlier.assemble().id,
             earlier.scripts_dir.join("jobs.txt").display()
         ));
-        crate::study::slurm::wait(&earlier, observer)?;
+        crate::study_slurm::wait(&earlier, observer)?;
         println!(
             "study done on Slurm (followed the earlier submission for {:.0} s): {}",
             observer.start.elapsed().as_secs_f64(),
@@ -268,7 +225,7 @@ fn slurm(
         );
         return Ok(());
     }
-    let submission = crate::study::slurm::submit(options, &backend, observer)?;
+    let submission = crate::study_slurm::submit(options, &backend, observer)?;
     let tasks: usize = submission.jobs.iter().map(|j| j.array.unwrap_or(1)).sum();
     let ids: Vec<&str> = submission.jobs.iter().map(|j| j.id.as_str()).collect();
     let out = submission
@@ -298,7 +255,7 @@ fn slurm(
         println!("logs: {}", submission.scripts_dir.join("logs").display());
         return Ok(());
     }
-    crate::study::slurm::wait(&submission, observer)?;
+    crate::study_slurm::wait(&submission, observer)?;
     println!(
         "study done on Slurm in {:.0} s: {}",
         observer.start.elapsed().as_secs_f64(),
@@ -310,7 +267,7 @@ fn slurm(
 #[cfg(test)]
 mod tests {
     use super::StudyArgs;
-    use crate::study::{StudyOptions, StudyPlan};
+    use casx_study::{StudyOptions, StudyPlan};
     use clap::Parser;
 
     #[derive(Parser)]
@@ -321,7 +278,7 @@ mod tests {
 
     /// The options a Slurm job's command line gives.
     fn reparsed(options: &StudyOptions) -> StudyOptions {
-        let mut args = crate::study::slurm::study_arguments(options).unwrap();
+        let mut args = crate::study_slurm::study_arguments(options).unwrap();
         // `study` is the subcommand's name; the wrapper parses the arguments after it.
         args[0] = "casx".into();
         Command::try_parse_from(args)
@@ -344,7 +301,7 @@ mod tests {
             seed: 5,
             threads: None,
             model_dir: Some("models".into()),
-            operating_point: crate::study::OperatingPointChoice::Paper,
+            operating_point: casx_study::OperatingPointChoice::Paper,
             pilot_delay: casx_dynamics::DelayModel::CLASSIC,
         };
         for options in [
@@ -353,7 +310,7 @@ mod tests {
                 quick: true,
                 tiny: false,
                 n_llcem: None,
-                operating_point: crate::study::OperatingPointChoice::Default,
+                operating_point: casx_study::OperatingPointChoice::Default,
                 ..base.clone()
             },
             StudyOptions {
@@ -361,7 +318,7 @@ mod tests {
                     first_s: 0.0,
                     subsequent_s: 1.5,
                 },
-                operating_point: crate::study::OperatingPointChoice::Default,
+                operating_point: casx_study::OperatingPointChoice::Default,
                 ..base.clone()
             },
         ] {

@@ -2,12 +2,11 @@
 //! its settings (the library function is `casx_sweep::run_sweep`; this is its command line).
 
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 
 use clap::Args;
-use indicatif::ProgressBar;
 
-use casx_sweep::{EquipageChoice, Sample, SetSizes, StepObserver, SweepOptions, Vary};
+use casx_dynamics::DelayModel;
+use casx_sweep::{EquipageChoice, Sample, SetSizes, StepObserver, SweepOptions, SweepPlan, Vary};
 
 /// Arguments of `casx sweep`.
 #[derive(Debug, Args)]
@@ -51,43 +50,6 @@ pub struct SweepArgs {
     pub pilot_delay: String,
 }
 
-/// One progress bar per solve or flight on stderr (hidden when stderr is not a terminal), and a
-/// line per step.
-struct TerminalObserver {
-    bar: Mutex<Option<ProgressBar>>,
-    start: std::time::Instant,
-}
-
-impl TerminalObserver {
-    fn finish_bar(&self) {
-        if let Some(bar) = self.bar.lock().expect("progress lock").take() {
-            bar.finish_and_clear();
-        }
-    }
-    fn line(&self, what: &str) {
-        self.finish_bar();
-        eprintln!("[{:>6.1}s] {what}", self.start.elapsed().as_secs_f64());
-    }
-}
-
-impl StepObserver for TerminalObserver {
-    fn step(&self, what: &str) {
-        self.line(what);
-    }
-    fn reused(&self, what: &str) {
-        self.line(&format!("reusing {what}"));
-    }
-    fn warning(&self, what: &str) {
-        self.line(&format!("WARNING: {what}"));
-    }
-    fn progress(&self, done: u64, total: u64) {
-        let mut guard = self.bar.lock().expect("progress lock");
-        let bar = guard.get_or_insert_with(|| crate::progress::bar(total, ""));
-        bar.set_length(total);
-        bar.set_position(done);
-    }
-}
-
 /// A preset name, or a TOML file (a name ending in `.toml` or an existing file).
 pub(crate) fn load_logic(logic: &str) -> anyhow::Result<casx_logics::LogicConfig> {
     let path = Path::new(logic);
@@ -98,10 +60,41 @@ pub(crate) fn load_logic(logic: &str) -> anyhow::Result<casx_logics::LogicConfig
     }
 }
 
+/// The `casx sweep` command line that makes this plan (with `--out DIR`), recorded in the
+/// sweep's report and `operating_points.json`.
+fn command_line(plan: &SweepPlan) -> String {
+    let mut parts = vec![format!("casx sweep --logic {}", plan.logic)];
+    for vary in &plan.vary {
+        parts.push(format!("--vary {}", vary.spec));
+    }
+    parts.push(format!("--sample {}", plan.sample));
+    parts.push(format!(
+        "--sets {}",
+        plan.sets
+            .iter()
+            .map(|s| format!("{}:{}", s.name, s.encounters))
+            .collect::<Vec<_>>()
+            .join(",")
+    ));
+    parts.push(format!(
+        "--equipage {}",
+        if plan.equipages.len() == 2 {
+            "both".to_string()
+        } else {
+            plan.equipages.join(",")
+        }
+    ));
+    if plan.pilot_delay != DelayModel::CLASSIC {
+        parts.push(format!("--pilot-delay {}", plan.pilot_delay));
+    }
+    parts.push(format!("--seed {} --out DIR", plan.seed));
+    parts.join(" ")
+}
+
 /// Run `casx sweep`.
 pub fn run(args: SweepArgs) -> anyhow::Result<()> {
     // Everything is parsed and checked before any work starts.
-    let options = SweepOptions {
+    let mut options = SweepOptions {
         logic_label: args.logic.clone(),
         base: load_logic(&args.logic)?,
         vary: args
@@ -117,19 +110,18 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         model_dir: args.model_dir,
         bootstrap_resamples: args.bootstrap_resamples,
         pilot_delay: super::simulate::parse_pilot_delay(&args.pilot_delay)?,
+        made_by: String::new(),
     };
-    let (plan, _) = casx_sweep::SweepPlan::new(&options)?;
+    let (plan, _) = SweepPlan::new(&options)?;
+    options.made_by = command_line(&plan);
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(n) = args.threads {
         anyhow::ensure!(n >= 1, "--threads must be at least 1");
         pool = pool.num_threads(n);
     }
     let pool = pool.build()?;
-    let observer = TerminalObserver {
-        bar: Mutex::new(None),
-        start: std::time::Instant::now(),
-    };
-    observer.line(&format!(
+    let observer = crate::progress::StepLines::default();
+    observer.step(&format!(
         "sweep of {}: {} points, {} distinct tables, equipage {}",
         plan.logic,
         plan.points.len(),
@@ -159,4 +151,45 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_command_line_names_the_varied_keys_and_a_pilot_other_than_the_classic() {
+        let mut options = SweepOptions {
+            logic_label: "horizontal-tiny".into(),
+            base: casx_logics::presets::preset_config("horizontal-tiny").unwrap(),
+            vary: vec![Vary::parse("reward.alert_cost=1e-4..1e-2:3:log").unwrap()],
+            sample: Sample::Grid,
+            sets: SetSizes::default(),
+            equipage: EquipageChoice::Eu,
+            seed: 1,
+            out: "unused".into(),
+            model_dir: None,
+            bootstrap_resamples: 100,
+            pilot_delay: DelayModel::CLASSIC,
+            made_by: String::new(),
+        };
+        let (plan, _) = SweepPlan::new(&options).unwrap();
+        let line = command_line(&plan);
+        assert!(
+            line.starts_with(
+                "casx sweep --logic horizontal-tiny --vary reward.alert_cost=1e-4..1e-2:3:log "
+            ),
+            "{line}"
+        );
+        assert!(
+            !line.contains("--pilot-delay"),
+            "the classic pilot is the default"
+        );
+        options.pilot_delay = DelayModel::Fixed {
+            first_s: 0.0,
+            subsequent_s: 0.0,
+        };
+        let (plan, _) = SweepPlan::new(&options).unwrap();
+        assert!(command_line(&plan).contains("--pilot-delay 0,0 "));
+    }
 }

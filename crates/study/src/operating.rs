@@ -7,7 +7,7 @@
 //! ratios with the paper's at (about) equal alert rates. A file names one logic's sweep; a logic
 //! without a file keeps its preset's settings.
 
-use anyhow::{Context, bail};
+use crate::error::{Context, bail};
 use casx_dynamics::DelayModel;
 use casx_metrics::report::{Block, ReportSection, ReportTable};
 use casx_sweep::OperatingPoints;
@@ -73,7 +73,7 @@ pub fn choose(
     choice: &OperatingPointChoice,
     presets: &[&str],
     pilot: DelayModel,
-) -> anyhow::Result<Vec<ChosenPoint>> {
+) -> crate::Result<Vec<ChosenPoint>> {
     let sources: Vec<(String, String)> = match choice {
         OperatingPointChoice::Default => return Ok(Vec::new()),
         OperatingPointChoice::Paper => {
@@ -105,7 +105,7 @@ pub fn choose(
                     };
                     Ok((format!("built-in paper ({name})"), text.to_string()))
                 })
-                .collect::<anyhow::Result<_>>()?
+                .collect::<crate::Result<_>>()?
         }
         OperatingPointChoice::Files(files) => {
             if files.is_empty() {
@@ -122,7 +122,7 @@ pub fn choose(
                     })?;
                     Ok((f.display().to_string(), text))
                 })
-                .collect::<anyhow::Result<_>>()?
+                .collect::<crate::Result<_>>()?
         }
     };
     let mut chosen: Vec<ChosenPoint> = Vec::new();
@@ -163,10 +163,7 @@ pub fn choose(
 }
 
 /// A preset's configuration with the chosen point of its kind applied (if any).
-pub fn configured(
-    preset: &str,
-    chosen: &[ChosenPoint],
-) -> anyhow::Result<casx_logics::LogicConfig> {
+pub fn configured(preset: &str, chosen: &[ChosenPoint]) -> crate::Result<casx_logics::LogicConfig> {
     let config = casx_logics::presets::preset_config(preset)?;
     match chosen.iter().find(|c| c.kind == config.kind().as_str()) {
         Some(c) => casx_sweep::apply_settings(&config, &c.settings).with_context(|| {

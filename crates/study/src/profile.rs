@@ -46,13 +46,13 @@ pub fn alerting_profile(
     tables: [&TableLogic; 3],
     cell_nm: f64,
     seed: u64,
-) -> anyhow::Result<AlertingProfile> {
+) -> crate::Result<AlertingProfile> {
     let cross = centers(-CROSS_TRACK_NM, CROSS_TRACK_NM, cell_nm);
     let along = centers(ALONG_TRACK_NM.0, ALONG_TRACK_NM.1, cell_nm);
     let bits = [ALERT_S, ALERT_H, ALERT_V];
     let surveillance = SurveillanceModel::default();
     let nx = cross.len();
-    let cells: Vec<anyhow::Result<u8>> = (0..nx * along.len())
+    let cells: Vec<crate::Result<u8>> = (0..nx * along.len())
         .into_par_iter()
         .map(|cell| {
             let (ix, iy) = (cell % nx, cell / nx);
@@ -112,7 +112,7 @@ pub fn alerting_profile(
             Ok(mask)
         })
         .collect();
-    let cells = cells.into_iter().collect::<anyhow::Result<Vec<u8>>>()?;
+    let cells = cells.into_iter().collect::<crate::Result<Vec<u8>>>()?;
     Ok(AlertingProfile {
         cross_track_nm: cross,
         along_track_nm: along,
@@ -121,7 +121,7 @@ pub fn alerting_profile(
 }
 
 /// Writes `alerting_profile.csv`: one row per cell.
-pub fn write_profile(layout: &Layout, profile: &AlertingProfile) -> anyhow::Result<()> {
+pub fn write_profile(layout: &Layout, profile: &AlertingProfile) -> crate::Result<()> {
     let mut text = String::from("cross_track_nm,along_track_nm,alerting\n");
     let nx = profile.cross_track_nm.len();
     for (cell, mask) in profile.cells.iter().enumerate() {

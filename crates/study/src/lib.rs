@@ -1,4 +1,4 @@
-//! `casx study`: the paper's whole study on built-in defaults.
+//! casx-study: the paper's whole study (`casx study`) as a library.
 //!
 //! The study is a fixed plan of steps, each producing one file in the output directory:
 //!
@@ -15,26 +15,27 @@
 //! `study.json` records the options; rerunning with other options in the same directory is refused.
 //!
 //! Each step can also run on its own ([`run_task`], `casx study --task`): that is what the
-//! Slurm backend's jobs run ([`slurm`]), one job per table and set, a job array per run, and a
-//! last job that assembles the results through the same path as a local run.
+//! Slurm backend's jobs run, one job per table and set, a job array per run, and a last job
+//! that assembles the results through the same path as a local run ([`prepare`] and
+//! [`Layout`] give a backend the plan's files).
+#![forbid(unsafe_code)]
 
-mod operating;
+mod error;
+pub mod operating;
 mod profile;
 mod report;
 mod results;
-pub mod slurm;
+pub mod shards;
+
+pub use error::{Result, StudyError};
 
 use casx_dynamics::DelayModel;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, bail};
+use crate::error::{Context, bail};
 use casx_encounters::{ModelLocator, SetReader};
-use casx_sim::{
-    EncounterRecord, Equipage, LogicSelection, LogicSet, RecordWriter, RunObserver, Shard,
-    SimConfig, TableLogic, read_records, simulate_stream,
-};
+use casx_sim::{EncounterRecord, Equipage, LogicSelection, LogicSet, Shard, SimConfig, TableLogic};
 use serde::{Deserialize, Serialize};
 
 pub use operating::OperatingPointChoice;
@@ -125,7 +126,7 @@ fn is_false(b: &bool) -> bool {
 
 impl StudyPlan {
     /// The plan for the options (the defaults live here, documented in docs/decisions/study.md).
-    pub fn new(options: &StudyOptions) -> anyhow::Result<Self> {
+    pub fn new(options: &StudyOptions) -> crate::Result<Self> {
         if options.quick && options.tiny {
             bail!("--quick and --tiny are two variants: choose one");
         }
@@ -214,7 +215,8 @@ pub struct Layout {
 }
 
 impl Layout {
-    fn create(root: &Path) -> anyhow::Result<Self> {
+    /// Creates the directory and its subdirectories.
+    pub fn create(root: &Path) -> crate::Result<Self> {
         for sub in ["", "tables", "sets", "runs", "figures"] {
             let dir = root.join(sub);
             std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -230,7 +232,7 @@ impl Layout {
     /// and never by a step run on its own (`--task`): the steps of one Slurm submission write
     /// into the directory at the same time. Two studies writing into one directory at the same
     /// time are not supported.
-    fn remove_stale_temporaries(&self) -> anyhow::Result<()> {
+    fn remove_stale_temporaries(&self) -> crate::Result<()> {
         let mut dirs: Vec<PathBuf> = ["", "tables", "sets", "runs", "figures"]
             .iter()
             .map(|sub| self.root.join(sub))
@@ -241,25 +243,30 @@ impl Layout {
         Ok(casx_sweep::store::remove_stale_temporaries(&dirs)?)
     }
 
-    fn tables(&self) -> PathBuf {
+    /// `tables/`.
+    pub fn tables(&self) -> PathBuf {
         self.root.join("tables")
     }
-    fn set(&self, name: &str) -> PathBuf {
+    /// `sets/<name>.casxe`.
+    pub fn set(&self, name: &str) -> PathBuf {
         self.root.join("sets").join(format!("{name}.casxe"))
     }
-    fn run(&self, key: &RunKey) -> PathBuf {
+    /// `runs/<stem>.csv`.
+    pub fn run(&self, key: &RunKey) -> PathBuf {
         self.root.join("runs").join(format!("{}.csv", key.stem()))
     }
-    fn shards_root(&self) -> PathBuf {
+    /// `runs/shards/`.
+    pub fn shards_root(&self) -> PathBuf {
         self.root.join("runs").join("shards")
     }
     /// `runs/shards/<run>/<I>-of-<N>.csv`: one shard of a run flown by a Slurm array task.
-    fn run_shard(&self, key: &RunKey, shard: Shard) -> PathBuf {
+    pub fn run_shard(&self, key: &RunKey, shard: Shard) -> PathBuf {
         self.shards_root()
             .join(key.stem())
             .join(format!("{}-of-{}.csv", shard.index, shard.count))
     }
-    pub(crate) fn file(&self, name: &str) -> PathBuf {
+    /// A file at the top of the directory (`results.csv`).
+    pub fn file(&self, name: &str) -> PathBuf {
         self.root.join(name)
     }
 }
@@ -291,7 +298,7 @@ impl RunKey {
     }
 
     /// The table slots (speed, horizontal, vertical) the run flies with.
-    pub fn table_slots(&self) -> anyhow::Result<[bool; 3]> {
+    pub fn table_slots(&self) -> crate::Result<[bool; 3]> {
         let selection: LogicSelection = self.logics.parse()?;
         Ok(casx_sim::Dimension::ALL.map(|d| selection.has(d)))
     }
@@ -319,7 +326,7 @@ pub fn plan_runs(plan: &StudyPlan) -> Vec<RunKey> {
 }
 
 /// Writes `contents` to `path` through a temporary file in the same directory.
-pub(crate) fn write_atomic(path: &Path, contents: &[u8]) -> anyhow::Result<()> {
+pub(crate) fn write_atomic(path: &Path, contents: &[u8]) -> crate::Result<()> {
     Ok(casx_sweep::store::write_atomic(path, contents)?)
 }
 
@@ -327,16 +334,8 @@ pub(crate) fn write_atomic(path: &Path, contents: &[u8]) -> anyhow::Result<()> {
 /// shared store's and the sweep's, so one observer serves tables, sets, flights and warnings.
 pub use casx_sweep::StepObserver as StudyObserver;
 
-struct ProgressAdapter<'a>(&'a dyn StudyObserver);
-
-impl RunObserver for ProgressAdapter<'_> {
-    fn progress(&self, done: u64, total: u64) {
-        self.0.progress(done, total);
-    }
-}
-
 /// Checks or writes `study.json` so that a directory only ever holds one plan's files.
-fn check_manifest(layout: &Layout, plan: &StudyPlan) -> anyhow::Result<()> {
+fn check_manifest(layout: &Layout, plan: &StudyPlan) -> crate::Result<()> {
     let path = layout.file("study.json");
     if path.exists() {
         let text = std::fs::read_to_string(&path)
@@ -360,21 +359,36 @@ fn check_manifest(layout: &Layout, plan: &StudyPlan) -> anyhow::Result<()> {
 }
 
 /// The plan and the directory, checked against each other (`study.json`).
-pub(crate) struct Prepared {
-    plan: StudyPlan,
-    layout: Layout,
+pub struct Prepared {
+    /// The resolved plan.
+    pub plan: StudyPlan,
+    /// Its directory.
+    pub layout: Layout,
+    /// Each table slot's configuration at the plan's operating points (speed, horizontal,
+    /// vertical), resolved once.
+    configs: [casx_logics::LogicConfig; 3],
 }
 
 /// Resolves the plan, creates the directory and checks (or writes) its manifest; removes the
 /// temporaries of an interrupted run when `remove_temporaries`.
-fn prepare(options: &StudyOptions, remove_temporaries: bool) -> anyhow::Result<Prepared> {
+pub fn prepare(options: &StudyOptions, remove_temporaries: bool) -> crate::Result<Prepared> {
     let plan = StudyPlan::new(options)?;
     let layout = Layout::create(&options.out)?;
     check_manifest(&layout, &plan)?;
     if remove_temporaries {
         layout.remove_stale_temporaries()?;
     }
-    Ok(Prepared { plan, layout })
+    let [s, h, v] = &plan.tables;
+    let configs = [
+        operating::configured(s, &plan.operating_points)?,
+        operating::configured(h, &plan.operating_points)?,
+        operating::configured(v, &plan.operating_points)?,
+    ];
+    Ok(Prepared {
+        plan,
+        layout,
+        configs,
+    })
 }
 
 /// What a step does when an input it needs is not there.
@@ -386,7 +400,7 @@ enum Missing {
     Refuse,
 }
 
-fn require(path: &Path, missing: Missing, what: &str) -> anyhow::Result<()> {
+fn require(path: &Path, missing: Missing, what: &str) -> crate::Result<()> {
     if missing == Missing::Refuse && !path.exists() {
         bail!(
             "{what} {} is missing: the step that makes it has not finished",
@@ -397,12 +411,12 @@ fn require(path: &Path, missing: Missing, what: &str) -> anyhow::Result<()> {
 }
 
 /// The path of a table slot's file, `tables/<preset>-<hash>.casxq`, and its configuration.
-fn table_file(
+pub fn table_file(
     prepared: &Prepared,
     slot: usize,
-) -> anyhow::Result<(PathBuf, casx_logics::LogicConfig)> {
+) -> crate::Result<(PathBuf, casx_logics::LogicConfig)> {
     let preset = &prepared.plan.tables[slot];
-    let config = operating::configured(preset, &prepared.plan.operating_points)?;
+    let config = prepared.configs[slot].clone();
     Ok((
         casx_sweep::store::table_path(&prepared.layout.tables(), preset, &config),
         config,
@@ -416,7 +430,7 @@ fn ensure_table(
     slot: usize,
     missing: Missing,
     observer: &dyn StudyObserver,
-) -> anyhow::Result<PathBuf> {
+) -> crate::Result<PathBuf> {
     let preset = &prepared.plan.tables[slot];
     let (path, config) = table_file(prepared, slot)?;
     require(&path, missing, "table")?;
@@ -433,7 +447,7 @@ fn ensure_set(
     seed: u64,
     locator: &ModelLocator,
     observer: &dyn StudyObserver,
-) -> anyhow::Result<PathBuf> {
+) -> crate::Result<PathBuf> {
     Ok(casx_sweep::store::ensure_set(
         &layout.set(name),
         name,
@@ -452,7 +466,7 @@ fn ensure_plan_set(
     name: &str,
     missing: Missing,
     observer: &dyn StudyObserver,
-) -> anyhow::Result<PathBuf> {
+) -> crate::Result<PathBuf> {
     let (_, model, n) = prepared
         .plan
         .sets
@@ -485,7 +499,7 @@ impl Tables {
         wanted: [bool; 3],
         missing: Missing,
         observer: &dyn StudyObserver,
-    ) -> anyhow::Result<Self> {
+    ) -> crate::Result<Self> {
         let mut slots: [Option<TableLogic>; 3] = [None, None, None];
         for (slot, want) in ["speed", "horizontal", "vertical"].into_iter().enumerate() {
             if !wanted[slot] {
@@ -494,10 +508,7 @@ impl Tables {
             let path = ensure_table(prepared, slot, missing, observer)?;
             // The table is named by its solve-only hash; the preset's online settings apply on
             // top.
-            let preset = &prepared.plan.tables[slot];
-            let online = operating::configured(preset, &prepared.plan.operating_points)?
-                .online()
-                .clone();
+            let online = prepared.configs[slot].online().clone();
             let logic = casx_logics::OnlineLogic::open(&path)
                 .and_then(|l| l.with_online(online))
                 .with_context(|| format!("opening {}", path.display()))?;
@@ -511,7 +522,7 @@ impl Tables {
         Ok(Self { slots })
     }
 
-    fn logic_set(&self, logics: &str) -> anyhow::Result<LogicSet<&TableLogic>> {
+    fn logic_set(&self, logics: &str) -> crate::Result<LogicSet<&TableLogic>> {
         let selection: LogicSelection = logics.parse()?;
         let mut chosen = Vec::new();
         for d in selection.dimensions() {
@@ -524,7 +535,7 @@ impl Tables {
         Ok(LogicSet::new(chosen)?)
     }
 
-    fn all(&self) -> anyhow::Result<[&TableLogic; 3]> {
+    fn all(&self) -> crate::Result<[&TableLogic; 3]> {
         let [Some(s), Some(h), Some(v)] = &self.slots else {
             bail!("the alerting profile needs all three tables");
         };
@@ -541,67 +552,25 @@ fn fly(
     config: &SimConfig,
     seed: u64,
     observer: &dyn StudyObserver,
-) -> anyhow::Result<Vec<EncounterRecord>> {
+) -> crate::Result<Vec<EncounterRecord>> {
     let own = tables.logic_set(key.logics)?;
     let unequipped: LogicSet<&TableLogic> = LogicSet::default();
-    let intruder = if key.equipage == "ee" {
+    let intruder = if key.equipage == "ee" && key.logics != "none" {
         tables.logic_set(key.logics)?
     } else {
         LogicSet::default()
     };
-    let intruder = if key.logics == "none" {
-        &unequipped
-    } else {
-        &intruder
+    let equipage = Equipage {
+        own: &own,
+        intruder: if key.logics == "none" {
+            &unequipped
+        } else {
+            &intruder
+        },
     };
-    let reader = SetReader::open(set_path)?;
-    let range = range.unwrap_or(Shard::WHOLE).range(reader.header().count);
-    let total = range.end - range.start;
-    let mut records = Vec::with_capacity(total as usize);
-    // Every encounter's random streams come from the master seed and its index, so a shard's
-    // records are the whole run's records of its range.
-    simulate_stream(
-        reader
-            .skip(range.start as usize)
-            .take(total as usize)
-            .map(|e| e.map_err(anyhow::Error::from)),
-        range.start,
-        total,
-        Equipage {
-            own: &own,
-            intruder,
-        },
-        config,
-        seed,
-        256,
-        &ProgressAdapter(observer),
-        |r: &EncounterRecord| -> anyhow::Result<()> {
-            records.push(*r);
-            Ok(())
-        },
-    )?;
-    anyhow::ensure!(
-        records.len() as u64 == total,
-        "{} ended after {} of the {total} encounters of {}",
-        set_path.display(),
-        records.len(),
-        key.stem()
-    );
-    Ok(records)
-}
-
-/// Writes records as a simulation CSV (temporary name, then rename).
-fn write_records(path: &Path, records: &[EncounterRecord]) -> anyhow::Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let temp = tempfile::NamedTempFile::new_in(dir)?;
-    let mut writer = RecordWriter::new(BufWriter::new(temp))?;
-    for r in records {
-        writer.write(r)?;
-    }
-    let temp = writer.finish()?.into_inner().map_err(|e| e.into_error())?;
-    temp.persist(path)
-        .with_context(|| format!("writing {}", path.display()))?;
-    Ok(())
+    Ok(casx_sweep::store::fly(
+        set_path, range, equipage, config, seed, observer,
+    )?)
 }
 
 fn sim_config(plan: &StudyPlan) -> SimConfig {
@@ -623,12 +592,12 @@ fn ensure_run(
     tables: &Tables,
     missing: Missing,
     observer: &dyn StudyObserver,
-) -> anyhow::Result<Vec<EncounterRecord>> {
+) -> crate::Result<Vec<EncounterRecord>> {
     let path = prepared.layout.run(key);
     let what = format!("run {} {} {}", key.set, key.equipage, key.logics);
     if path.exists() {
         observer.reused(&what);
-        return Ok(read_records(&path)?);
+        return Ok(casx_sim::read_records(&path)?);
     }
     require(&path, missing, "run")?;
     observer.step(&format!(
@@ -645,7 +614,7 @@ fn ensure_run(
         plan.seed,
         observer,
     )?;
-    write_records(&path, &records)?;
+    casx_sweep::store::write_records(&path, &records)?;
     Ok(records)
 }
 
@@ -676,7 +645,7 @@ pub struct StudyOutcome {
 }
 
 /// Runs the whole study.
-pub fn run(options: &StudyOptions, observer: &dyn StudyObserver) -> anyhow::Result<StudyOutcome> {
+pub fn run(options: &StudyOptions, observer: &dyn StudyObserver) -> crate::Result<StudyOutcome> {
     let start = Instant::now();
     let prepared = prepare(options, true)?;
     execute(&prepared, options, Missing::Make, start, observer)
@@ -689,7 +658,7 @@ fn execute(
     missing: Missing,
     start: Instant,
     observer: &dyn StudyObserver,
-) -> anyhow::Result<StudyOutcome> {
+) -> crate::Result<StudyOutcome> {
     let plan = &prepared.plan;
     let layout = &prepared.layout;
     let tables = Tables::open(prepared, [true; 3], missing, observer)?;
@@ -790,10 +759,10 @@ impl StudyTask {
         shard: Option<&str>,
         shards: Option<u64>,
         started_at: Option<u64>,
-    ) -> anyhow::Result<Self> {
+    ) -> crate::Result<Self> {
         let (kind, name) = text.split_once(':').unwrap_or((text, ""));
-        let named = |what: &str| -> anyhow::Result<String> {
-            anyhow::ensure!(
+        let named = |what: &str| -> crate::Result<String> {
+            crate::error::ensure!(
                 !name.is_empty(),
                 "--task {kind}:NAME: the {what} is missing"
             );
@@ -827,7 +796,7 @@ impl StudyTask {
     }
 }
 
-fn find_run(plan: &StudyPlan, stem: &str) -> anyhow::Result<RunKey> {
+fn find_run(plan: &StudyPlan, stem: &str) -> crate::Result<RunKey> {
     let runs = plan_runs(plan);
     runs.iter()
         .find(|k| k.stem() == stem)
@@ -846,7 +815,7 @@ pub fn run_task(
     options: &StudyOptions,
     task: &StudyTask,
     observer: &dyn StudyObserver,
-) -> anyhow::Result<Option<StudyOutcome>> {
+) -> crate::Result<Option<StudyOutcome>> {
     let start = Instant::now();
     // No removal of temporaries: the other steps of the submission are writing theirs.
     let prepared = prepare(options, false)?;
@@ -895,7 +864,7 @@ pub fn run_task(
                         plan.seed,
                         observer,
                     )?;
-                    write_records(&path, &records)?;
+                    casx_sweep::store::write_records(&path, &records)?;
                 }
             }
         }
@@ -921,8 +890,8 @@ fn merge_shards(
     key: &RunKey,
     shards: u64,
     observer: &dyn StudyObserver,
-) -> anyhow::Result<()> {
-    anyhow::ensure!(shards >= 1, "--shards must be at least 1");
+) -> crate::Result<()> {
+    crate::error::ensure!(shards >= 1, "--shards must be at least 1");
     let path = prepared.layout.run(key);
     let set_path = prepared.layout.set(&key.set);
     let files: Vec<PathBuf> = (0..shards)
@@ -937,9 +906,9 @@ fn merge_shards(
         })
         .collect();
     observer.step(&format!("merging {} shards of {}", shards, key.stem()));
-    let (text, rows) = crate::cmd::merge::join_shard_files(&files)?;
+    let (text, rows) = shards::join_shard_files(&files)?;
     let count = SetReader::open(&set_path)?.header().count;
-    anyhow::ensure!(
+    crate::error::ensure!(
         rows == count,
         "the {shards} shards of {} hold {rows} encounters but {} has {count}",
         key.stem(),

@@ -3,12 +3,10 @@
 
 use std::fmt::Write as _;
 
-use anyhow::Context;
+use crate::error::Context;
 use casx_metrics::{
-    BootstrapConfig, DeviationScope, EncounterOutcome, HeadingHistogram, PAPER_HEADING_BINS,
-    ResponseModel, SweepPoint, SystemResponse, alert_rate, alert_timing, alerts_at_start,
-    bootstrap_risk_ratio, heading_histogram, induced_risk, path_deviation, weighted_p_nmac,
-    weighted_p_nmac_nominal,
+    EncounterOutcome, HeadingHistogram, PAPER_HEADING_BINS, ResponseModel, SweepPoint,
+    SystemResponse, heading_histogram,
 };
 use casx_sim::EncounterRecord;
 use serde::Serialize;
@@ -86,63 +84,35 @@ fn row(
     equipage: &str,
     logics: &str,
     records: &[EncounterRecord],
-) -> anyhow::Result<ResultRow> {
-    let outcomes: Vec<EncounterOutcome> = records.iter().map(outcome).collect();
-    let p_nmac = weighted_p_nmac(&outcomes)?;
-    let p_nmac_nominal = weighted_p_nmac_nominal(&outcomes)?;
-    let (risk_ratio, ci_low, ci_high, induced) = if p_nmac_nominal > 0.0 {
-        let bootstrap = BootstrapConfig {
-            seed: plan.seed,
-            resamples: plan.bootstrap_resamples,
-            confidence: 0.95,
-        };
-        let estimate = bootstrap_risk_ratio(&outcomes, &bootstrap)
-            .with_context(|| format!("risk ratio of {set} {equipage} {logics}"))?;
-        (
-            Some(estimate.risk_ratio),
-            Some(estimate.ci_low),
-            Some(estimate.ci_high),
-            Some(induced_risk(&outcomes)?),
-        )
-    } else {
-        (None, None, None, None)
-    };
-    let alerted: Vec<&EncounterOutcome> = outcomes
-        .iter()
-        .filter(|o| o.alerted && o.weight > 0.0)
-        .collect();
-    let per_alert = |f: fn(&EncounterOutcome) -> f64| {
-        let w: f64 = alerted.iter().map(|o| o.weight).sum();
-        (w > 0.0).then(|| alerted.iter().map(|o| o.weight * f(o)).sum::<f64>() / w)
-    };
-    let deviation = path_deviation(&outcomes, DeviationScope::AlertedOnly)?;
-    let at_start = alerts_at_start(&outcomes)?;
+) -> crate::Result<ResultRow> {
+    let m = casx_sweep::run_metrics(records, plan.seed, plan.bootstrap_resamples)
+        .with_context(|| format!("the metrics of {set} {equipage} {logics}"))?;
     Ok(ResultRow {
         set: set.into(),
         equipage: equipage.into(),
         logics: logics.into(),
-        encounters: records.len() as u64,
-        p_nmac,
-        p_nmac_nominal,
-        risk_ratio,
-        ci_low,
-        ci_high,
-        induced_risk: induced,
-        alert_rate: alert_rate(&outcomes)?,
-        nmac_count: outcomes.iter().filter(|o| o.nmac).count() as u64,
-        alert_lead_median_s: alert_timing(&outcomes)?.map(|s| s.median),
-        cross_track_dev_mean_ft: deviation.map(|d| d.cross_track_ft.mean),
-        vertical_dev_mean_ft: deviation.map(|d| d.vertical_ft.mean),
-        along_track_dev_mean_ft: deviation.map(|d| d.along_track_ft.mean),
-        changes_per_alert: per_alert(|o| f64::from(o.advisory_changes)),
-        reversals_per_alert: per_alert(|o| f64::from(o.reversals)),
-        alerts_at_start: at_start.map(|a| a.weighted_fraction),
-        alerts_at_start_unweighted: at_start.map(|a| a.fraction),
+        encounters: m.encounters,
+        p_nmac: m.p_nmac,
+        p_nmac_nominal: m.p_nmac_nominal,
+        risk_ratio: m.risk_ratio,
+        ci_low: m.ci_low,
+        ci_high: m.ci_high,
+        induced_risk: m.induced_risk,
+        alert_rate: m.alert_rate,
+        nmac_count: m.nmac_count,
+        alert_lead_median_s: m.alert_lead_median_s,
+        cross_track_dev_mean_ft: m.cross_track_dev_mean_ft,
+        vertical_dev_mean_ft: m.vertical_dev_mean_ft,
+        along_track_dev_mean_ft: m.along_track_dev_mean_ft,
+        changes_per_alert: m.changes_per_alert,
+        reversals_per_alert: m.reversals_per_alert,
+        alerts_at_start: m.alerts_at_start,
+        alerts_at_start_unweighted: m.alerts_at_start_unweighted,
     })
 }
 
 /// Every row of `results.csv`: the unequipped baseline appears under both equipage cases.
-pub fn result_rows(plan: &StudyPlan, runs: &RunRecords) -> anyhow::Result<Vec<ResultRow>> {
+pub fn result_rows(plan: &StudyPlan, runs: &RunRecords) -> crate::Result<Vec<ResultRow>> {
     let mut rows = Vec::new();
     for (set, _, _) in &plan.sets {
         for equipage in EQUIPAGES {
@@ -163,7 +133,7 @@ fn opt(v: Option<f64>) -> String {
 }
 
 /// Writes `results.csv`.
-pub fn write_results(layout: &Layout, rows: &[ResultRow]) -> anyhow::Result<()> {
+pub fn write_results(layout: &Layout, rows: &[ResultRow]) -> crate::Result<()> {
     let mut text = String::from(RESULT_COLUMNS);
     text.push('\n');
     for r in rows {
@@ -229,7 +199,7 @@ pub fn find<'a>(
 
 /// The hovering set's NMACs by relative heading at CPA for the speed, horizontal and vertical
 /// logics (equipped-unequipped), the paper's 50 bins of 7.2 deg.
-pub fn hovering_histograms(runs: &RunRecords) -> anyhow::Result<Vec<(String, HeadingHistogram)>> {
+pub fn hovering_histograms(runs: &RunRecords) -> crate::Result<Vec<(String, HeadingHistogram)>> {
     ["S", "H", "V"]
         .iter()
         .map(|logics| {
@@ -249,7 +219,7 @@ pub fn hovering_histograms(runs: &RunRecords) -> anyhow::Result<Vec<(String, Hea
 pub fn write_histograms(
     layout: &Layout,
     histograms: &[(String, HeadingHistogram)],
-) -> anyhow::Result<()> {
+) -> crate::Result<()> {
     let mut text = String::from("logics,bin_start_deg,bin_end_deg,nmac_count,weighted_p_nmac\n");
     for (logics, h) in histograms {
         for i in 0..h.bins() {
@@ -286,8 +256,8 @@ pub struct PilotResponse {
 pub const TABLE4_P_NONE: f64 = 0.1;
 
 /// Builds the pilot-response model from the rows.
-pub fn pilot_response(rows: &[ResultRow]) -> anyhow::Result<PilotResponse> {
-    let p = |logics: &str| -> anyhow::Result<f64> {
+pub fn pilot_response(rows: &[ResultRow]) -> crate::Result<PilotResponse> {
+    let p = |logics: &str| -> crate::Result<f64> {
         Ok(find(rows, "llcem", "ee", logics)
             .with_context(|| format!("no llcem ee {logics} row"))?
             .p_nmac)
@@ -314,7 +284,7 @@ pub fn pilot_response(rows: &[ResultRow]) -> anyhow::Result<PilotResponse> {
 }
 
 /// Writes `pilot_response.csv` (the sweep of both systems).
-pub fn write_pilot_response(layout: &Layout, pilot: &PilotResponse) -> anyhow::Result<()> {
+pub fn write_pilot_response(layout: &Layout, pilot: &PilotResponse) -> crate::Result<()> {
     let mut text = String::from("system,p_none,total_p_nmac,ratio_to_none\n");
     for (system, sweep) in [
         ("with_speed", &pilot.sweep_with_speed),
@@ -340,7 +310,7 @@ pub fn write_summary(
     rows: &[ResultRow],
     pilot: &PilotResponse,
     wall_s: f64,
-) -> anyhow::Result<()> {
+) -> crate::Result<()> {
     let value = serde_json::json!({
         "plan": plan,
         "wall_s": wall_s,

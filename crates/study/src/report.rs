@@ -14,7 +14,7 @@ use casx_metrics::{HeadingHistogram, ResponseModel};
 use super::results::{PilotResponse, ResultRow, TABLE4_P_NONE, find};
 use super::{EQUIPAGES, LOGIC_SETS, Layout, StudyPlan, write_atomic};
 
-fn figure(layout: &Layout, id: &str, svg: Svg, caption: &str) -> anyhow::Result<Block> {
+fn figure(layout: &Layout, id: &str, svg: Svg, caption: &str) -> crate::Result<Block> {
     write_atomic(
         &layout.file(&format!("figures/{id}.svg")),
         svg.markup.as_bytes(),
@@ -140,7 +140,7 @@ pub fn write_report(
     pilot: &PilotResponse,
     warnings: &[String],
     wall_s: f64,
-) -> anyhow::Result<PathBuf> {
+) -> crate::Result<PathBuf> {
     let mut sections = Vec::new();
 
     // Risk ratio against alert rate.

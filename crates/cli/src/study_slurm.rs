@@ -20,10 +20,10 @@ use std::time::{Duration, Instant, SystemTime};
 
 use anyhow::{Context, bail};
 
-use super::{
+use crate::slurm::{self as sbatch, JobScript, QueuedTask, SbatchOptions, shell_quote};
+use casx_study::{
     Prepared, StudyObserver, StudyOptions, StudyPlan, operating, plan_runs, prepare, table_file,
 };
-use crate::slurm::{self as sbatch, JobScript, QueuedTask, SbatchOptions, shell_quote};
 
 /// Memory of a job that is not a table's solve when `--mem` is not given: the sets, the
 /// simulations and the assembly read the tables through memory maps (page cache, which the
@@ -701,7 +701,7 @@ pub fn wait(submission: &Submission, observer: &dyn StudyObserver) -> anyhow::Re
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::study::{OperatingPointChoice, StudyOptions, prepare, table_file};
+    use casx_study::{OperatingPointChoice, StudyOptions, prepare, table_file};
 
     fn names(jobs: &[PlannedJob], indices: &[usize]) -> Vec<String> {
         indices.iter().map(|&i| jobs[i].name.clone()).collect()
@@ -783,7 +783,7 @@ mod tests {
         std::fs::write(&vertical, b"solved elsewhere").unwrap();
         std::fs::write(prepared.layout.set("llcem"), b"generated elsewhere").unwrap();
         std::fs::write(
-            prepared.layout.run(&crate::study::RunKey {
+            prepared.layout.run(&casx_study::RunKey {
                 set: "opsuit".into(),
                 equipage: "eu",
                 logics: "none",
