@@ -399,3 +399,43 @@ fn check_hovering_concentration(histograms_csv: &Path) {
         "hovering speed-logic NMACs ({speed:.2}) are no more concentrated than the horizontal logic's ({horizontal:.2})"
     );
 }
+
+#[test]
+fn a_run_file_of_the_older_layout_is_flown_again() {
+    if casx_testutil::encounter_model_dir().is_none() {
+        return;
+    }
+    let dir = tempfile::TempDir::new().unwrap();
+    let out = dir.path().join("study");
+    let tiny = |out: &Path| {
+        let output = Command::new(CASX)
+            .current_dir(casx_testutil::repo_root())
+            .args(["study", "--tiny", "--seed", "1", "--out"])
+            .arg(out)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+        assert!(output.status.success(), "casx study failed: {stderr}");
+        stderr
+    };
+    tiny(&out);
+    let run = out.join("runs").join("llcem-eu-v.csv");
+    let flown = std::fs::read_to_string(&run).unwrap();
+    let results = std::fs::read(out.join("results.csv")).unwrap();
+    // The same file as an older casx wrote it: the columns before the per-dimension ones.
+    let old_columns = casx_sim::CSV_HEADER_WITHOUT_BEHAVIOUR.split(',').count();
+    let old: String = flown
+        .lines()
+        .map(|l| l.split(',').take(old_columns).collect::<Vec<_>>().join(",") + "\n")
+        .collect();
+    assert!(old.starts_with(&format!("{}\n", casx_sim::CSV_HEADER_WITHOUT_BEHAVIOUR)));
+    std::fs::write(&run, old).unwrap();
+    let stderr = tiny(&out);
+    assert!(
+        stderr.contains("llcem-eu-v.csv has the older layout"),
+        "{stderr}"
+    );
+    // Flown again, to the same bytes; the results do not move.
+    assert!(std::fs::read_to_string(&run).unwrap() == flown);
+    assert!(std::fs::read(out.join("results.csv")).unwrap() == results);
+}
