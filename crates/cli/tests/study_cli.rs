@@ -148,6 +148,7 @@ fn quick_study_resumes_and_renders() {
         3 * 2 * 8,
         "one row per (set, equipage, logic set)"
     );
+    check_advisory_behaviour(&results);
     for ((set, equipage, logics), row) in &results {
         let n: u64 = row["encounters"].parse().unwrap();
         let runs_file = out.join("runs").join(format!(
@@ -244,7 +245,62 @@ fn quick_study_resumes_and_renders() {
         return;
     };
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    casx_testutil::chromium::assert_figures_drawn(&browser, &html, dir.path(), 6);
+    casx_testutil::chromium::assert_figures_drawn(&browser, &html, dir.path(), 7);
+}
+
+/// The advisory-behaviour columns: filled exactly for the dimensions a logic set flies and that
+/// alerted, shares in [0, 1], the median no more than the largest possible and the counts of
+/// alerted encounters no more than the set's; the speed logic never strengthens (MA -> SA is a
+/// change of sense, not a strengthening).
+fn check_advisory_behaviour(results: &Results) {
+    let fields = [
+        "alerted",
+        "changes_median",
+        "changes_mean",
+        "strengthened",
+        "reversed",
+        "realerted",
+        "changed_early",
+        "alert_s_mean",
+    ];
+    for ((set, equipage, logics), row) in results {
+        for (dimension, tag) in [("speed", 'S'), ("horizontal", 'H'), ("vertical", 'V')] {
+            let flown = logics != "none" && logics.contains(tag);
+            let cells: Vec<&str> = fields
+                .iter()
+                .map(|f| row[&format!("{dimension}_{f}")].as_str())
+                .collect();
+            let key = format!("{set} {equipage} {logics} {dimension}");
+            if !flown {
+                assert!(cells.iter().all(|c| c.is_empty()), "{key}: {cells:?}");
+                continue;
+            }
+            if cells[0].is_empty() {
+                assert!(cells.iter().all(|c| c.is_empty()), "{key}: {cells:?}");
+                continue;
+            }
+            let alerted: u64 = cells[0].parse().unwrap();
+            let encounters: u64 = row["encounters"].parse().unwrap();
+            assert!(alerted >= 1 && alerted <= encounters, "{key}: {alerted}");
+            for (f, c) in fields.iter().zip(&cells).skip(1) {
+                let x: f64 = c.parse().unwrap_or_else(|_| panic!("{key} {f} = {c}"));
+                assert!(x.is_finite() && x >= 0.0, "{key} {f} = {x}");
+                if !f.starts_with("changes") && *f != "alert_s_mean" {
+                    assert!(x <= 1.0, "{key} {f} = {x}");
+                }
+            }
+            if dimension == "speed" {
+                assert_eq!(cells[3], "0", "{key}: the speed logic strengthened");
+            }
+        }
+    }
+    // Some logic changes its advisory at all: the columns are not all zero.
+    assert!(
+        results.values().any(|row| row["vertical_changes_mean"]
+            .parse::<f64>()
+            .is_ok_and(|x| x > 0.0)),
+        "no vertical advisory changes anywhere"
+    );
 }
 
 /// The paper's shape (FORMULATION section 11) on the LLCEM risk ratios and OpSuit alert rates,

@@ -4,10 +4,10 @@ use std::path::PathBuf;
 
 use casx_metrics::reference::{PAPER_EE, PAPER_EU, PAPER_HOVERING, PAPER_TABLE4_PNMAC};
 use casx_metrics::report::{
-    AlertingProfile, Block, HistogramQuantity, HistogramSeries, PilotResponseCurve, Report,
-    ReportFigure, ReportSection, ReportTable, RiskBar, ScatterFigure, ScatterPoint, Svg,
-    alerting_profile, heading_histogram_overlay, paper_scatter_points, pilot_response_curve,
-    pilot_response_table, render_html, risk_alert_scatter, risk_ratio_bars,
+    AlertingProfile, Block, ChangesSeries, HistogramQuantity, HistogramSeries, PilotResponseCurve,
+    Report, ReportFigure, ReportSection, ReportTable, RiskBar, ScatterFigure, ScatterPoint, Svg,
+    advisory_changes_figure, alerting_profile, heading_histogram_overlay, paper_scatter_points,
+    pilot_response_curve, pilot_response_table, render_html, risk_alert_scatter, risk_ratio_bars,
 };
 use casx_metrics::{HeadingHistogram, ResponseModel};
 
@@ -103,6 +103,86 @@ fn results_table(rows: &[ResultRow], set: &str) -> ReportTable {
             })
             .collect(),
     }
+}
+
+/// A blend's dimension is labelled `S+V+H: vertical`; a single logic by its tag.
+fn behaviour_label(logics: &str, dimension: casx_sim::Dimension, dims: usize) -> String {
+    if dims > 1 || logics.contains('+') {
+        format!("{logics}: {}", dimension.name())
+    } else {
+        logics.to_string()
+    }
+}
+
+/// The ownship's advisory behaviour of one set, every logic set and dimension that alerted.
+fn behaviour_table(rows: &[ResultRow], set: &str) -> ReportTable {
+    let pct = |v: f64| format!("{:.1}%", 100.0 * v);
+    ReportTable {
+        caption: format!(
+            "{set}: the ownship's advisory behaviour per dimension, over its alerted encounters (each counted once)"
+        ),
+        header: [
+            "equipage",
+            "logics: dimension",
+            "alerted",
+            "changes, median",
+            "changes, mean",
+            "strengthened",
+            "reversed",
+            "alerts again after COC",
+            "changed within 5 s of the first alert",
+            "mean alert duration (s)",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows: EQUIPAGES
+            .iter()
+            .flat_map(|eq| {
+                LOGIC_SETS
+                    .iter()
+                    .filter_map(move |l| find(rows, set, eq, l))
+            })
+            .filter(|r| r.logics != "none")
+            .flat_map(|r| {
+                let dims = r.advisory_behaviour.len();
+                r.advisory_behaviour.iter().map(move |b| {
+                    let p = &b.per_encounter;
+                    vec![
+                        r.equipage.clone(),
+                        behaviour_label(&r.logics, b.dimension, dims),
+                        p.alerted.to_string(),
+                        format!("{}", p.changes_median),
+                        format!("{:.2}", p.changes_mean),
+                        pct(p.strengthened),
+                        pct(p.reversed),
+                        pct(p.realerted),
+                        pct(p.changed_early),
+                        format!("{:.1}", p.alert_s_mean),
+                    ]
+                })
+            })
+            .collect(),
+    }
+}
+
+/// The distribution of changes per alerted encounter of one set and equipage: each single logic
+/// and each dimension of the full blend (dashed, in its color).
+fn changes_series(rows: &[ResultRow], set: &str, equipage: &str) -> Vec<ChangesSeries> {
+    // The single logics and the full blend: all seven sets' dimensions are 12 lines (the table
+    // has them all).
+    LOGIC_SETS
+        .iter()
+        .filter(|l| **l != "none" && (!l.contains('+') || l.matches('+').count() == 2))
+        .filter_map(|l| find(rows, set, equipage, l))
+        .flat_map(|r| {
+            let dims = r.advisory_behaviour.len();
+            r.advisory_behaviour.iter().map(move |b| ChangesSeries {
+                label: behaviour_label(&r.logics, b.dimension, dims),
+                logics: r.logics.clone(),
+                counts: b.changes_counts.clone(),
+            })
+        })
+        .collect()
 }
 
 /// How the report names the study's pilot (the paper does not state its pilot model;
@@ -234,6 +314,39 @@ pub fn write_report(
     blocks.push(Block::Table(results_table(rows, "hovering")));
     sections.push(ReportSection {
         heading: "Hovering".into(),
+        blocks,
+    });
+
+    // Advisory behaviour.
+    let mut blocks = vec![Block::Paragraph(
+        "How the ownship's advisories evolve once it alerts, per advisory dimension, over the alerted encounters \
+         (each counted once; docs/decisions/metrics.md): advisory changes after the first alert (a return to COC \
+         included), the share with a strengthening, a reversal, a new alert after a return to COC, and a change \
+         within 5 s of the first alert (before the classic pilot has flown the first advisory), and the mean \
+         seconds with an advisory in force. Fielded ACAS X logics hold one advisory per encounter."
+            .into(),
+    )];
+    let series = changes_series(rows, "llcem", "eu");
+    if !series.is_empty() {
+        blocks.push(figure(
+            layout,
+            "advisory-changes-llcem-eu",
+            advisory_changes_figure(
+                "LLCEM set, equipped against unequipped: advisory changes per alerted encounter",
+                &series,
+            )?,
+            "Share of the alerted LLCEM encounters (equipped against unequipped) by number of advisory changes, \
+             each logic alone and each dimension of S+V+H (dashed); every logic set is in the tables below",
+        )?);
+    }
+    for set in ["llcem", "opsuit", "hovering"] {
+        let table = behaviour_table(rows, set);
+        if !table.rows.is_empty() {
+            blocks.push(Block::Table(table));
+        }
+    }
+    sections.push(ReportSection {
+        heading: "Advisory behaviour".into(),
         blocks,
     });
 

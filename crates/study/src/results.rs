@@ -57,6 +57,18 @@ pub struct ResultRow {
     pub alerts_at_start: Option<f64>,
     /// The same, unweighted.
     pub alerts_at_start_unweighted: Option<f64>,
+    /// The ownship's advisory behaviour per dimension that alerted (S, H, V order), over its
+    /// alerted encounters: the `<dimension>_*` columns (per alerted encounter).
+    pub advisory_behaviour: Vec<casx_sweep::RunBehaviour>,
+}
+
+impl ResultRow {
+    /// The advisory behaviour of one dimension, when it alerted.
+    pub fn behaviour(&self, dimension: casx_sim::Dimension) -> Option<&casx_sweep::RunBehaviour> {
+        self.advisory_behaviour
+            .iter()
+            .find(|b| b.dimension == dimension)
+    }
 }
 
 impl ResultRow {
@@ -73,7 +85,35 @@ impl ResultRow {
 /// The column names of `results.csv`, in order.
 pub const RESULT_COLUMNS: &str = "set,equipage,logics,encounters,p_nmac,risk_ratio,ci_low,ci_high,alert_rate,\
 p_nmac_nominal,induced_risk,nmac_count,alert_lead_median_s,cross_track_dev_mean_ft,vertical_dev_mean_ft,\
-along_track_dev_mean_ft,changes_per_alert,reversals_per_alert,alerts_at_start,alerts_at_start_unweighted";
+along_track_dev_mean_ft,changes_per_alert,reversals_per_alert,alerts_at_start,alerts_at_start_unweighted,\
+speed_alerted,speed_changes_median,speed_changes_mean,speed_strengthened,speed_reversed,speed_realerted,\
+speed_changed_early,speed_alert_s_mean,\
+horizontal_alerted,horizontal_changes_median,horizontal_changes_mean,horizontal_strengthened,\
+horizontal_reversed,horizontal_realerted,horizontal_changed_early,horizontal_alert_s_mean,\
+vertical_alerted,vertical_changes_median,vertical_changes_mean,vertical_strengthened,vertical_reversed,\
+vertical_realerted,vertical_changed_early,vertical_alert_s_mean";
+
+/// The behaviour columns of one dimension (8, empty when it never alerted), each preceded by a
+/// comma.
+fn behaviour_columns(row: &ResultRow, dimension: casx_sim::Dimension) -> String {
+    match row.behaviour(dimension) {
+        None => ",".repeat(8),
+        Some(b) => {
+            let p = &b.per_encounter;
+            format!(
+                ",{},{},{},{},{},{},{},{}",
+                p.alerted,
+                p.changes_median,
+                p.changes_mean,
+                p.strengthened,
+                p.reversed,
+                p.realerted,
+                p.changed_early,
+                p.alert_s_mean
+            )
+        }
+    }
+}
 
 /// The metrics crate's view of a simulation record (one definition, shared with the sweep).
 pub use casx_sweep::outcome;
@@ -108,6 +148,8 @@ fn row(
         reversals_per_alert: m.reversals_per_alert,
         alerts_at_start: m.alerts_at_start,
         alerts_at_start_unweighted: m.alerts_at_start_unweighted,
+        advisory_behaviour: casx_sweep::run_behaviour(records)
+            .with_context(|| format!("the advisory behaviour of {set} {equipage} {logics}"))?,
     })
 }
 
@@ -161,6 +203,11 @@ pub fn write_results(layout: &Layout, rows: &[ResultRow]) -> crate::Result<()> {
             opt(r.alerts_at_start),
             opt(r.alerts_at_start_unweighted),
         );
+        text.pop();
+        for dimension in casx_sim::Dimension::ALL {
+            text.push_str(&behaviour_columns(r, dimension));
+        }
+        text.push('\n');
     }
     write_atomic(&layout.file("results.csv"), text.as_bytes())
 }
@@ -354,6 +401,7 @@ mod tests {
             reversals_per_alert: None,
             alerts_at_start: weighted,
             alerts_at_start_unweighted: unweighted,
+            advisory_behaviour: Vec::new(),
         }
     }
 

@@ -21,6 +21,7 @@
 //! the wall clock or the thread count.
 #![forbid(unsafe_code)]
 
+pub mod behaviour;
 mod error;
 pub mod operating_points;
 mod output;
@@ -38,6 +39,7 @@ use casx_metrics::{
 use casx_sim::{EncounterRecord, Equipage, LogicSet, SimConfig, TableLogic};
 use serde::Serialize;
 
+pub use behaviour::{RunBehaviour, dimension_activity, run_behaviour};
 pub use error::{Result, SweepError};
 pub use operating_points::{OperatingPoint, OperatingPoints};
 pub use output::paper_point;

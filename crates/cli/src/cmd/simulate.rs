@@ -160,26 +160,6 @@ pub struct DimensionBehaviourSummary {
     pub by_weight: Option<casx_metrics::AdvisoryBehaviour>,
 }
 
-/// The metrics crate's view of one dimension of a record.
-pub fn dimension_activity(
-    r: &casx_sim::EncounterRecord,
-    dimension: casx_sim::Dimension,
-) -> casx_metrics::DimensionActivity {
-    let b = r.behaviour(dimension);
-    casx_metrics::DimensionActivity {
-        id: r.id,
-        weight: r.weight,
-        first_alert_s: b.first_alert_s,
-        changes: b.changes,
-        strengthenings: b.strengthenings,
-        reversals: b.reversals,
-        realerts: b.realerts,
-        first_change_s: b.first_change_s,
-        alert_s: b.alert_s,
-        alert_span_s: b.alert_span_s,
-    }
-}
-
 /// Collects the alerted encounters' activity of the dimensions flown, one record at a time.
 pub struct BehaviourCollector {
     dimensions: Vec<(casx_sim::Dimension, Vec<casx_metrics::DimensionActivity>)>,
@@ -196,7 +176,7 @@ impl BehaviourCollector {
     /// Adds one record.
     pub fn add(&mut self, r: &casx_sim::EncounterRecord) {
         for (d, alerted) in &mut self.dimensions {
-            let a = dimension_activity(r, *d);
+            let a = casx_sweep::dimension_activity(r, *d);
             if a.first_alert_s.is_some() {
                 alerted.push(a);
             }
