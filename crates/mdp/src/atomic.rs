@@ -21,7 +21,7 @@ pub fn write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     Ok(())
 }
 
-/// [`write`], unless `path` exists: then nothing is written and `false` is returned (another
+/// [`write()`], unless `path` exists: then nothing is written and `false` is returned (another
 /// writer got there first; the rename itself is the test, so two writers cannot both win).
 pub fn write_new(path: &Path, bytes: &[u8]) -> std::io::Result<bool> {
     let temp = finished_temp(path, bytes)?;
