@@ -79,15 +79,18 @@ fn study(
         progress: PyProgress::new(progress),
         log_error: Mutex::new(None),
     };
-    let outcome =
-        py.detach(|| crate::with_threads(threads, || casx_study::run(&options, &observer)))?;
+    let outcome = py.detach(|| {
+        crate::with_threads(threads, || {
+            casx_study::run(&options, &observer).map_err(anyhow::Error::from)
+        })
+    })?;
     if let Some(e) = observer.progress.take_error() {
         return Err(e);
     }
     if let Some(e) = observer.log_error.lock().expect("log lock").take() {
         return Err(e);
     }
-    let outcome = outcome.map_err(|e| errors::chain(&anyhow::Error::from(e)))?;
+    let outcome = outcome.map_err(|e| errors::chain(&e))?;
     Ok((outcome.wall_s, outcome.report))
 }
 
