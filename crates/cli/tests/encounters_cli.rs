@@ -388,3 +388,248 @@ fn every_set_takes_a_lead_time_and_refuses_a_bad_one() {
         String::from_utf8_lossy(&generate("hovering", "lead=90", "bad.casxe").stderr).to_string();
     assert!(err.contains("`lead`") && err.contains("tca_s"), "{err}");
 }
+
+/// The directory's entries (to check that a refused command left nothing behind).
+fn entries(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n != "cache")
+        .collect();
+    names.sort();
+    names
+}
+
+#[test]
+fn hostile_sizes_and_values_are_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["--model", "headon", "--n", "18446744073709551615"],
+            "--n 18446744073709551615: expected a number of encounters from 1 to 1000000000",
+        ),
+        (
+            &["--model", "headon", "--n", "0"],
+            "expected a number of encounters from 1",
+        ),
+        (
+            &[
+                "--model",
+                "headon",
+                "--n",
+                "20",
+                "--param",
+                "duration_s=1e9",
+            ],
+            "parameter `duration_s` = 1000000000.0: expected at most 1200 s",
+        ),
+        (
+            &[
+                "--model",
+                "headon",
+                "--n",
+                "20",
+                "--param",
+                "own_speed_kt=100000",
+            ],
+            "parameter `own_speed_kt` = 100000.0: expected a value within 0..600",
+        ),
+        (
+            &[
+                "--model",
+                "crossing",
+                "--n",
+                "20",
+                "--param",
+                "altitude_ft=-100000",
+            ],
+            "parameter `altitude_ft` = -100000.0: expected a value within 0..60000",
+        ),
+        (
+            &["--model", "overtake", "--n", "2", "--param", "hmd_ft=1e300"],
+            "parameter `hmd_ft`",
+        ),
+        (
+            &[
+                "--model",
+                "headon",
+                "--n",
+                "5",
+                "--first",
+                "18446744073709551614",
+            ],
+            "the last index would exceed",
+        ),
+        (
+            &["--model", "headon", "--n", "5", "--threads", "0"],
+            "--threads must be at least 1",
+        ),
+        // 10^9 head-on encounters are about 300 GB: more than a test machine has free.
+        (
+            &["--model", "headon", "--n", "1000000000"],
+            "set.casxe: the set needs about",
+        ),
+    ];
+    for (args, expected) in cases {
+        let mut full = vec!["encounters", "generate", "--out", "set.casxe"];
+        full.extend_from_slice(args);
+        let out = casx(dir.path(), &full);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(expected), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert!(
+            entries(dir.path()).is_empty(),
+            "{args:?} left {:?}",
+            entries(dir.path())
+        );
+    }
+}
+
+#[test]
+fn outputs_that_are_not_regular_files_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("sub")).unwrap();
+    for (out_path, expected) in [
+        ("sub", "--out sub: exists and is not a regular file"),
+        (
+            "/dev/null",
+            "--out /dev/null: exists and is not a regular file",
+        ),
+        ("missing/set.casxe", "the directory missing does not exist"),
+    ] {
+        let out = casx(
+            dir.path(),
+            &[
+                "encounters",
+                "generate",
+                "--model",
+                "headon",
+                "--n",
+                "3",
+                "--out",
+                out_path,
+            ],
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains(expected), "{err}");
+    }
+    assert!(dir.path().join("sub").is_dir());
+    // export: a CSV output that is a directory is refused too, before anything is written.
+    let out = casx(
+        dir.path(),
+        &[
+            "encounters",
+            "generate",
+            "--model",
+            "headon",
+            "--n",
+            "3",
+            "--out",
+            "s.casxe",
+        ],
+    );
+    assert!(out.status.success());
+    let out = casx(
+        dir.path(),
+        &["encounters", "export", "s.casxe", "--csv", "sub"],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr)
+            .contains("--csv sub: exists and is not a regular file")
+    );
+    assert_eq!(entries(dir.path()), vec!["s.casxe", "sub"]);
+}
+
+#[test]
+fn a_negative_hmd_is_the_intruder_on_the_right() {
+    // Documented, not absurd: the sign of hmd_ft is the side of the relative motion.
+    let dir = tempfile::tempdir().unwrap();
+    let out = casx(
+        dir.path(),
+        &[
+            "encounters",
+            "generate",
+            "--model",
+            "headon",
+            "--n",
+            "2",
+            "--param",
+            "hmd_ft=-100",
+            "--out",
+            "s.casxe",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = casx(dir.path(), &["encounters", "info", "s.casxe", "--json"]);
+    let info: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        info["header"]["parameters"]["hmd_ft"],
+        serde_json::json!(-100.0)
+    );
+}
+
+#[test]
+fn damaged_daidalus_scenarios_are_refused_naming_file_line_and_column() {
+    let Some(path) = casx_testutil::shared_path("data/daidalus-scenarios/H1.daa") else {
+        return;
+    };
+    let good = std::fs::read_to_string(&path).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let third_row = good.lines().nth(4).unwrap().to_string();
+    let mut fields: Vec<String> = third_row.split(',').map(str::to_string).collect();
+    let cases: Vec<(String, &str)> = vec![
+        (
+            {
+                fields[1] = " NaN".into();
+                good.replacen(&third_row, &fields.join(","), 1)
+            },
+            "bad.daa:5: DAIDALUS scenario: expected a finite number in column `lat`, found `NaN`",
+        ),
+        (
+            {
+                fields[1] = " 95".into();
+                good.replacen(&third_row, &fields.join(","), 1)
+            },
+            "bad.daa:5: DAIDALUS scenario: expected a latitude within -90..90 deg in column `lat`, found `95`",
+        ),
+        (
+            {
+                fields[1] = third_row.split(',').nth(1).unwrap().to_string();
+                fields[5] = " 1e400".into();
+                good.replacen(&third_row, &fields.join(","), 1)
+            },
+            "bad.daa:5: DAIDALUS scenario: expected a finite number in column `vy`, found `1e400`",
+        ),
+        (
+            format!("{good}{third_row}\n"),
+            "one row per aircraft and time",
+        ),
+    ];
+    for (text, expected) in cases {
+        std::fs::write(dir.path().join("bad.daa"), text).unwrap();
+        let out = casx(
+            dir.path(),
+            &[
+                "encounters",
+                "generate",
+                "--model",
+                "daa:bad.daa",
+                "--n",
+                "5",
+                "--out",
+                "s.casxe",
+            ],
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains(expected), "{expected}: {err}");
+        assert_eq!(entries(dir.path()), vec!["bad.daa"]);
+    }
+}

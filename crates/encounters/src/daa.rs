@@ -22,16 +22,91 @@ const WGS84_A_FT: f64 = 6_378_137.0 / 0.3048;
 const WGS84_E2: f64 = 6.694_379_990_14e-3;
 
 /// Local (east, north) in ft of `(lat, lon)` (deg) about `(lat0, lon0)`, with the WGS-84
-/// meridional and prime-vertical radii of curvature at the midpoint latitude.
+/// meridional and prime-vertical radii of curvature at the midpoint latitude. The longitude
+/// difference is taken the short way round (a scenario across the antimeridian stays local).
 fn project(lat0: f64, lon0: f64, lat: f64, lon: f64) -> (f64, f64) {
     let phi = (0.5 * (lat0 + lat)).to_radians();
     let w = 1.0 - WGS84_E2 * phi.sin().powi(2);
     let meridional = WGS84_A_FT * (1.0 - WGS84_E2) / w.powf(1.5);
     let prime_vertical = WGS84_A_FT / w.sqrt();
+    let dlon = lon - lon0;
+    let dlon = if dlon > 180.0 {
+        dlon - 360.0
+    } else if dlon < -180.0 {
+        dlon + 360.0
+    } else {
+        dlon
+    };
     (
-        prime_vertical * phi.cos() * (lon - lon0).to_radians(),
+        prime_vertical * phi.cos() * dlon.to_radians(),
         meridional * (lat - lat0).to_radians(),
     )
+}
+
+/// The physical ranges a scenario's values must lie in (casx units: deg, ft, ft/s, s). They are
+/// far outside anything an aircraft of the encounter models does, so a value beyond them is a
+/// damaged or mis-labelled file (a unit line that says `[ft]` for metres is not caught), not
+/// an aircraft.
+pub mod limits {
+    use crate::units::{FPS_PER_FPM, FPS_PER_KT, FT_PER_NM};
+
+    /// Latitude (deg).
+    pub const LATITUDE_DEG: f64 = 90.0;
+    /// Longitude (deg).
+    pub const LONGITUDE_DEG: f64 = 180.0;
+    /// Lowest altitude (ft): below the Dead Sea shore (-1,412 ft).
+    pub const MIN_ALTITUDE_FT: f64 = -2_000.0;
+    /// Highest altitude (ft): above every aircraft the encounter models describe.
+    pub const MAX_ALTITUDE_FT: f64 = 100_000.0;
+    /// Largest |east| or |north| of a Euclidean (`sx`, `sy`) position (ft): half the
+    /// circumference of the earth (10,800 NM).
+    pub const MAX_LOCAL_POSITION_FT: f64 = 10_800.0 * FT_PER_NM;
+    /// Largest |track angle| (deg).
+    pub const TRACK_DEG: f64 = 360.0;
+    /// Largest ground speed (ft/s): 2,000 kt, over Mach 3 (the fixed-wing envelope ends at 600).
+    pub const MAX_SPEED_FPS: f64 = 2_000.0 * FPS_PER_KT;
+    /// Largest |vertical rate| (ft/s): 30,000 ft/min (LLCEM's rates end at 5,000 ft/min).
+    pub const MAX_VERTICAL_RATE_FPS: f64 = 30_000.0 * FPS_PER_FPM;
+    /// Largest |time| (s): 1e10 s (epoch seconds up to the year 2286), where f64 still holds
+    /// a time to a millionth of a second.
+    pub const MAX_TIME_S: f64 = 1e10;
+}
+
+/// The range of a column's values (casx units) and how to say it, by column role.
+fn column_range(column: &str) -> Option<(f64, f64, &'static str)> {
+    use limits::*;
+    Some(match column {
+        "lat" => (-LATITUDE_DEG, LATITUDE_DEG, "a latitude within -90..90 deg"),
+        "lon" => (
+            -LONGITUDE_DEG,
+            LONGITUDE_DEG,
+            "a longitude within -180..180 deg",
+        ),
+        "alt" | "sz" => (
+            MIN_ALTITUDE_FT,
+            MAX_ALTITUDE_FT,
+            "an altitude within -2,000..100,000 ft",
+        ),
+        "sx" | "sy" => (
+            -MAX_LOCAL_POSITION_FT,
+            MAX_LOCAL_POSITION_FT,
+            "a position within +-10,800 nmi",
+        ),
+        "trk" => (-TRACK_DEG, TRACK_DEG, "a track angle within -360..360 deg"),
+        "gs" => (0.0, MAX_SPEED_FPS, "a ground speed within 0..2,000 kt"),
+        "vx" | "vy" => (
+            -MAX_SPEED_FPS,
+            MAX_SPEED_FPS,
+            "a velocity component within +-2,000 kt",
+        ),
+        "vs" | "vz" => (
+            -MAX_VERTICAL_RATE_FPS,
+            MAX_VERTICAL_RATE_FPS,
+            "a vertical rate within +-30,000 ft/min",
+        ),
+        "time" | "tm" | "st" => (-MAX_TIME_S, MAX_TIME_S, "a time within +-1e10 s"),
+        _ => return None,
+    })
 }
 
 /// One recorded state, in casx units and frame.
@@ -185,8 +260,10 @@ impl DaidalusScenario {
         .collect::<Result<_>>()?;
 
         let mut order: Vec<String> = Vec::new();
-        let mut rows: BTreeMap<String, Vec<(f64, [f64; 6])>> = BTreeMap::new();
-        let mut last_name = String::new();
+        // Per aircraft: (time, values, line) in file order.
+        type Row = (f64, [f64; 6], usize);
+        let mut rows: BTreeMap<String, Vec<Row>> = BTreeMap::new();
+        let mut last_name: Option<String> = None;
         for (number, line) in lines {
             let fields = split_fields(line);
             if fields.len() != columns.len() {
@@ -196,21 +273,45 @@ impl DaidalusScenario {
                 ));
             }
             let name = if fields[name_col] == "\"" {
-                last_name.clone()
+                last_name.clone().ok_or_else(|| {
+                    err(
+                        number,
+                        format!(
+                            "an aircraft name in column `{}` (`\"` repeats the name of the row above, and this is the first row)",
+                            columns[name_col]
+                        ),
+                    )
+                })?
             } else {
                 fields[name_col].to_string()
             };
-            last_name = name.clone();
+            last_name = Some(name.clone());
             let value = |k: usize| -> Result<f64> {
-                fields[k]
-                    .parse::<f64>()
-                    .map(|v| v * factors[k])
-                    .map_err(|_| {
-                        err(
-                            number,
-                            format!("a number in column `{}`, found `{}`", columns[k], fields[k]),
-                        )
-                    })
+                let raw = fields[k].parse::<f64>().map_err(|_| {
+                    err(
+                        number,
+                        format!("a number in column `{}`, found `{}`", columns[k], fields[k]),
+                    )
+                })?;
+                let v = raw * factors[k];
+                if !v.is_finite() {
+                    return Err(err(
+                        number,
+                        format!(
+                            "a finite number in column `{}`, found `{}`",
+                            columns[k], fields[k]
+                        ),
+                    ));
+                }
+                if let Some((lo, hi, what)) = column_range(&columns[k])
+                    && !(lo..=hi).contains(&v)
+                {
+                    return Err(err(
+                        number,
+                        format!("{what} in column `{}`, found `{}`", columns[k], fields[k]),
+                    ));
+                }
+                Ok(v)
             };
             let t = value(time_col)?;
             let values = [
@@ -221,10 +322,34 @@ impl DaidalusScenario {
                 value(vel[1])?,
                 value(vel[2])?,
             ];
+            if !polar && values[3].hypot(values[4]) > limits::MAX_SPEED_FPS {
+                return Err(err(
+                    number,
+                    format!(
+                        "a ground speed within 0..2,000 kt from columns `{}` and `{}`, found {:.1} kt",
+                        columns[vel[0]],
+                        columns[vel[1]],
+                        values[3].hypot(values[4]) / FPS_PER_KT
+                    ),
+                ));
+            }
             if !rows.contains_key(&name) {
                 order.push(name.clone());
             }
-            rows.entry(name).or_default().push((t, values));
+            rows.entry(name).or_default().push((t, values, number));
+        }
+        // One row per aircraft and time: a second row for the same time contradicts the first.
+        for (name, list) in rows.iter_mut() {
+            list.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.2.cmp(&b.2)));
+            if let Some(w) = list.windows(2).find(|w| w[0].0 == w[1].0) {
+                return Err(err(
+                    w[1].2,
+                    format!(
+                        "one row per aircraft and time, found a second row for `{name}` at t = {} s (the first is line {})",
+                        w[1].0, w[0].2
+                    ),
+                ));
+            }
         }
         if order.len() < 2 {
             return Err(err(
@@ -235,16 +360,14 @@ impl DaidalusScenario {
                 ),
             ));
         }
-        let origin = rows[&order[0]]
-            .iter()
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-            .map(|r| r.1)
-            .expect("non-empty");
+        // Rows are sorted by time: the ownship's first is the origin.
+        let origin = rows[&order[0]][0].1;
         let mut aircraft = Vec::new();
         for name in order {
-            let mut states: Vec<DaaState> = rows[&name]
+            let list = &rows[&name];
+            let states: Vec<DaaState> = list
                 .iter()
-                .map(|&(t, v)| {
+                .map(|&(t, v, _)| {
                     let (x, y) = if geodetic {
                         project(origin[0], origin[1], v[0], v[1])
                     } else {
@@ -271,8 +394,25 @@ impl DaidalusScenario {
                     }
                 })
                 .collect();
-            states.sort_by(|a, b| a.t_s.total_cmp(&b.t_s));
-            states.dedup_by(|a, b| a.t_s == b.t_s);
+            // Positions that jump further between rows than the speed and vertical-rate
+            // limits allow contradict each other (a damaged row, or a unit line that is wrong).
+            for (k, w) in states.windows(2).enumerate() {
+                let dt = w[1].t_s - w[0].t_s;
+                let (a, b) = (&w[0].state, &w[1].state);
+                let speed = (b.x_ft - a.x_ft).hypot(b.y_ft - a.y_ft) / dt;
+                let rate = (b.h_ft - a.h_ft).abs() / dt;
+                if !(speed <= limits::MAX_SPEED_FPS && rate <= limits::MAX_VERTICAL_RATE_FPS) {
+                    return Err(err(
+                        list[k + 1].2,
+                        format!(
+                            "positions of `{name}` consistent with at most 2,000 kt and 30,000 ft/min since line {}, found {:.0} kt and {:.0} ft/min",
+                            list[k].2,
+                            speed / FPS_PER_KT,
+                            rate / FPS_PER_FPM
+                        ),
+                    ));
+                }
+            }
             aircraft.push((name, states));
         }
         Ok(Self {
@@ -287,9 +427,13 @@ impl DaidalusScenario {
         let (_, own_states) = &self.aircraft[0];
         let mut out = Vec::new();
         for (index, (name, states)) in self.aircraft.iter().enumerate().skip(1) {
+            // Both lists are sorted by time (and hold one state per time).
             let common: Vec<(DaaState, DaaState)> = own_states
                 .iter()
-                .filter_map(|o| states.iter().find(|s| s.t_s == o.t_s).map(|s| (*o, *s)))
+                .filter_map(|o| {
+                    let k = states.partition_point(|s| s.t_s < o.t_s);
+                    states.get(k).filter(|s| s.t_s == o.t_s).map(|s| (*o, *s))
+                })
                 .collect();
             if common.len() < 2 {
                 return Err(EncounterError::Daidalus {
@@ -466,5 +610,195 @@ Own, 0.0333333333, 0, 1000, 90, 120, 0, 1\n";
             err.starts_with("t.xyz:5:") && err.contains("column `sz`, found `x`"),
             "{err}"
         );
+    }
+}
+
+#[cfg(test)]
+mod hostile_input_tests {
+    use super::*;
+
+    /// A geodetic two-aircraft scenario (H1.daa's layout): ownship north at 200 kt, intruder
+    /// south at 600 kt, three seconds.
+    fn geodetic() -> String {
+        let mut text = String::from(
+            "NAME, lat, lon, alt, vx, vy, vz, time\nunitless, [deg], [deg], [ft], [knot], [knot], [fpm], [s]\n",
+        );
+        for t in 0..3 {
+            let dlat = t as f64 * 200.0 * FPS_PER_KT / 364_000.0;
+            text += &format!("Ownship, {}, -117.0, 17000, 0, 200, 0, {t}\n", 33.8 + dlat);
+            text += &format!(
+                "Intruder, {}, -117.0, 17000, 0, -600, 0, {t}\n",
+                34.5 - 3.0 * dlat
+            );
+        }
+        text
+    }
+
+    fn error(text: &str) -> String {
+        match DaidalusScenario::parse(text, Path::new("s.daa")) {
+            Ok(s) => panic!("accepted: {:?}", s.aircraft),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    /// Replaces field `column` (0-based) of data row `row` (0-based, after the units line).
+    fn with_field(row: usize, column: usize, value: &str) -> String {
+        let text = geodetic();
+        let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+        let mut fields: Vec<String> = lines[2 + row].split(", ").map(str::to_string).collect();
+        fields[column] = value.to_string();
+        lines[2 + row] = fields.join(", ");
+        lines.join("\n") + "\n"
+    }
+
+    #[test]
+    fn the_valid_scenario_parses() {
+        let s = DaidalusScenario::parse(&geodetic(), Path::new("s.daa")).unwrap();
+        assert_eq!(s.aircraft.len(), 2);
+        assert_eq!(s.encounters().unwrap().len(), 1);
+    }
+
+    #[test]
+    fn non_finite_numbers_are_refused_naming_line_and_column() {
+        for (bad, column, name) in [
+            ("NaN", 3, "alt"),
+            ("nan", 1, "lat"),
+            ("inf", 5, "vy"),
+            ("-inf", 6, "vz"),
+            ("1e400", 5, "vy"),
+            ("-1e400", 2, "lon"),
+            ("infinity", 7, "time"),
+        ] {
+            // Row 1 is the intruder's first row, line 4 of the file.
+            let err = error(&with_field(1, column, bad));
+            assert!(
+                err.starts_with("s.daa:4: DAIDALUS scenario: expected a finite number in column")
+                    && err.contains(&format!("`{name}`, found `{bad}`")),
+                "{bad}: {err}"
+            );
+        }
+    }
+
+    #[test]
+    fn physical_ranges_are_checked_naming_the_column_and_range() {
+        for (bad, column, expected) in [
+            (
+                "95",
+                1,
+                "a latitude within -90..90 deg in column `lat`, found `95`",
+            ),
+            ("-90.5", 1, "a latitude within -90..90 deg"),
+            ("181", 2, "a longitude within -180..180 deg in column `lon`"),
+            (
+                "-100000",
+                3,
+                "an altitude within -2,000..100,000 ft in column `alt`",
+            ),
+            ("150000", 3, "an altitude within -2,000..100,000 ft"),
+            (
+                "100000",
+                5,
+                "a velocity component within +-2,000 kt in column `vy`",
+            ),
+            (
+                "40000",
+                6,
+                "a vertical rate within +-30,000 ft/min in column `vz`",
+            ),
+            ("1e11", 7, "a time within +-1e10 s in column `time`"),
+        ] {
+            let err = error(&with_field(1, column, bad));
+            assert!(
+                err.starts_with("s.daa:4:") && err.contains(expected),
+                "{bad}: {err}"
+            );
+        }
+        // Both components in range, together too fast.
+        let err = error(&with_field(1, 4, "1500").replace(
+            "Intruder, 34.5, -117.0, 17000, 1500, -600",
+            "Intruder, 34.5, -117.0, 17000, 1500, -1500",
+        ));
+        assert!(
+            err.contains("a ground speed within 0..2,000 kt from columns `vx` and `vy`"),
+            "{err}"
+        );
+        // Polar velocities: a negative ground speed, a track of 400 deg.
+        let polar = XYZ_POLAR.replace(
+            "Traffic, 1, 0.5, 1100, 270, 120",
+            "Traffic, 1, 0.5, 1100, 270, -5",
+        );
+        let err = error(&polar);
+        assert!(
+            err.contains("a ground speed within 0..2,000 kt in column `gs`, found `-5`"),
+            "{err}"
+        );
+        let polar = XYZ_POLAR.replace("Traffic, 1, 0.5, 1100, 270", "Traffic, 1, 0.5, 1100, 400");
+        assert!(error(&polar).contains("a track angle within -360..360 deg in column `trk`"));
+        // Units are applied first: 33.8 rad of latitude is 1,937 deg.
+        let rad = geodetic().replace("[deg], [deg]", "[rad], [deg]");
+        let err = error(&rad);
+        assert!(
+            err.starts_with("s.daa:3:")
+                && err.contains("a latitude within -90..90 deg in column `lat`, found `33.8`"),
+            "{err}"
+        );
+    }
+
+    const XYZ_POLAR: &str = "NAME sx sy sz trk gs vs time\n[none] [nmi] [nmi] [ft] [deg] [knot] [fpm] [s]\n\
+Own, 0, 0, 1000, 90, 120, 0, 0\nTraffic, 1, 0.5, 1100, 270, 120, -60, 0\n\
+Own, 0.0333333333, 0, 1000, 90, 120, 0, 1\nTraffic, 0.9666666667, 0.5, 1099, 270, 120, -60, 1\n";
+
+    #[test]
+    fn a_second_row_for_the_same_aircraft_and_time_is_refused() {
+        // The intruder's row at t = 1 repeated (with another position) at the end: line 9.
+        let text = geodetic() + "Intruder, 34.6, -117.0, 17000, 0, -600, 0, 1\n";
+        let err = error(&text);
+        assert!(
+            err.starts_with("s.daa:9:")
+                && err.contains("one row per aircraft and time")
+                && err.contains("`Intruder` at t = 1 s (the first is line 6)"),
+            "{err}"
+        );
+        // The same time written differently (1000 and 1e3 ms) is the same time.
+        let ms = "NAME sx sy sz trk gs vs time\n[none] [nmi] [nmi] [ft] [deg] [knot] [fpm] [ms]\n\
+Own, 0, 0, 1000, 90, 120, 0, 0\nTraffic, 1, 0.5, 1100, 270, 120, -60, 0\n\
+Own, 0.0333333333, 0, 1000, 90, 120, 0, 1000\nTraffic, 0.9666666667, 0.5, 1099, 270, 120, -60, 1000\n";
+        assert!(DaidalusScenario::parse(ms, Path::new("s.xyz")).is_ok());
+        let dup = ms.to_string() + "Own, 0.0333333333, 0, 1000, 90, 120, 0, 1e3\n";
+        assert!(error(&dup).contains("one row per aircraft and time"));
+    }
+
+    #[test]
+    fn positions_that_jump_further_than_the_limits_are_refused() {
+        // The intruder's t = 2 latitude one degree away (60 NM in a second).
+        let err = error(&with_field(5, 1, "33.4"));
+        assert!(
+            err.starts_with("s.daa:8:")
+                && err.contains("positions of `Intruder` consistent with at most 2,000 kt")
+                && err.contains("since line 6"),
+            "{err}"
+        );
+        // 10,000 ft of climb in a second.
+        let err = error(&with_field(4, 3, "27000"));
+        assert!(
+            err.starts_with("s.daa:7:") && err.contains("ft/min"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_repeat_mark_on_the_first_row_is_refused() {
+        let text = geodetic().replacen("Ownship,", "\",", 1);
+        let err = error(&text);
+        assert!(
+            err.starts_with("s.daa:3:") && err.contains("first row"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn longitudes_across_the_antimeridian_stay_local() {
+        let (x, y) = project(0.0, 179.99, 0.0, -179.99);
+        assert!(x > 0.0 && x < 8_000.0 && y.abs() < 1e-9, "{x} {y}");
     }
 }

@@ -140,6 +140,21 @@ pub enum EncounterError {
         /// What was expected (and found).
         expected: String,
     },
+    /// A set file would not fit in the free space where it is to be written.
+    #[error(
+        "{}: the set needs about {:.3} GB (estimated from sampled encounters), but only {:.3} GB are free there; ask for fewer encounters or write elsewhere",
+        path.display(),
+        *needed_bytes as f64 / 1e9,
+        *available_bytes as f64 / 1e9
+    )]
+    InsufficientDisk {
+        /// The set file.
+        path: PathBuf,
+        /// The estimated file size.
+        needed_bytes: u64,
+        /// Free bytes on its file system.
+        available_bytes: u64,
+    },
     /// CSV output failed.
     #[error("CSV output: {0}")]
     Csv(#[from] csv::Error),

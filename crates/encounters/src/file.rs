@@ -23,7 +23,7 @@ use tempfile::NamedTempFile;
 
 use crate::encounter::{Encounter, EncounterTrack, NominalGeometry};
 use crate::error::{EncounterError, Result};
-use crate::generate::SetDescription;
+use crate::generate::{EncounterGenerator, SetDescription};
 
 /// The file's first 8 bytes.
 pub const SET_MAGIC: [u8; 8] = *b"CASXENC\0";
@@ -63,6 +63,92 @@ impl SetHeader {
             variable_names: description.variable_names,
             generator: concat!("casx-encounters ", env!("CARGO_PKG_VERSION")).to_string(),
         }
+    }
+}
+
+/// The most encounters one set may hold: 10^9 (at LLCEM's 1 KB a record, a terabyte, and
+/// weeks of simulation on one machine). Counts are refused above it before any work.
+pub const MAX_SET_ENCOUNTERS: u64 = 1_000_000_000;
+
+/// What writing a set will take, estimated before any work ([`estimate_set_file`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SetFileEstimate {
+    /// Encounters sampled.
+    pub sampled: u64,
+    /// Mean bytes of a sampled record (length, payload and CRC).
+    pub mean_record_bytes: f64,
+    /// Estimated file size (header and every record, with a 10% margin).
+    pub total_bytes: u64,
+}
+
+/// Estimates the size of the set file `header` announces from up to `samples` encounters of
+/// `generator` spread evenly over its index range (records vary with the track lengths and how
+/// many commands repeat), and refuses a count above [`MAX_SET_ENCOUNTERS`].
+///
+/// # Errors
+/// [`EncounterError::InvalidParameter`] naming `n` when the count is 0 or above the maximum.
+pub fn estimate_set_file<G: EncounterGenerator + ?Sized>(
+    generator: &G,
+    header: &SetHeader,
+    samples: u64,
+) -> Result<SetFileEstimate> {
+    if header.count == 0 || header.count > MAX_SET_ENCOUNTERS {
+        return Err(EncounterError::InvalidParameter {
+            name: "n".into(),
+            value: header.count.to_string(),
+            expected: format!("a number of encounters from 1 to {MAX_SET_ENCOUNTERS}"),
+        });
+    }
+    let json = serde_json::to_vec(header).expect("a header always serializes");
+    let header_bytes = (SET_MAGIC.len() + 12 + json.len()) as f64;
+    let sampled = samples.clamp(1, header.count);
+    let mut stats = crate::bayes::SampleStats::default();
+    let mut buffer = Vec::new();
+    let mut record_bytes = 0.0;
+    for k in 0..sampled {
+        // Evenly spread: k * count / sampled (in u128, no overflow).
+        let offset = (u128::from(k) * u128::from(header.count) / u128::from(sampled)) as u64;
+        let index = header.first_index.saturating_add(offset);
+        buffer.clear();
+        encode(
+            &generator.generate(header.seed, index, &mut stats),
+            &mut buffer,
+        );
+        record_bytes += (buffer.len() + 8) as f64;
+    }
+    let mean_record_bytes = record_bytes / sampled as f64;
+    let total = 1.1 * (header_bytes + mean_record_bytes * header.count as f64);
+    Ok(SetFileEstimate {
+        sampled,
+        mean_record_bytes,
+        total_bytes: total.min(u64::MAX as f64) as u64,
+    })
+}
+
+/// Bytes available to this user on the file system that holds the directory `path` would be
+/// written in (`statvfs`), or `None` when it cannot be read.
+pub fn available_disk_bytes(path: &Path) -> Option<u64> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let stat = rustix::fs::statvfs(dir).ok()?;
+    Some(stat.f_bavail.saturating_mul(stat.f_frsize))
+}
+
+/// Refuses to write a set whose estimated size exceeds the free space where it would be written
+/// (a full disk would stop the write part-way, after all the work).
+///
+/// # Errors
+/// [`EncounterError::InsufficientDisk`] naming the file, what it needs and what is free.
+pub fn check_disk_space(path: &Path, estimate: &SetFileEstimate) -> Result<()> {
+    match available_disk_bytes(path) {
+        Some(free) if estimate.total_bytes > free => Err(EncounterError::InsufficientDisk {
+            path: path.to_path_buf(),
+            needed_bytes: estimate.total_bytes,
+            available_bytes: free,
+        }),
+        _ => Ok(()),
     }
 }
 
@@ -460,7 +546,7 @@ fn decode(bytes: &[u8]) -> std::result::Result<Encounter, String> {
         rel_heading_rad: c.f64()?,
     };
     let n_vars = c.u32()? as usize;
-    if n_vars * 8 > bytes.len() {
+    if n_vars.saturating_mul(8) > bytes.len() {
         return Err(format!("{n_vars} variables do not fit in the payload"));
     }
     let variables = (0..n_vars)
@@ -483,7 +569,7 @@ fn decode(bytes: &[u8]) -> std::result::Result<Encounter, String> {
         };
         let n_commands = c.u32()? as usize;
         let n_runs = c.u32()? as usize;
-        if n_runs * 28 > bytes.len() || n_commands > 10_000_000 {
+        if n_runs.saturating_mul(28) > bytes.len() || n_commands > 10_000_000 {
             return Err(format!(
                 "{n_runs} command runs / {n_commands} commands do not fit in the payload"
             ));
@@ -496,6 +582,13 @@ fn decode(bytes: &[u8]) -> std::result::Result<Encounter, String> {
                 vertical_rate_fps: c.f64()?,
                 turn_rate_radps: c.f64()?,
             };
+            // Checked before expanding: a run length is a u32 from the file, and runs that
+            // hold more commands than announced would allocate without bound.
+            if n > n_commands - commands.len() {
+                return Err(format!(
+                    "command runs hold more than the {n_commands} commands the track announces"
+                ));
+            }
             commands.extend(std::iter::repeat_n(command, n));
         }
         if commands.len() != n_commands {

@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use crate::bayes::SampleStats;
 use crate::encounter::Encounter;
-use crate::error::Result;
+use crate::error::{EncounterError, Result};
 
 /// What a generator writes into a set's header.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -68,7 +68,16 @@ where
 {
     let mut stats = SampleStats::default();
     let mut start = first;
-    let end = first + count;
+    let end = first
+        .checked_add(count)
+        .ok_or_else(|| EncounterError::InvalidParameter {
+            name: "first".into(),
+            value: first.to_string(),
+            expected: format!(
+                "a first index with first + count ({count}) at most {} (encounter indices are u64)",
+                u64::MAX
+            ),
+        })?;
     while start < end {
         let stop = (start + BATCH).min(end);
         let batch: Vec<(Encounter, SampleStats)> = (start..stop)

@@ -68,6 +68,14 @@ impl ParamValue {
         }
     }
 
+    /// The smallest and largest value it can take.
+    fn bounds(self) -> (f64, f64) {
+        match self {
+            ParamValue::Fixed(v) => (v, v),
+            ParamValue::Uniform(lo, hi) => (lo, hi),
+        }
+    }
+
     fn draw<R: Rng + ?Sized>(self, rng: &mut R) -> f64 {
         match self {
             ParamValue::Fixed(v) => v,
@@ -87,19 +95,19 @@ impl ParamValue {
 pub const GEOMETRY_PARAMETERS: [(&str, &str); 10] = [
     (
         "own_speed_kt",
-        "ownship ground speed (default 150 kt; overtake 100)",
+        "ownship ground speed (default 150 kt; overtake 100; 0..600)",
     ),
     (
         "intruder_speed_kt",
-        "intruder ground speed (default 150 kt; overtake 200)",
+        "intruder ground speed (default 150 kt; overtake 200; 0..600)",
     ),
     (
         "hmd_ft",
-        "horizontal miss distance at CPA, positive = intruder on the left of the relative motion (default 0)",
+        "horizontal miss distance at CPA, positive = intruder on the left of the relative motion, negative = on the right (default 0; +-60761, 10 NM)",
     ),
     (
         "vmd_ft",
-        "intruder altitude minus ownship altitude at CPA (default 0)",
+        "intruder altitude minus ownship altitude at CPA (default 0; +-20000)",
     ),
     (
         "tca_s",
@@ -107,17 +115,72 @@ pub const GEOMETRY_PARAMETERS: [(&str, &str); 10] = [
     ),
     (
         "duration_s",
-        "track length (default tca_s + 20 s; at least tca_s + 10)",
+        "track length (default tca_s + 20 s; at least tca_s + 10, at most 1200)",
     ),
-    ("altitude_ft", "ownship altitude at CPA (default 5000 ft)"),
+    (
+        "altitude_ft",
+        "ownship altitude at CPA (default 5000 ft; 0..60000)",
+    ),
     (
         "crossing_deg",
-        "intruder heading relative to the ownship, counter-clockwise (crossing only, default 90)",
+        "intruder heading relative to the ownship, counter-clockwise (crossing only, default 90; -360..360)",
     ),
-    ("own_vertical_rate_fpm", "ownship vertical rate (default 0)"),
+    (
+        "own_vertical_rate_fpm",
+        "ownship vertical rate (default 0; +-6000)",
+    ),
     (
         "intruder_vertical_rate_fpm",
-        "intruder vertical rate (default 0)",
+        "intruder vertical rate (default 0; +-6000)",
+    ),
+];
+
+/// The longest track a geometry set flies (s): [`crate::lead::MAX_TCA_S`] before TCA and as
+/// long again after it. Each second is a command in the set file and in memory.
+pub const MAX_DURATION_S: f64 = 2.0 * crate::lead::MAX_TCA_S as f64;
+
+/// The range every geometry parameter but `tca_s` and `duration_s` must lie in (both ends of
+/// a range `lo..hi`), with why. The tracks are flown with the fixed-wing performance model,
+/// which keeps a speed it starts outside its envelope but never reaches a vertical rate beyond
+/// its own, so speeds and rates beyond it would not be the encounter asked for.
+pub const GEOMETRY_RANGES: [(&str, f64, f64, &str); 8] = [
+    (
+        "own_speed_kt",
+        0.0,
+        600.0,
+        "the fixed-wing envelope's top speed is 600 kt",
+    ),
+    (
+        "intruder_speed_kt",
+        0.0,
+        600.0,
+        "the fixed-wing envelope's top speed is 600 kt",
+    ),
+    (
+        "hmd_ft",
+        -60_761.0,
+        60_761.0,
+        "signed (the sign is the side), at most 10 NM",
+    ),
+    (
+        "vmd_ft",
+        -20_000.0,
+        20_000.0,
+        "signed (intruder above: positive), at most 20,000 ft",
+    ),
+    ("altitude_ft", 0.0, 60_000.0, "ground level to 60,000 ft"),
+    ("crossing_deg", -360.0, 360.0, "an angle in degrees"),
+    (
+        "own_vertical_rate_fpm",
+        -6_000.0,
+        6_000.0,
+        "the fixed-wing envelope's vertical rates end at 6,000 ft/min",
+    ),
+    (
+        "intruder_vertical_rate_fpm",
+        -6_000.0,
+        6_000.0,
+        "the fixed-wing envelope's vertical rates end at 6,000 ft/min",
     ),
 ];
 
@@ -165,25 +228,19 @@ impl GeometryGenerator {
             };
             params.insert(key, ParamValue::parse(name, text)?);
         }
-        for (name, min) in [("own_speed_kt", 0.0), ("intruder_speed_kt", 0.0)] {
-            let ok = match params[name] {
-                ParamValue::Fixed(v) => v >= min,
-                ParamValue::Uniform(lo, _) => lo >= min,
-            };
-            if !ok {
+        for &(name, lo, hi, why) in GEOMETRY_RANGES.iter() {
+            let (a, b) = params[name].bounds();
+            if !(a >= lo && b <= hi) {
                 return Err(EncounterError::InvalidParameter {
                     name: name.to_string(),
-                    value: format!("{:?}", params[name]),
-                    expected: format!("at least {min}"),
+                    value: params[name].describe().to_string(),
+                    expected: format!("a value within {lo}..{hi} (a range's both ends): {why}"),
                 });
             }
         }
         // The lead time: a positive time of at most MAX_TCA_S (a range's both ends), and tracks
         // that go on at least MIN_POST_TCA_S past the latest TCA.
-        let (tca_lo, tca_hi) = match params["tca_s"] {
-            ParamValue::Fixed(v) => (v, v),
-            ParamValue::Uniform(lo, hi) => (lo, hi),
-        };
+        let (tca_lo, tca_hi) = params["tca_s"].bounds();
         let max = crate::lead::MAX_TCA_S as f64;
         if !(tca_lo > 0.0 && tca_hi <= max) {
             return Err(EncounterError::InvalidParameter {
@@ -196,10 +253,17 @@ impl GeometryGenerator {
         if !overrides.iter().any(|(name, _)| name == "duration_s") {
             params.insert("duration_s", ParamValue::Fixed((tca_hi + 20.0).ceil()));
         }
-        let duration_lo = match params["duration_s"] {
-            ParamValue::Fixed(v) => v,
-            ParamValue::Uniform(lo, _) => lo,
-        };
+        let (duration_lo, duration_hi) = params["duration_s"].bounds();
+        if duration_hi > MAX_DURATION_S {
+            return Err(EncounterError::InvalidParameter {
+                name: "duration_s".into(),
+                value: params["duration_s"].describe().to_string(),
+                expected: format!(
+                    "at most {MAX_DURATION_S} s (the longest lead time, {} s, and as long again after TCA)",
+                    crate::lead::MAX_TCA_S
+                ),
+            });
+        }
         if duration_lo < min_duration {
             return Err(EncounterError::InvalidParameter {
                 name: "duration_s".into(),
@@ -452,5 +516,55 @@ mod tests {
         let err = GeometryGenerator::new(GeometryKind::HeadOn, &[("hmd_ft".into(), "5..1".into())])
             .unwrap_err();
         assert!(err.to_string().contains("a number or a range"), "{err}");
+    }
+
+    #[test]
+    fn absurd_values_are_refused_by_name_with_the_range() {
+        let refuse = |name: &str, value: &str, expected: &str| {
+            let err = GeometryGenerator::new(
+                GeometryKind::HeadOn,
+                &[(name.to_string(), value.to_string())],
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(
+                err.contains(&format!("parameter `{name}`")) && err.contains(expected),
+                "{name}={value}: {err}"
+            );
+        };
+        refuse("own_speed_kt", "100000", "within 0..600");
+        refuse("intruder_speed_kt", "-1", "within 0..600");
+        refuse("intruder_speed_kt", "100..700", "within 0..600");
+        refuse("altitude_ft", "-100000", "within 0..60000");
+        refuse("hmd_ft", "1e6", "within -60761..60761");
+        refuse("vmd_ft", "-1e9", "within -20000..20000");
+        refuse("crossing_deg", "1000", "within -360..360");
+        refuse("own_vertical_rate_fpm", "9000", "within -6000..6000");
+        refuse("duration_s", "1e9", "at most 1200 s");
+        refuse("duration_s", "100..5000", "at most 1200 s");
+        refuse("tca_s", "1e9", "(0, 600]");
+        refuse("hmd_ft", "inf", "a number or a range");
+        // A negative hmd is the intruder on the right of the relative motion, as documented.
+        let right =
+            GeometryGenerator::new(GeometryKind::HeadOn, &[("hmd_ft".into(), "-100".into())])
+                .unwrap()
+                .generate(1, 0, &mut SampleStats::default());
+        let left = GeometryGenerator::new(GeometryKind::HeadOn, &[("hmd_ft".into(), "100".into())])
+            .unwrap()
+            .generate(1, 0, &mut SampleStats::default());
+        assert_eq!(right.nominal.hmd_ft, 100.0);
+        assert!((right.intruder.initial.y_ft + left.intruder.initial.y_ft).abs() < 1e-9);
+        assert!(right.intruder.initial.y_ft.abs() > 99.0);
+        // The largest accepted track is bounded: 1200 commands.
+        let longest = GeometryGenerator::new(
+            GeometryKind::HeadOn,
+            &[
+                ("tca_s".into(), "600".into()),
+                ("duration_s".into(), "1200".into()),
+            ],
+        )
+        .unwrap()
+        .generate(1, 0, &mut SampleStats::default());
+        assert_eq!(longest.own.commands.len(), 1200);
     }
 }

@@ -41,20 +41,23 @@ pub mod units;
 
 pub use bayes::{BayesNetModel, BinProposal, DbnSample, SampleStats};
 pub use catalog::{MODEL_NAMES, UNCOR_POST_TCA_S, generator_for, model_parameters};
-pub use daa::{DaaState, DaidalusGenerator, DaidalusScenario};
+pub use daa::{DaaState, DaidalusGenerator, DaidalusScenario, limits as daa_limits};
 pub use encounter::{Encounter, EncounterTrack, NominalGeometry};
 pub use error::{EncounterError, Result};
 pub use export::{
     ENCOUNTER_CSV_COLUMNS, EncounterCsvWriter, Histogram, SetSummary, TRACK_CSV_COLUMNS,
     TrackCsvWriter,
 };
-pub use file::{SET_FORMAT_VERSION, SET_MAGIC, SetHeader, SetReader, SetWriter};
+pub use file::{
+    MAX_SET_ENCOUNTERS, SET_FORMAT_VERSION, SET_MAGIC, SetFileEstimate, SetHeader, SetReader,
+    SetWriter, available_disk_bytes, check_disk_space, estimate_set_file,
+};
 pub use generate::{
     EncounterGenerator, GenerationObserver, NoObserver, SetDescription, generate_range,
 };
 pub use geometry::{
-    GEOMETRY_PARAMETERS, GEOMETRY_VARIABLE_NAMES, GeometryGenerator, GeometryKind, ParamValue,
-    straight_encounter,
+    GEOMETRY_PARAMETERS, GEOMETRY_RANGES, GEOMETRY_VARIABLE_NAMES, GeometryGenerator, GeometryKind,
+    MAX_DURATION_S, ParamValue, straight_encounter,
 };
 pub use llcem::{
     CloseProposal, Extension, LAYER_EDGES_FT, LLCEM_STEPS, LLCEM_TCA_S, LLCEM_VARIABLE_NAMES,

@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use casx_encounters::{
-    EncounterCsvWriter, EncounterGenerator, GenerationObserver, ModelLocator, ModelSource,
-    SetHeader, SetReader, SetSummary, SetWriter, TrackCsvWriter, generate_range, generator_for,
+    EncounterCsvWriter, EncounterGenerator, GenerationObserver, MAX_SET_ENCOUNTERS, ModelLocator,
+    ModelSource, SetHeader, SetReader, SetSummary, SetWriter, TrackCsvWriter, check_disk_space,
+    estimate_set_file, generate_range, generator_for,
 };
 use clap::{Args, Subcommand};
 
@@ -32,7 +33,8 @@ pub struct GenerateArgs {
     /// scenario; --n caps the count).
     #[arg(long)]
     pub model: String,
-    /// Number of encounters.
+    /// Number of encounters (1 to 10^9; the set's estimated size must fit in the free disk
+    /// space where it is written).
     #[arg(long)]
     pub n: u64,
     /// Master seed (encounter i depends only on the seed and i).
@@ -128,24 +130,71 @@ fn build_generator(args: &GenerateArgs) -> anyhow::Result<Box<dyn EncounterGener
     Ok(generator)
 }
 
-fn generate(args: GenerateArgs) -> anyhow::Result<()> {
-    if args.n == 0 {
-        bail!("--n must be at least 1");
+/// Refuses an output path that exists and is not a regular file (a directory, a device, a
+/// FIFO: the rename that completes the write would replace it), and one whose directory does
+/// not exist.
+pub(crate) fn check_output_path(path: &Path, flag: &str) -> anyhow::Result<()> {
+    if let Ok(meta) = std::fs::symlink_metadata(path)
+        && !meta.file_type().is_file()
+    {
+        bail!(
+            "{flag} {}: exists and is not a regular file (expected a new path or a file to replace)",
+            path.display()
+        );
     }
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
+        && !dir.is_dir()
+    {
+        bail!(
+            "{flag} {}: the directory {} does not exist",
+            path.display(),
+            dir.display()
+        );
+    }
+    Ok(())
+}
+
+/// Encounters sampled to estimate a set's file size before generating it.
+const SIZE_SAMPLES: u64 = 32;
+
+fn generate(args: GenerateArgs) -> anyhow::Result<()> {
+    if args.n == 0 || args.n > MAX_SET_ENCOUNTERS {
+        bail!(
+            "--n {}: expected a number of encounters from 1 to {MAX_SET_ENCOUNTERS}",
+            args.n
+        );
+    }
+    if args.threads == Some(0) {
+        bail!("--threads must be at least 1");
+    }
+    check_output_path(&args.out, "--out")?;
     let generator = build_generator(&args)?;
     let count = match generator.fixed_count() {
         Some(fixed) => args.n.min(fixed.saturating_sub(args.first)),
         None => args.n,
     };
+    if count == 0 {
+        bail!(
+            "--first {}: the scenario holds {} encounters, none from that index on",
+            args.first,
+            generator.fixed_count().unwrap_or(0)
+        );
+    }
+    if args.first.checked_add(count).is_none() {
+        bail!(
+            "--first {} --n {count}: the last index would exceed {} (encounter indices are u64)",
+            args.first,
+            u64::MAX
+        );
+    }
     let header = SetHeader::new(generator.describe(), args.seed, args.first, count);
+    let estimate = estimate_set_file(generator.as_ref(), &header, SIZE_SAMPLES)?;
+    check_disk_space(&args.out, &estimate)?;
     let mut writer = SetWriter::create(&args.out, &header)?;
     let bar = progress::bar(count, "encounters");
     let observer = BarObserver(bar.clone());
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(threads) = args.threads {
-        if threads == 0 {
-            bail!("--threads must be at least 1");
-        }
         pool = pool.num_threads(threads);
     }
     let pool = pool.build().context("starting the worker threads")?;
@@ -260,6 +309,10 @@ fn create_output(path: &Path) -> anyhow::Result<tempfile::NamedTempFile> {
 }
 
 fn export(args: ExportArgs) -> anyhow::Result<()> {
+    check_output_path(&args.csv, "--csv")?;
+    if let Some(path) = &args.tracks {
+        check_output_path(path, "--tracks")?;
+    }
     let reader = SetReader::open(&args.file)?;
     let names = reader.header().variable_names.clone();
     let csv_temp = create_output(&args.csv)?;
