@@ -55,6 +55,9 @@ pub use advisory::{
 pub use error::DynamicsError;
 pub use integrate::{FlightCommand, fly_nominal, integrate, step};
 pub use performance::{HOVER_SPEED_FPS, Performance};
-pub use pilot::{DelayModel, DimensionStatus, PerDimension, Pilot, PilotConfig};
+pub use pilot::{
+    DelayModel, DimensionStatus, MAX_DELAY_S, MAX_VERTICAL_ACCEL_FPS2, PerDimension, Pilot,
+    PilotConfig,
+};
 pub use state::{AircraftKind, AircraftState, Command};
 pub use units::wrap_angle_rad;

@@ -81,6 +81,15 @@ pub enum DelayModel {
     },
 }
 
+/// The longest fixed response delay (s): ten minutes, the longest lead time any encounter set
+/// accepts, so a longer delay could never start within an encounter (a pilot who never
+/// responds is `non_response_probability`, not a delay).
+pub const MAX_DELAY_S: f64 = 600.0;
+
+/// The strongest vertical acceleration a pilot may fly an advisory with (ft/s^2): 1 g, four
+/// times the classic first response (g/4) and beyond every performance model's nominal g/2.
+pub const MAX_VERTICAL_ACCEL_FPS2: f64 = crate::units::G_FPS2;
+
 impl DelayModel {
     /// The classic ACAS X pilot: 5 s for a first advisory, 3 s for a subsequent one.
     pub const CLASSIC: Self = Self::Fixed {
@@ -94,8 +103,8 @@ impl DelayModel {
         same_sense_per_s: 0.25,
     };
 
-    /// Parses the command-line form: `FIRST,SUBSEQUENT` (fixed delays in seconds, each a finite
-    /// number >= 0) or `markov` ([`Self::MARKOV`]). [`Display`](fmt::Display) writes it back.
+    /// Parses the command-line form: `FIRST,SUBSEQUENT` (fixed delays in seconds, each within
+    /// 0..=[`MAX_DELAY_S`]) or `markov` ([`Self::MARKOV`]). [`Display`](fmt::Display) writes it back.
     pub fn parse(text: &str) -> Result<Self, DynamicsError> {
         let text = text.trim();
         let invalid = |reason: String| DynamicsError::InvalidDelaySpec {
@@ -112,9 +121,9 @@ impl DelayModel {
             ));
         };
         let seconds = |name: &str, value: &str| match value.parse::<f64>() {
-            Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+            Ok(v) if (0.0..=MAX_DELAY_S).contains(&v) => Ok(v),
             _ => Err(invalid(format!(
-                "the {name} delay `{value}` is not a number of seconds >= 0"
+                "the {name} delay `{value}` is not a number of seconds >= 0 and <= {MAX_DELAY_S} (the longest lead time of any set)"
             ))),
         };
         Ok(Self::Fixed {
@@ -214,11 +223,15 @@ impl PilotConfig {
                 first_s,
                 subsequent_s,
             } => {
-                if !(first_s.is_finite() && first_s >= 0.0) {
-                    return fail("delay.first_s", first_s, "a finite value >= 0");
+                if !(0.0..=MAX_DELAY_S).contains(&first_s) {
+                    return fail("delay.first_s", first_s, "a value within 0..=600 s");
                 }
-                if !(subsequent_s.is_finite() && subsequent_s >= 0.0) {
-                    return fail("delay.subsequent_s", subsequent_s, "a finite value >= 0");
+                if !(0.0..=MAX_DELAY_S).contains(&subsequent_s) {
+                    return fail(
+                        "delay.subsequent_s",
+                        subsequent_s,
+                        "a value within 0..=600 s",
+                    );
                 }
             }
             DelayModel::Markov {
@@ -248,8 +261,8 @@ impl PilotConfig {
                 self.subsequent_vertical_accel_fps2,
             ),
         ] {
-            if !(a.is_finite() && a > 0.0) {
-                return fail(field, a, "a finite value > 0");
+            if !(a > 0.0 && a <= MAX_VERTICAL_ACCEL_FPS2) {
+                return fail(field, a, "a value in (0, 32.174] ft/s^2 (at most 1 g)");
             }
         }
         let p = self.non_response_probability;
@@ -585,12 +598,28 @@ mod tests {
             assert_eq!(DelayModel::parse(&parsed.to_string()).unwrap(), model);
         }
         assert_eq!(DelayModel::CLASSIC.to_string(), "5,3");
+        assert_eq!(
+            DelayModel::parse("0,600").unwrap(),
+            DelayModel::Fixed {
+                first_s: 0.0,
+                subsequent_s: 600.0
+            }
+        );
         for (bad, expected) in [
             ("5", "expected `FIRST,SUBSEQUENT`"),
             ("1,2,3", "expected `FIRST,SUBSEQUENT`"),
             ("-1,3", "the first delay `-1`"),
             ("5,soon", "the subsequent delay `soon`"),
             ("inf,3", "the first delay `inf`"),
+            (
+                "1e300,3",
+                "the first delay `1e300` is not a number of seconds >= 0 and <= 600",
+            ),
+            ("5,600.5", "the subsequent delay `600.5`"),
+            ("NaN,3", "the first delay `NaN`"),
+            ("5,-0.0001", "the subsequent delay `-0.0001`"),
+            (",", "the first delay ``"),
+            ("markov,3", "the first delay `markov`"),
         ] {
             let err = DelayModel::parse(bad).unwrap_err().to_string();
             assert!(
@@ -732,5 +761,46 @@ mod tests {
                 .to_string()
                 .contains("non_response_probability.speed")
         );
+    }
+
+    #[test]
+    fn absurd_pilot_parameters_are_refused_by_field() {
+        let refused = |c: PilotConfig, field: &str, range: &str| {
+            let err = c.validate().unwrap_err().to_string();
+            assert!(
+                err.contains(&format!("`{field}`")) && err.contains(range),
+                "{err}"
+            );
+        };
+        let fixed = |first_s, subsequent_s| PilotConfig {
+            delay: DelayModel::Fixed {
+                first_s,
+                subsequent_s,
+            },
+            ..PilotConfig::classic()
+        };
+        refused(fixed(1e300, 3.0), "delay.first_s", "within 0..=600 s");
+        refused(
+            fixed(5.0, f64::NAN),
+            "delay.subsequent_s",
+            "within 0..=600 s",
+        );
+        fixed(600.0, 0.0).validate().unwrap();
+        for a in [1e300, 0.0, -1.0, f64::INFINITY, f64::NAN, 33.0] {
+            refused(
+                PilotConfig {
+                    first_vertical_accel_fps2: a,
+                    ..PilotConfig::classic()
+                },
+                "first_vertical_accel_fps2",
+                "at most 1 g",
+            );
+        }
+        PilotConfig {
+            subsequent_vertical_accel_fps2: MAX_VERTICAL_ACCEL_FPS2,
+            ..PilotConfig::classic()
+        }
+        .validate()
+        .unwrap();
     }
 }
