@@ -761,3 +761,59 @@ fn a_worker_removes_the_temporaries_a_killed_writer_left_of_its_file() {
     );
     assert!(!stale.exists() && live.exists() && file.is_file());
 }
+
+#[test]
+fn a_worker_rerun_on_a_corrupted_step_file_fails_naming_it() {
+    let dir = tempfile::TempDir::new().unwrap();
+    let logic = "horizontal-tiny";
+    sharded(logic, 2, dir.path());
+    let work = dir.path().join(format!("{logic}-work-2"));
+    let worker = |step: usize, shard: &str| {
+        casx(&[
+            "solve",
+            "--logic",
+            logic,
+            "--shard",
+            shard,
+            "--layer",
+            &step.to_string(),
+            "--work",
+            s(&work),
+            "--threads",
+            "1",
+        ])
+    };
+    // Untouched, a rerun verifies.
+    let out = worker(12, "1/2");
+    assert!(out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("the same bytes as its marker and its files")
+    );
+    // horizontal-tiny: 10 warm-up iterations, so step 12 is tau layer 2 (with Q rows) and
+    // step 7 a warm-up (values only). The last byte of a file is shard 1's, the first shard 0's.
+    for (step, file, shard, at_end) in [
+        (12, "q.f32", "1/2", true),
+        (7, "values.f64", "0/2", false),
+        (12, "values.f64", "1/2", true),
+    ] {
+        let path = work.join(format!("step-{step:04}/{file}"));
+        let mut bytes = std::fs::read(&path).unwrap();
+        let k = if at_end { bytes.len() - 1 } else { 0 };
+        bytes[k] ^= 0x01;
+        std::fs::write(&path, &bytes).unwrap();
+        let out = worker(step, shard);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{file}: {err}");
+        assert!(
+            err.contains(&format!("step-{step:04}/{file}"))
+                && err.contains("the file is corrupted"),
+            "{file}: {err}"
+        );
+        // The other shard's range is intact: its rerun still verifies.
+        let other = if shard == "1/2" { "0/2" } else { "1/2" };
+        assert!(worker(step, other).status.success(), "{file}");
+        bytes[k] ^= 0x01;
+        std::fs::write(&path, &bytes).unwrap();
+        assert!(worker(step, shard).status.success(), "{file} repaired");
+    }
+}

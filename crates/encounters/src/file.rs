@@ -488,6 +488,17 @@ impl SetReader {
             return Err(self.corrupt(start, &what, "CRC-32 mismatch".to_string()));
         }
         let encounter = decode(&buffer).map_err(|detail| self.corrupt(start, &what, detail))?;
+        if encounter.variables.len() != self.header.variable_names.len() {
+            return Err(self.corrupt(
+                start,
+                &what,
+                format!(
+                    "{} variables, the header names {}",
+                    encounter.variables.len(),
+                    self.header.variable_names.len()
+                ),
+            ));
+        }
         self.buffer = buffer;
         self.read += 1;
         Ok(Some(encounter))

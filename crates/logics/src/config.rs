@@ -130,6 +130,23 @@ impl SolveConfig {
                 "at least one tau layer is required".into(),
             ));
         }
+        // Before anything makes the tau values (8 bytes a layer) or runs the warm-up sweeps.
+        use casx_mdp::solver::{MAX_TAU_LAYERS, MAX_WARM_START_ITERATIONS};
+        if self.tau_layers > MAX_TAU_LAYERS {
+            return Err(v.err(
+                "solve.tau_layers",
+                format!("must be 1 to {MAX_TAU_LAYERS}, got {}", self.tau_layers),
+            ));
+        }
+        if self.warm_start_iterations > MAX_WARM_START_ITERATIONS {
+            return Err(v.err(
+                "solve.warm_start_iterations",
+                format!(
+                    "must be 0 to {MAX_WARM_START_ITERATIONS}, got {}",
+                    self.warm_start_iterations
+                ),
+            ));
+        }
         if !(self.discount > 0.0 && self.discount <= 1.0) {
             return Err(v.err(
                 "solve.discount",

@@ -8,6 +8,10 @@ use serde::{Deserialize, Serialize};
 /// inclusive.
 pub type LinRangePiece = (f64, f64, u32);
 
+/// The most cut points one axis may have (the presets' largest has 121): a grid of that many
+/// points on two axes is already beyond the solver's 2^32 - 1 states per layer.
+pub const MAX_CUT_POINTS: usize = 1_000_000;
+
 /// The cut points of one axis: exactly one of `values` or `linrange` must be given.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -43,6 +47,16 @@ impl CutPoints {
         let cuts = match (&self.values, &self.linrange) {
             (Some(values), None) => values.clone(),
             (None, Some(pieces)) => {
+                // Checked before expanding: a count is 8 bytes a point.
+                let total: u64 = pieces.iter().map(|p| u64::from(p.2)).sum();
+                if total > MAX_CUT_POINTS as u64 {
+                    return Err((
+                        "linrange".into(),
+                        format!(
+                            "at most {MAX_CUT_POINTS} cut points on an axis, the pieces give {total}"
+                        ),
+                    ));
+                }
                 let mut cuts = Vec::new();
                 for (i, &(start, stop, count)) in pieces.iter().enumerate() {
                     if count == 0 || (count == 1 && start != stop) {

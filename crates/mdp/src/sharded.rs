@@ -28,7 +28,8 @@
 //! read only then, after checking every marker's CRC. A killed worker leaves no marker, and its
 //! shard is simply run again. A worker whose marker exists recomputes its shard and compares the
 //! CRCs instead of writing (a step solved twice with different bytes is an error naming the
-//! marker).
+//! marker), then checks its range of the step's files against them (a corrupted file is an
+//! error naming it).
 //!
 //! # Rows cache
 //! With [`solve_shard_cached`] and a cache directory (`casx solve --rows-cache DIR`, meant for
@@ -527,6 +528,58 @@ fn open_complete_step(
     Ok(CompleteStep { values, q })
 }
 
+/// Check that the step files of a finished shard still hold the bytes its marker records (the
+/// values unless a clean-up removed them, and the Q rows of a tau layer).
+fn verify_shard_on_disk(
+    dir: &Path,
+    marker_path: &Path,
+    marker: &Marker,
+    range: &Range<usize>,
+    n_states: usize,
+    n_actions: usize,
+) -> Result<(), MdpError> {
+    if marker.first_state != range.start || marker.states != range.len() {
+        return Err(work_err(
+            marker_path,
+            format!(
+                "records states {}..{}, expected {}..{}",
+                marker.first_state,
+                marker.first_state + marker.states,
+                range.start,
+                range.end
+            ),
+        ));
+    }
+    let corrupted = |path: &Path, got: u32, want: u32| {
+        work_err(
+            path,
+            format!(
+                "states {}..{}: CRC-32 {got:#010x}, the marker {} says {want:#010x}: the file is corrupted (remove the step directory and run the step again)",
+                range.start,
+                range.end,
+                marker_path.display()
+            ),
+        )
+    };
+    let values_path = dir.join("values.f64");
+    if values_path.exists() || !dir.join(VALUES_REMOVED).exists() {
+        let values = map_exact(&values_path, 8 * n_states as u64)?;
+        let got = crc(&values[8 * range.start..8 * range.end]);
+        if got != marker.values_crc {
+            return Err(corrupted(&values_path, got, marker.values_crc));
+        }
+    }
+    if let Some(want) = marker.q_crc {
+        let q_path = dir.join("q.f32");
+        let q = map_exact(&q_path, 4 * (n_states * n_actions) as u64)?;
+        let got = crc(&q[4 * n_actions * range.start..4 * n_actions * range.end]);
+        if got != want {
+            return Err(corrupted(&q_path, got, want));
+        }
+    }
+    Ok(())
+}
+
 /// Open (creating if needed) a step output file of `len` bytes for in-place writing.
 fn open_output(path: &Path, len: u64) -> Result<File, MdpError> {
     let file = OpenOptions::new()
@@ -562,8 +615,8 @@ impl ShardObserver for crate::solver::NoObserver {}
 pub struct ShardReport {
     /// The step's states this worker backed up.
     pub states: Range<usize>,
-    /// `true` when the shard had been finished before and this run only checked that it gives
-    /// the same bytes.
+    /// `true` when the shard had been finished before and this run only checked that its files
+    /// still hold the marker's bytes and that recomputing it gives them again.
     pub verified_existing: bool,
     /// Successor-corner multiply-adds.
     pub updates: u64,
@@ -924,7 +977,11 @@ pub fn solve_shard_cached<M: LayeredMdp, O: ShardObserver>(
                 ),
             ));
         }
-        Some(_) => {}
+        // Recomputing a finished shard only proves that this build gives the marker's bytes,
+        // not that the files still hold them: they are checked too.
+        Some(found) => {
+            verify_shard_on_disk(&dir, &marker_path, &found, &range, n_states, n_actions)?;
+        }
         None => {
             if let Some(f) = &values_file {
                 f.sync_all().map_err(io_err(&values_path))?;

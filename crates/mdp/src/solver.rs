@@ -40,6 +40,16 @@ use crate::grid::{Bracket, GridWalker, Interpolants, MAX_CORNERS, RectilinearGri
 use crate::model::{LayeredMdp, MAX_AXES, SuccessorSample};
 use crate::table::{QTable, TableHeader};
 
+/// The most tau layers a solve may have. The study's logics have 21 to 41 (tau up to 40 s at
+/// 1 s); 10,000 is 2.8 hours of look-ahead at 1 s. A count is checked against it before the
+/// tau values (8 bytes a layer) are made, and the memory estimate then bounds the table.
+pub const MAX_TAU_LAYERS: usize = 10_000;
+
+/// The most warm-up iterations a solve may have (HorizontalCAS: 99). Each is a full backup
+/// sweep over the grid, so the bound is on time: 10,000 sweeps of the default speed grid are
+/// days of computing already.
+pub const MAX_WARM_START_ITERATIONS: usize = 10_000;
+
 /// Solver options.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SolveOptions {
@@ -87,6 +97,24 @@ impl SolveOptions {
             return invalid(
                 "tau_values",
                 "no layers (expected at least one tau value)".into(),
+            );
+        }
+        if self.tau_values.len() > MAX_TAU_LAYERS {
+            return invalid(
+                "tau_values",
+                format!(
+                    "{} layers (expected at most {MAX_TAU_LAYERS})",
+                    self.tau_values.len()
+                ),
+            );
+        }
+        if self.warm_start_iterations > MAX_WARM_START_ITERATIONS {
+            return invalid(
+                "warm_start_iterations",
+                format!(
+                    "{} (expected at most {MAX_WARM_START_ITERATIONS})",
+                    self.warm_start_iterations
+                ),
             );
         }
         if let Err(e) = crate::grid::Axis::continuous("tau", self.tau_values.clone()) {
@@ -184,10 +212,10 @@ impl MemoryEstimate {
     /// Sum of the parts.
     pub fn total_bytes(&self) -> u64 {
         self.structure_bytes
-            + self.reward_cache_bytes
-            + self.value_bytes
-            + self.table_bytes
-            + self.scratch_bytes
+            .saturating_add(self.reward_cache_bytes)
+            .saturating_add(self.value_bytes)
+            .saturating_add(self.table_bytes)
+            .saturating_add(self.scratch_bytes)
     }
 
     /// One-line breakdown for messages.
@@ -910,25 +938,31 @@ pub fn estimate_memory<M: LayeredMdp>(
         }
     }
     let entries_per_row = corners.len() as f64 / probed_rows as f64;
+    // Saturating: sizes from a user's configuration must not wrap to a small estimate.
+    let (states, actions) = (n_states as u64, n_actions as u64);
     let rows = if shared {
-        n_states
+        states
     } else {
-        n_states * n_actions
-    } as u64;
+        states.saturating_mul(actions)
+    };
     let chunks = n_states.div_ceil(options.chunk_states) as u64;
     let offsets = if shared {
-        n_states as u64 * n_actions as u64 * 8
+        states.saturating_mul(actions).saturating_mul(8)
     } else {
         0
     };
     // 10% margin on the extrapolated entries: the probes are few.
-    let structure_bytes =
-        (rows as f64 * entries_per_row * 1.1 * 8.0) as u64 + (rows + chunks) * 4 + offsets;
+    let structure_bytes = ((rows as f64 * entries_per_row * 1.1 * 8.0) as u64)
+        .saturating_add(rows.saturating_add(chunks).saturating_mul(4))
+        .saturating_add(offsets);
     let threads = rayon::current_num_threads() as u64;
     Ok(MemoryEstimate {
         structure_bytes,
-        value_bytes: 2 * 8 * n_states as u64,
-        table_bytes: 4 * options.tau_values.len() as u64 * n_states as u64 * n_actions as u64,
+        value_bytes: states.saturating_mul(16),
+        table_bytes: (options.tau_values.len() as u64)
+            .saturating_mul(states)
+            .saturating_mul(actions)
+            .saturating_mul(4),
         scratch_bytes: threads * (64 << 10),
         reward_cache_bytes: RewardCache::plan(mdp, options).bytes(n_states, n_actions),
         entries_per_row,

@@ -404,6 +404,51 @@ fn invalid_options_are_rejected() {
             ..
         })
     ));
+    // User-given sizes have maxima, refused by name (before any sweep or allocation).
+    use casx_mdp::solver::{MAX_TAU_LAYERS, MAX_WARM_START_ITERATIONS};
+    let too_many: Vec<f64> = (0..=MAX_TAU_LAYERS).map(|i| i as f64).collect();
+    let err = solve(&mdp, &SolveOptions::new(too_many), &mut NoObserver).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            MdpError::InvalidOption {
+                option: "tau_values",
+                ..
+            }
+        ) && err.to_string().contains("at most 10000"),
+        "{err}"
+    );
+    let mut o = SolveOptions::new(vec![0.0, 1.0]);
+    o.warm_start_iterations = MAX_WARM_START_ITERATIONS + 1;
+    let err = casx_mdp::solver::estimate_memory(&mdp, &o).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            MdpError::InvalidOption {
+                option: "warm_start_iterations",
+                ..
+            }
+        ),
+        "{err}"
+    );
+    o.warm_start_iterations = MAX_WARM_START_ITERATIONS;
+    assert!(casx_mdp::solver::estimate_memory(&mdp, &o).is_ok());
+}
+
+/// The estimate's sums saturate instead of wrapping to a small number that would pass the
+/// memory check.
+#[test]
+fn memory_estimate_totals_saturate() {
+    let e = casx_mdp::solver::MemoryEstimate {
+        structure_bytes: u64::MAX - 5,
+        value_bytes: 10,
+        table_bytes: u64::MAX,
+        scratch_bytes: 1,
+        reward_cache_bytes: 1,
+        entries_per_row: 1.0,
+        shared_rows: true,
+    };
+    assert_eq!(e.total_bytes(), u64::MAX);
 }
 
 /// Successor samples with NaN coordinates or weights above 1 are MDP bugs, reported as such.

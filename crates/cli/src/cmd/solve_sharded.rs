@@ -191,7 +191,7 @@ fn worker(
         report.states.start,
         report.states.end,
         if report.verified_existing {
-            "already solved, recomputed and the same bytes"
+            "already solved: recomputed, the same bytes as its marker and its files"
         } else {
             "solved"
         },
