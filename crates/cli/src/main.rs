@@ -35,6 +35,8 @@ enum Command {
     Encounters(cmd::encounters::EncountersCommand),
     /// Fly an encounter set with logics in the loop.
     Simulate(cmd::simulate::SimulateArgs),
+    /// Fly one encounter with logics in the loop and draw it (SVG and an HTML page).
+    Trace(cmd::trace::TraceArgs),
     /// Merge the per-encounter CSV files of a sharded simulation.
     Merge(cmd::merge::MergeArgs),
     /// The probabilistic pilot-response system model (paper Table 4).
@@ -54,6 +56,7 @@ fn main() -> std::process::ExitCode {
         Command::Table(args) => cmd::table::run(args),
         Command::Encounters(args) => cmd::encounters::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Trace(args) => cmd::trace::run(args),
         Command::Merge(args) => cmd::merge::run(args),
         Command::PilotResponse(args) => cmd::pilot_response::run(args),
         Command::Bench(args) => cmd::bench::run(args),

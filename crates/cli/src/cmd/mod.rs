@@ -12,3 +12,4 @@ pub mod solve_sharded;
 pub mod study;
 pub mod sweep;
 pub mod table;
+pub mod trace;

@@ -72,7 +72,7 @@ pub struct SimulateArgs {
 }
 
 /// Apply the `--online` overrides to the loaded tables.
-fn apply_online_overrides(
+pub(crate) fn apply_online_overrides(
     tables: [Option<TableLogic>; 3],
     overrides: &[String],
 ) -> anyhow::Result<[Option<TableLogic>; 3]> {
@@ -191,7 +191,7 @@ impl RunObserver for Bar {
     }
 }
 
-fn parse_intruder(text: &str) -> anyhow::Result<LogicSelection> {
+pub(crate) fn parse_intruder(text: &str) -> anyhow::Result<LogicSelection> {
     if text.trim().eq_ignore_ascii_case("unequipped") {
         return Ok(LogicSelection::NONE);
     }

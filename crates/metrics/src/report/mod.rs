@@ -13,11 +13,14 @@
 //! - [`frontier_figure`]: a logic's risk ratio (log scale) against its alert rate over a settings
 //!   sweep, the non-dominated points joined, the paper's point labelled.
 //! - [`pilot_response_curve`]: system P(NMAC) over P(NMAC | no response) against P_none.
+//! - [`encounter_figure`]: one flown encounter: top view of both tracks, altitude profiles and
+//!   the advisory timelines, CPA and NMAC marked; [`encounter_page`] adds its outcome table.
 //!
 //! [`render_html`] assembles figures, tables and text into one HTML page with inline SVG.
 
 mod alerting;
 mod bars;
+mod encounter;
 mod frontier;
 mod html;
 mod pilot;
@@ -27,6 +30,10 @@ mod svg;
 pub use alerting::{ALERT_H, ALERT_S, ALERT_V, AlertingProfile, alert_category, alerting_profile};
 pub use bars::{
     HistogramQuantity, HistogramSeries, RiskBar, heading_histogram_overlay, risk_ratio_bars,
+};
+pub use encounter::{
+    AdvisoryTimeline, EncounterTrace, INTRUDER_COLOR, OWN_COLOR, TracePosition, TraceSecond,
+    encounter_figure, encounter_page,
 };
 pub use frontier::{
     EE_COLOR, EU_COLOR, FrontierFigure, FrontierPoint, FrontierSeries, frontier_figure,
