@@ -15,7 +15,8 @@
 //! The nominal flight (both aircraft on their nominal commands, no CAS, no noise) is flown too:
 //! it gives P(NMAC | no CAS) for the same encounter and the reference for the path deviations.
 
-use crate::altimetry::{self, layer_for_altitude};
+use crate::altimetry;
+use crate::disturbance::Disturbance;
 use crate::error::SimError;
 use crate::logic::{
     ALL_ACTIONS, AdvisoryInfo, AdvisoryLogic, Dimension, LogicSet, Maneuver, Sense,
@@ -23,12 +24,12 @@ use crate::logic::{
 };
 use crate::outcome::{DimensionBehaviour, EncounterRecord};
 use crate::relative::{RelativeState, relative_state};
-use crate::rng::{StreamTag, stream_rng};
 use crate::separation::{RelativeSample, SeparationMonitor, SeparationSummary, wrap_pi};
+use crate::stepping::EncounterStepper;
 use crate::surveillance::{Nacp, SurveillanceModel};
 use crate::tracker::{AircraftTrack, Kinematics, TrackerConfig};
 use casx_dynamics::{
-    Advisories, AircraftState, Command, FlightCommand, Performance, Pilot, PilotConfig, integrate,
+    Advisories, AircraftState, FlightCommand, Performance, Pilot, PilotConfig, integrate,
 };
 use casx_encounters::Encounter;
 use rand_chacha::ChaCha8Rng;
@@ -229,38 +230,38 @@ pub struct TraceStep {
 }
 
 #[derive(Debug, Clone, Copy)]
-struct DimensionState {
-    current: usize,
-    issued_at_s: f64,
+pub(crate) struct DimensionState {
+    pub(crate) current: usize,
+    pub(crate) issued_at_s: f64,
     /// When the alert in force began (its first advisory after COC).
-    alert_began_s: f64,
+    pub(crate) alert_began_s: f64,
 }
 
 /// One equipped aircraft's collision avoidance system.
-struct System<'a, L> {
-    logics: &'a LogicSet<L>,
-    self_nacp: Nacp,
-    other_nacp: Nacp,
-    self_bias_ft: f64,
-    other_bias_ft: f64,
-    tracks: Option<(AircraftTrack, AircraftTrack)>,
+pub(crate) struct System<'a, L> {
+    pub(crate) logics: &'a LogicSet<L>,
+    pub(crate) self_nacp: Nacp,
+    pub(crate) other_nacp: Nacp,
+    pub(crate) self_bias_ft: f64,
+    pub(crate) other_bias_ft: f64,
+    pub(crate) tracks: Option<(AircraftTrack, AircraftTrack)>,
     /// Surveillance reports taken into the tracks so far.
-    reports: u32,
-    dims: [DimensionState; 3],
-    pilot: Pilot,
-    surveillance_rng: ChaCha8Rng,
-    belief_rng: ChaCha8Rng,
-    pilot_rng: ChaCha8Rng,
-    stats: AlertStats,
-    belief: Vec<(f64, RelativeState)>,
+    pub(crate) reports: u32,
+    pub(crate) dims: [DimensionState; 3],
+    pub(crate) pilot: Pilot,
+    pub(crate) surveillance_rng: ChaCha8Rng,
+    pub(crate) belief_rng: ChaCha8Rng,
+    pub(crate) pilot_rng: ChaCha8Rng,
+    pub(crate) stats: AlertStats,
+    pub(crate) belief: Vec<(f64, RelativeState)>,
 }
 
 /// Which aircraft leads (sent the first sense of) each dimension, and with which sense.
-type Leaders = [Option<(usize, Sense)>; 3];
+pub(crate) type Leaders = [Option<(usize, Sense)>; 3];
 
 impl<L: AdvisoryLogic> System<'_, L> {
     /// The names of the advisories in force, by dimension.
-    fn advisory_names(&self) -> [Option<String>; 3] {
+    pub(crate) fn advisory_names(&self) -> [Option<String>; 3] {
         let mut names = [None, None, None];
         for d in Dimension::ALL {
             if let Some(logic) = self.logics.get(d) {
@@ -271,8 +272,11 @@ impl<L: AdvisoryLogic> System<'_, L> {
         names
     }
 
-    /// Measure, track, build the belief, query every logic; returns the advisories in force.
-    fn decide(
+    /// Measure (with the standard-normal surveillance draws `noise`: this aircraft's own report,
+    /// then the other aircraft's), track, build the belief, query every logic; returns the
+    /// advisories in force.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn decide(
         &mut self,
         me: usize,
         t_s: f64,
@@ -280,20 +284,12 @@ impl<L: AdvisoryLogic> System<'_, L> {
         other_truth: &AircraftState,
         config: &SimConfig,
         leaders: &mut Leaders,
+        noise: &[[f64; 6]; 2],
     ) -> Result<Advisories, SimError> {
         let surv = &config.surveillance;
-        let m_self = surv.measure(
-            own_truth,
-            self.self_nacp,
-            self.self_bias_ft,
-            &mut self.surveillance_rng,
-        );
-        let m_other = surv.measure(
-            other_truth,
-            self.other_nacp,
-            self.other_bias_ft,
-            &mut self.surveillance_rng,
-        );
+        let m_self = surv.measure_with(own_truth, self.self_nacp, self.self_bias_ft, &noise[0]);
+        let m_other =
+            surv.measure_with(other_truth, self.other_nacp, self.other_bias_ft, &noise[1]);
         let (track_self, track_other) = match self.tracks.as_mut() {
             None => {
                 self.tracks = Some((
@@ -517,7 +513,7 @@ fn acceleration_bound(state: &AircraftState, command: &FlightCommand) -> f64 {
     v * command.turn_rate_radps.abs() + command.accel_fps2.abs() + vertical
 }
 
-fn sample_of(t_s: f64, own: &AircraftState, intruder: &AircraftState) -> RelativeSample {
+pub(crate) fn sample_of(t_s: f64, own: &AircraftState, intruder: &AircraftState) -> RelativeSample {
     RelativeSample {
         t_s,
         dx_ft: intruder.x_ft - own.x_ft,
@@ -529,7 +525,7 @@ fn sample_of(t_s: f64, own: &AircraftState, intruder: &AircraftState) -> Relativ
 }
 
 /// Fly both aircraft for one second from `t_s`, sub-stepped for the separation monitor.
-fn fly_second(
+pub(crate) fn fly_second(
     t_s: f64,
     own: &mut AircraftState,
     intruder: &mut AircraftState,
@@ -550,7 +546,7 @@ fn fly_second(
 }
 
 /// Number of seconds flown: the shorter of the two tracks.
-fn duration(encounter: &Encounter) -> usize {
+pub(crate) fn duration(encounter: &Encounter) -> usize {
     encounter
         .own
         .commands
@@ -558,7 +554,7 @@ fn duration(encounter: &Encounter) -> usize {
         .min(encounter.intruder.commands.len())
 }
 
-fn check_encounter(encounter: &Encounter) -> Result<(), SimError> {
+pub(crate) fn check_encounter(encounter: &Encounter) -> Result<(), SimError> {
     let bad = |reason: String| SimError::BadEncounter {
         id: encounter.id,
         reason,
@@ -595,7 +591,7 @@ fn check_encounter(encounter: &Encounter) -> Result<(), SimError> {
 
 /// Fly the nominal encounter (no CAS): its separation summary and the ownship's states at
 /// `t = 0, 1, ..`.
-fn fly_nominal_pair(
+pub(crate) fn fly_nominal_pair(
     encounter: &Encounter,
     perf: (&Performance, &Performance),
     tolerance_ft: f64,
@@ -624,7 +620,7 @@ fn fly_nominal_pair(
 }
 
 /// P(NMAC) of a flight: the closed form (analytic altimetry) or the NMAC indicator.
-fn p_nmac_of(
+pub(crate) fn p_nmac_of(
     s: &SeparationSummary,
     mode: AltimetryMode,
     own_equipped: bool,
@@ -655,7 +651,7 @@ fn p_nmac_of(
 
 /// The path deviation of `flown` from `nominal` at one instant: (cross-track, vertical,
 /// along-track), in the nominal's heading frame (cross-track positive to the left).
-fn deviation(flown: &AircraftState, nominal: &AircraftState) -> (f64, f64, f64) {
+pub(crate) fn deviation(flown: &AircraftState, nominal: &AircraftState) -> (f64, f64, f64) {
     let (dx, dy) = (flown.x_ft - nominal.x_ft, flown.y_ft - nominal.y_ft);
     let (s, c) = nominal.heading_rad.sin_cos();
     (-s * dx + c * dy, flown.h_ft - nominal.h_ft, c * dx + s * dy)
@@ -689,209 +685,24 @@ pub fn simulate_encounter_traced<L: AdvisoryLogic>(
     equipage: Equipage<'_, L>,
     config: &SimConfig,
     seed: u64,
-    mut trace: Option<&mut Vec<TraceStep>>,
+    trace: Option<&mut Vec<TraceStep>>,
 ) -> Result<EncounterRun, SimError> {
-    check_encounter(encounter)?;
-    let own_perf = config
-        .own_performance
-        .unwrap_or_else(|| Performance::for_kind(encounter.own.kind));
-    let int_perf = config
-        .intruder_performance
-        .unwrap_or_else(|| Performance::for_kind(encounter.intruder.kind));
-    let tol = config.chord_tolerance_ft;
-    let (nominal, own_nominal) = fly_nominal_pair(encounter, (&own_perf, &int_perf), tol);
-    let own_equipped = equipage.own.selection().any();
-    let int_equipped = equipage.intruder.selection().any();
-    let id = encounter.id;
-
-    let mut nacp_rng = stream_rng(seed, id, StreamTag::IntruderNacp);
-    let intruder_nacp = config.surveillance.draw_intruder_nacp(&mut nacp_rng);
-    let own_nacp = config.surveillance.own_nacp;
-    let (own_bias, int_bias) = if config.altimetry == AltimetryMode::Sampled {
-        let mut rng = stream_rng(seed, id, StreamTag::Altimetry);
-        let own_layer = layer_for_altitude(encounter.own.initial.h_ft);
-        let int_layer = layer_for_altitude(encounter.intruder.initial.h_ft);
-        (
-            altimetry::sample_bias(&mut rng, own_layer, own_equipped),
-            altimetry::sample_bias(&mut rng, int_layer, int_equipped),
-        )
-    } else {
-        (0.0, 0.0)
-    };
-
-    let make_system = |logics, me_nacp, other_nacp, me_bias, other_bias, tags: [StreamTag; 3]| {
-        let mut pilot_rng = stream_rng(seed, id, tags[2]);
-        let pilot = Pilot::new(config.pilot, &mut pilot_rng);
-        System {
-            logics,
-            self_nacp: me_nacp,
-            other_nacp,
-            self_bias_ft: me_bias,
-            other_bias_ft: other_bias,
-            tracks: None,
-            reports: 0,
-            dims: [DimensionState {
-                current: 0,
-                issued_at_s: 0.0,
-                alert_began_s: 0.0,
-            }; 3],
-            pilot,
-            surveillance_rng: stream_rng(seed, id, tags[0]),
-            belief_rng: stream_rng(seed, id, tags[1]),
-            pilot_rng,
-            stats: AlertStats::default(),
-            belief: Vec::with_capacity(config.belief_samples),
-        }
-    };
-    let mut own_system = own_equipped.then(|| {
-        make_system(
-            equipage.own,
-            own_nacp,
-            intruder_nacp,
-            own_bias,
-            int_bias,
-            [
-                StreamTag::OwnSurveillance,
-                StreamTag::OwnBelief,
-                StreamTag::OwnPilot,
-            ],
-        )
-    });
-    let mut int_system = int_equipped.then(|| {
-        make_system(
-            equipage.intruder,
-            intruder_nacp,
-            own_nacp,
-            int_bias,
-            own_bias,
-            [
-                StreamTag::IntruderSurveillance,
-                StreamTag::IntruderBelief,
-                StreamTag::IntruderPilot,
-            ],
-        )
-    });
-
-    let (separation, deviations) = if !own_equipped && !int_equipped {
-        (nominal, (0.0, 0.0, 0.0))
-    } else {
-        let n = duration(encounter);
-        let (mut own, mut intruder) = (encounter.own.initial, encounter.intruder.initial);
-        let mut monitor = SeparationMonitor::new();
-        monitor.push(sample_of(0.0, &own, &intruder));
-        let mut leaders: Leaders = [None; 3];
-        let mut dev = (0.0f64, 0.0f64, 0.0f64);
-        for k in 0..n {
-            let t = k as f64;
-            if let Some(sys) = own_system.as_mut() {
-                sys.decide(0, t, &own, &intruder, config, &mut leaders)?;
-            }
-            if let Some(sys) = int_system.as_mut() {
-                sys.decide(1, t, &intruder, &own, config, &mut leaders)?;
-            }
-            if let Some(trace) = trace.as_deref_mut() {
-                let names = |sys: &Option<System<'_, L>>| {
-                    sys.as_ref()
-                        .map_or([None, None, None], System::advisory_names)
-                };
-                trace.push(TraceStep {
-                    t_s: t,
-                    own,
-                    intruder,
-                    own_nominal: own_nominal[k],
-                    own_advisories: names(&own_system),
-                    intruder_advisories: names(&int_system),
-                });
-            }
-            let own_nominal_cmd: &Command = &encounter.own.commands[k];
-            let int_nominal_cmd: &Command = &encounter.intruder.commands[k];
-            let oc = match &own_system {
-                Some(sys) => sys.pilot.command(own_nominal_cmd, &own, &own_perf),
-                None => own_perf.nominal_command(own_nominal_cmd),
-            };
-            let ic = match &int_system {
-                Some(sys) => sys.pilot.command(int_nominal_cmd, &intruder, &int_perf),
-                None => int_perf.nominal_command(int_nominal_cmd),
-            };
-            fly_second(t, &mut own, &mut intruder, &oc, &ic, tol, &mut monitor);
-            let (c, v, a) = deviation(&own, &own_nominal[k + 1]);
-            dev = (dev.0.max(c.abs()), dev.1.max(v.abs()), dev.2.max(a.abs()));
-        }
-        (monitor.summary(), dev)
-    };
-
-    let own_alerts = own_system.as_ref().map(|s| s.stats).unwrap_or_default();
-    let intruder_alerts = int_system.as_ref().map(|s| s.stats).unwrap_or_default();
-    let p_nmac = p_nmac_of(&separation, config.altimetry, own_equipped, int_equipped);
-    let p_nmac_nominal = p_nmac_of(&nominal, config.altimetry, false, false);
-    let tca = &separation.at_tca;
-    let first_alert_s = own_alerts.first_alert();
-    let [speed, horizontal, vertical] = own_alerts.by_dimension;
-    let record = EncounterRecord {
-        index,
-        id,
-        weight: encounter.weight,
-        p_nmac,
-        p_nmac_nominal,
-        nmac: separation.nmac,
-        nmac_nominal: nominal.nmac,
-        alerted: own_alerts.alerted(),
-        first_alert_s,
-        alert_lead_s: first_alert_s.map(|t| nominal.at_cpa.t_s - t),
-        min_hsep_ft: separation.min_hsep_ft,
-        min_vsep_ft: separation.min_vsep_ft,
-        hmd_ft: tca.dx_ft.hypot(tca.dy_ft),
-        vmd_ft: tca.dh_ft.abs(),
-        tca_s: tca.t_s,
-        cpa_s: separation.at_cpa.t_s,
-        rel_heading_deg: separation
-            .at_cpa
-            .rel_heading_rad
-            .to_degrees()
-            .rem_euclid(360.0)
-            + 0.0,
-        speed_alerted: own_alerts.first_alert_s[0].is_some(),
-        speed_first_alert_s: own_alerts.first_alert_s[0],
-        horizontal_alerted: own_alerts.first_alert_s[1].is_some(),
-        horizontal_first_alert_s: own_alerts.first_alert_s[1],
-        vertical_alerted: own_alerts.first_alert_s[2].is_some(),
-        vertical_first_alert_s: own_alerts.first_alert_s[2],
-        intruder_alerted: intruder_alerts.alerted(),
-        intruder_first_alert_s: intruder_alerts.first_alert(),
-        advisory_changes: own_alerts.changes,
-        reversals: own_alerts.reversals,
-        strengthenings: own_alerts.strengthenings,
-        cross_track_dev_ft: deviations.0,
-        vertical_dev_ft: deviations.1,
-        along_track_dev_ft: deviations.2,
-        intruder_nacp: intruder_nacp.number(),
-        speed_changes: speed.changes,
-        speed_strengthenings: speed.strengthenings,
-        speed_reversals: speed.reversals,
-        speed_realerts: speed.realerts,
-        speed_first_change_s: speed.first_change_s,
-        speed_alert_s: speed.alert_s,
-        speed_alert_span_s: speed.alert_span_s,
-        horizontal_changes: horizontal.changes,
-        horizontal_strengthenings: horizontal.strengthenings,
-        horizontal_reversals: horizontal.reversals,
-        horizontal_realerts: horizontal.realerts,
-        horizontal_first_change_s: horizontal.first_change_s,
-        horizontal_alert_s: horizontal.alert_s,
-        horizontal_alert_span_s: horizontal.alert_span_s,
-        vertical_changes: vertical.changes,
-        vertical_strengthenings: vertical.strengthenings,
-        vertical_reversals: vertical.reversals,
-        vertical_realerts: vertical.realerts,
-        vertical_first_change_s: vertical.first_change_s,
-        vertical_alert_s: vertical.alert_s,
-        vertical_alert_span_s: vertical.alert_span_s,
-    };
-    Ok(EncounterRun {
-        record,
-        separation,
-        nominal,
-        own_alerts,
-        intruder_alerts,
-    })
+    // The run is the stepping simulator driven by the nominal disturbance: every random draw
+    // from the encounter's own streams, the commands as the encounter gives them.
+    let mut stepper = EncounterStepper::reset(encounter, index, equipage, config, seed)?;
+    if !stepper.any_equipped() {
+        // Neither aircraft is equipped: the flight is the nominal one, already flown.
+        return Ok(stepper.nominal_run());
+    }
+    if trace.is_some() {
+        stepper.record_trace();
+    }
+    while !stepper.is_done() {
+        stepper.step(&Disturbance::Nominal)?;
+    }
+    let (run, steps) = stepper.finish_traced();
+    if let Some(trace) = trace {
+        trace.extend(steps);
+    }
+    Ok(run)
 }

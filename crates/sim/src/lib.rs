@@ -9,6 +9,9 @@
 //! - [`closed_loop`]: one encounter flown with the logics, the pilot model and the nominal
 //!   reference flight; [`separation`]: NMAC and closest approach within each step;
 //!   [`altimetry`]: Laplace altimetry error and the exact P(NMAC);
+//! - [`stepping`]: one encounter driven a second at a time by a [`Disturbance`] per second
+//!   (the interface of adaptive stress testing); [`disturbance`]: those disturbances and their
+//!   likelihoods;
 //! - [`runner`]: parallel runs over a set, sharding; [`outcome`]: the per-encounter CSV record
 //!   and the summary.
 #![forbid(unsafe_code)]
@@ -16,6 +19,7 @@
 pub mod altimetry;
 pub mod bench;
 pub mod closed_loop;
+pub mod disturbance;
 pub mod error;
 pub mod logic;
 pub mod outcome;
@@ -24,6 +28,7 @@ pub mod rng;
 pub mod rule;
 pub mod runner;
 pub mod separation;
+pub mod stepping;
 pub mod surveillance;
 pub mod tables;
 pub mod tracker;
@@ -32,6 +37,7 @@ pub use closed_loop::{
     AlertStats, AltimetryMode, EncounterRun, Equipage, SimConfig, TraceStep, simulate_encounter,
     simulate_encounter_traced,
 };
+pub use disturbance::{Disturbance, DisturbanceModel, StepDisturbance};
 pub use error::SimError;
 pub use logic::{
     AdvisoryInfo, AdvisoryLogic, Dimension, LogicSelection, LogicSet, Maneuver, Sense,
@@ -42,4 +48,5 @@ pub use outcome::{
 };
 pub use relative::RelativeState;
 pub use runner::{NoObserver, RunObserver, Shard, simulate_batch, simulate_stream};
+pub use stepping::{EncounterStepper, StepOutcome};
 pub use tables::{TableLogic, load_tables};

@@ -130,6 +130,9 @@ pub struct SeparationMonitor {
     min_vsep_ft: f64,
     /// Minimum |dh| while the horizontal separation is under the NMAC radius.
     cylinder: Option<(f64, RelativeSample)>,
+    /// Smallest `max(hsep / 500, |dh| / 100)` over the instants examined (the stepping
+    /// simulator's miss distance).
+    min_cylinder_ratio: f64,
 }
 
 impl SeparationMonitor {
@@ -137,6 +140,7 @@ impl SeparationMonitor {
     pub fn new() -> Self {
         Self {
             min_vsep_ft: f64::INFINITY,
+            min_cylinder_ratio: f64::INFINITY,
             ..Self::default()
         }
     }
@@ -210,6 +214,8 @@ impl SeparationMonitor {
 
     fn consider_hsep(&mut self, at: &RelativeSample) {
         let d = at.hsep();
+        let ratio = (d / NMAC_HORIZONTAL_FT).max(at.dh_ft.abs() / NMAC_VERTICAL_FT);
+        self.min_cylinder_ratio = self.min_cylinder_ratio.min(ratio);
         if self.min_hsep.is_none_or(|(best, _)| d < best) {
             self.min_hsep = Some((d, *at));
         }
@@ -220,6 +226,13 @@ impl SeparationMonitor {
         if self.cylinder.is_none_or(|(best, _)| v < best) {
             self.cylinder = Some((v, *at));
         }
+    }
+
+    /// The smallest `max(hsep / 500 ft, |dh| / 100 ft)` over the sampled instants and each
+    /// segment's closest horizontal approach (infinite before any sample). Below 1 only inside
+    /// the NMAC cylinder; an NMAC between those instants can leave it above 1.
+    pub fn min_cylinder_ratio(&self) -> f64 {
+        self.min_cylinder_ratio
     }
 
     /// The summary of everything pushed so far.

@@ -113,21 +113,45 @@ impl SurveillanceModel {
         altitude_bias_ft: f64,
         rng: &mut R,
     ) -> Measurement {
+        if !self.noisy {
+            return Measurement::exact(truth, altitude_bias_ft);
+        }
+        self.measure_with(truth, nacp, altitude_bias_ft, &draw_noise(rng))
+    }
+
+    /// The measurement [`measure`](Self::measure) makes when its six standard-normal draws are
+    /// `z` (x, y, h, vx, vy, vh): the exact values plus `sd * z`. Without noise, the exact values.
+    pub fn measure_with(
+        &self,
+        truth: &AircraftState,
+        nacp: Nacp,
+        altitude_bias_ft: f64,
+        z: &[f64; 6],
+    ) -> Measurement {
         let exact = Measurement::exact(truth, altitude_bias_ft);
         if !self.noisy {
             return exact;
         }
-        let mut n = || -> f64 { StandardNormal.sample(rng) };
         let (hs, vs) = (nacp.horizontal_sd_ft(), nacp.vertical_sd_ft());
         Measurement {
-            x_ft: exact.x_ft + hs * n(),
-            y_ft: exact.y_ft + hs * n(),
-            h_ft: exact.h_ft + vs * n(),
-            vx_fps: exact.vx_fps + self.velocity_sd_fps * n(),
-            vy_fps: exact.vy_fps + self.velocity_sd_fps * n(),
-            vh_fps: exact.vh_fps + self.vertical_rate_sd_fps * n(),
+            x_ft: exact.x_ft + hs * z[0],
+            y_ft: exact.y_ft + hs * z[1],
+            h_ft: exact.h_ft + vs * z[2],
+            vx_fps: exact.vx_fps + self.velocity_sd_fps * z[3],
+            vy_fps: exact.vy_fps + self.velocity_sd_fps * z[4],
+            vh_fps: exact.vh_fps + self.vertical_rate_sd_fps * z[5],
         }
     }
+}
+
+/// Six standard-normal draws (x, y, h, vx, vy, vh), in the order [`SurveillanceModel::measure`]
+/// takes them.
+pub fn draw_noise<R: Rng + ?Sized>(rng: &mut R) -> [f64; 6] {
+    let mut z = [0.0; 6];
+    for v in &mut z {
+        *v = StandardNormal.sample(rng);
+    }
+    z
 }
 
 /// One surveillance report of an aircraft (global frame, Cartesian velocity).
