@@ -15,12 +15,15 @@
 //! - [`pilot_response_curve`]: system P(NMAC) over P(NMAC | no response) against P_none.
 //! - [`advisory_changes_figure`]: the share of alerted encounters by number of advisory
 //!   changes, one line per logic set (or per dimension of a blend).
+//! - [`encounter_figure`]: one flown encounter: top view of both tracks, altitude profiles and
+//!   the advisory timelines, CPA and NMAC marked; [`encounter_page`] adds its outcome table.
 //!
 //! [`render_html`] assembles figures, tables and text into one HTML page with inline SVG.
 
 mod alerting;
 mod bars;
 mod changes;
+mod encounter;
 mod frontier;
 mod html;
 mod pilot;
@@ -32,6 +35,10 @@ pub use bars::{
     HistogramQuantity, HistogramSeries, RiskBar, heading_histogram_overlay, risk_ratio_bars,
 };
 pub use changes::{CHANGES_FIGURE_LAST_BIN, ChangesSeries, advisory_changes_figure};
+pub use encounter::{
+    AdvisoryTimeline, EncounterTrace, INTRUDER_COLOR, OWN_COLOR, TracePosition, TraceSecond,
+    encounter_figure, encounter_page,
+};
 pub use frontier::{
     EE_COLOR, EU_COLOR, FrontierFigure, FrontierPoint, FrontierSeries, frontier_figure,
     non_dominated,
