@@ -204,7 +204,30 @@ pub struct OnlineConfig {
     /// comes from).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coaltitude_ft: Option<f64>,
+    /// An advisory other than COC, once issued, is held at least this long before the logic is
+    /// asked again (s; 0, the default, keeps the table's time step: 1 s, 10 s for the speed
+    /// logic). The tables' one-step response has the ownship answer an advisory at once, while
+    /// the pilot starts a first advisory 5 s after it: re-decided every second, the logic
+    /// strengthens or reverses an advisory the pilot has not begun to fly
+    /// (docs/decisions/logics.md, "Advisories that hold").
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub min_advisory_s: f64,
+    /// Clear-of-conflict hysteresis: an alert ends (COC) only once the logic has chosen COC at
+    /// every decision for at least this long (s; 0, the default, ends it at the first COC).
+    /// Near the edge of the alerting region the logic otherwise alternates between an advisory
+    /// and COC every second or two, and every new advisory is a first alert for the pilot.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub clear_hold_s: f64,
+    /// The online cost of changing an advisory in force: a change to another advisory (not
+    /// COC) is made only when that advisory's Q value exceeds the current one's by more than
+    /// this; 0, the default, is the plain argmax. The counterpart of `alert_threshold` for
+    /// strengthenings, weakenings and reversals.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub change_threshold: f64,
 }
+
+/// The largest hold or hysteresis (s) an online setting accepts: longer than any alert.
+pub const MAX_HOLD_S: f64 = 120.0;
 
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
@@ -260,6 +283,26 @@ impl OnlineConfig {
                     format!("must be a finite number >= 100 (ft, the NMAC's), got {c}"),
                 ));
             }
+        }
+        for (key, value) in [
+            ("online.min_advisory_s", self.min_advisory_s),
+            ("online.clear_hold_s", self.clear_hold_s),
+        ] {
+            if !(value.is_finite() && (0.0..=MAX_HOLD_S).contains(&value)) {
+                return Err(v.err(
+                    key,
+                    format!("must be a number of seconds in 0..={MAX_HOLD_S}, got {value}"),
+                ));
+            }
+        }
+        if !(self.change_threshold.is_finite() && self.change_threshold >= 0.0) {
+            return Err(v.err(
+                "online.change_threshold",
+                format!(
+                    "must be a finite number >= 0, got {}",
+                    self.change_threshold
+                ),
+            ));
         }
         if !(self.alert_threshold.is_finite() && self.alert_threshold >= 0.0) {
             return Err(v.err(

@@ -749,10 +749,21 @@ impl OnlineLogic {
     /// The advisory the Q values `q` give with previous advisory `prev`: the argmax among the
     /// actions `mask` allows (all when `None`), ties to the lowest index, except that a first
     /// alert (from COC) must beat COC by more than `online.alert_threshold`.
+    /// A change from an advisory in force to another advisory (not COC) must beat the current
+    /// one by more than `online.change_threshold`, when the mask still allows the current one.
     pub fn choose(&self, q: &[f64], prev: usize, mask: Option<&[bool]>) -> usize {
         let best = best_action(q, mask);
         if prev == 0 && best != 0 && q[best] - q[0] <= self.online.alert_threshold {
             return 0;
+        }
+        if self.online.change_threshold > 0.0
+            && prev != 0
+            && best != 0
+            && best != prev
+            && mask.is_none_or(|m| m[prev])
+            && q[best] - q[prev] <= self.online.change_threshold
+        {
+            return prev;
         }
         best
     }

@@ -38,6 +38,21 @@ pub const PRESETS: &[Preset] = &[
         toml: include_str!("presets/speed-tiny.toml"),
     },
     Preset {
+        name: "speed-hold",
+        summary: "speed logic holding its advisories (minimum duration, COC hysteresis)",
+        toml: include_str!("presets/speed-hold.toml"),
+    },
+    Preset {
+        name: "speed-hold-quick",
+        summary: "speed-quick holding its advisories",
+        toml: include_str!("presets/speed-hold-quick.toml"),
+    },
+    Preset {
+        name: "speed-hold-tiny",
+        summary: "speed-tiny holding its advisories (tests)",
+        toml: include_str!("presets/speed-hold-tiny.toml"),
+    },
+    Preset {
         name: "hcas-v6",
         summary: "HorizontalCAS v6 reference MDP, exactly",
         toml: include_str!("presets/hcas-v6.toml"),
@@ -58,6 +73,21 @@ pub const PRESETS: &[Preset] = &[
         toml: include_str!("presets/horizontal-tiny.toml"),
     },
     Preset {
+        name: "horizontal-hold",
+        summary: "horizontal logic holding its advisories (minimum duration, COC hysteresis)",
+        toml: include_str!("presets/horizontal-hold.toml"),
+    },
+    Preset {
+        name: "horizontal-hold-quick",
+        summary: "horizontal-quick holding its advisories",
+        toml: include_str!("presets/horizontal-hold-quick.toml"),
+    },
+    Preset {
+        name: "horizontal-hold-tiny",
+        summary: "horizontal-tiny holding its advisories (tests)",
+        toml: include_str!("presets/horizontal-hold-tiny.toml"),
+    },
+    Preset {
         name: "vcas-dasc",
         summary: "VerticalCAS dasc reference MDP, exactly",
         toml: include_str!("presets/vcas-dasc.toml"),
@@ -76,6 +106,21 @@ pub const PRESETS: &[Preset] = &[
         name: "vertical-tiny",
         summary: "tiny vertical logic for tests (seconds)",
         toml: include_str!("presets/vertical-tiny.toml"),
+    },
+    Preset {
+        name: "vertical-hold",
+        summary: "vertical logic holding its advisories (minimum duration, COC hysteresis)",
+        toml: include_str!("presets/vertical-hold.toml"),
+    },
+    Preset {
+        name: "vertical-hold-quick",
+        summary: "vertical-quick holding its advisories",
+        toml: include_str!("presets/vertical-hold-quick.toml"),
+    },
+    Preset {
+        name: "vertical-hold-tiny",
+        summary: "vertical-tiny holding its advisories (tests)",
+        toml: include_str!("presets/vertical-hold-tiny.toml"),
     },
 ];
 

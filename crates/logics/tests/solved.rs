@@ -720,3 +720,93 @@ fn a_table_with_pending_states_weighs_them_by_the_alerts_age() {
     // From COC there is nothing pending.
     assert_eq!(q(&l, s, 0), at(0));
 }
+
+#[test]
+fn change_threshold_keeps_the_advisory_in_force_unless_a_change_pays() {
+    // A head-on 4000 ft out, co-altitude: with a weak left turn in force, find the advisory the
+    // table's argmax changes to (a strengthening or a reversal) and the gain of that change.
+    let l = horizontal();
+    let s = co_altitude(4000.0, 0.1, -PI + 0.1, 200.0, 200.0);
+    let wl = l.advisory_index("WL").unwrap();
+    let qs = q(l, s, wl);
+    let best = (0..qs.len())
+        .max_by(|&a, &b| qs[a].total_cmp(&qs[b]).then(b.cmp(&a)))
+        .unwrap();
+    assert_eq!(advise(l, s, wl), best);
+    assert!(best != wl && best != 0, "the tiny table changes WL here: {qs:?}");
+    let gain = qs[best] - qs[wl];
+    let with = |threshold: f64| {
+        solved("horizontal-tiny")
+            .with_online(casx_logics::OnlineConfig {
+                change_threshold: threshold,
+                ..Default::default()
+            })
+            .unwrap()
+    };
+    // Just below the gain the change is made; just above it, WL stays in force.
+    assert_eq!(advise(&with(gain * 0.99), s, wl), best);
+    let strict = with(gain * 1.01);
+    assert_eq!(advise(&strict, s, wl), wl);
+    // A first alert is not a change: the threshold leaves it alone.
+    assert_eq!(advise(&strict, s, 0), advise(l, s, 0));
+    // A mask that no longer allows WL (coordination) lets the logic change after all.
+    let mut mask = vec![true; l.n_actions()];
+    mask[wl] = false;
+    assert_ne!(strict.advise(&[(1.0, s)], wl, Some(&mask)).unwrap(), wl);
+}
+
+#[test]
+fn hold_settings_out_of_range_are_refused_by_name() {
+    let bad: [(&str, casx_logics::OnlineConfig); 7] = [
+        ("online.min_advisory_s", casx_logics::OnlineConfig {
+            min_advisory_s: -1.0,
+            ..Default::default()
+        }),
+        ("online.min_advisory_s", casx_logics::OnlineConfig {
+            min_advisory_s: f64::NAN,
+            ..Default::default()
+        }),
+        ("online.min_advisory_s", casx_logics::OnlineConfig {
+            min_advisory_s: 121.0,
+            ..Default::default()
+        }),
+        ("online.clear_hold_s", casx_logics::OnlineConfig {
+            clear_hold_s: -0.5,
+            ..Default::default()
+        }),
+        ("online.clear_hold_s", casx_logics::OnlineConfig {
+            clear_hold_s: f64::INFINITY,
+            ..Default::default()
+        }),
+        ("online.change_threshold", casx_logics::OnlineConfig {
+            change_threshold: -1e-3,
+            ..Default::default()
+        }),
+        ("online.change_threshold", casx_logics::OnlineConfig {
+            change_threshold: f64::NAN,
+            ..Default::default()
+        }),
+    ];
+    for (key, online) in bad {
+        let err = solved("vertical-tiny")
+            .with_online(online)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(key), "{key}: {err}");
+        let range = if key == "online.change_threshold" {
+            ">= 0"
+        } else {
+            "0..=120"
+        };
+        assert!(err.contains(range), "{key}: {err}");
+    }
+    // In a configuration file too, before any solve.
+    let text = casx_logics::presets::preset("vertical-hold-tiny")
+        .unwrap()
+        .toml
+        .replace("clear_hold_s = ", "clear_hold_s = -");
+    let err = casx_logics::LogicConfig::from_toml_str(&text, "held.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("online.clear_hold_s") && err.contains("0..=120"), "{err}");
+}

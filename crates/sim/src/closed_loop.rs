@@ -232,6 +232,9 @@ struct DimensionState {
     issued_at_s: f64,
     /// When the alert in force began (its first advisory after COC).
     alert_began_s: f64,
+    /// Since when the logic has chosen COC at every decision while an advisory stayed in force
+    /// (the clear-of-conflict hysteresis, [`AdvisoryLogic::clear_hold_s`]).
+    clear_since_s: Option<f64>,
 }
 
 /// One equipped aircraft's collision avoidance system.
@@ -363,6 +366,21 @@ impl<L: AdvisoryLogic> System<'_, L> {
                 let alerting_s = t_s - state.alert_began_s;
                 let next = logic.advise_alerting(&self.belief, state.current, alerting_s, mask)?;
                 let next = if next < infos.len() { next } else { 0 };
+                // Clear-of-conflict hysteresis: the advisory in force stays until the logic
+                // has chosen COC at every decision for `clear_hold_s` (while the mask still
+                // allows the advisory).
+                let mut next = next;
+                if next == 0 && state.current != 0 {
+                    let since = *state.clear_since_s.get_or_insert(t_s);
+                    let allowed = mask & (1u64 << state.current) != 0;
+                    if allowed && t_s - since < logic.clear_hold_s() - 1e-9 {
+                        next = state.current;
+                    } else {
+                        state.clear_since_s = None;
+                    }
+                } else {
+                    state.clear_since_s = None;
+                }
                 if next != state.current {
                     if state.current == 0 {
                         state.alert_began_s = t_s;
@@ -717,6 +735,7 @@ pub fn simulate_encounter_traced<L: AdvisoryLogic>(
                 current: 0,
                 issued_at_s: 0.0,
                 alert_began_s: 0.0,
+                clear_since_s: None,
             }; 3],
             pilot,
             surveillance_rng: stream_rng(seed, id, tags[0]),

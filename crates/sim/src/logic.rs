@@ -130,6 +130,13 @@ pub trait AdvisoryLogic: Sync {
         1.0
     }
 
+    /// Clear-of-conflict hysteresis (s): an advisory in force ends only once the logic has
+    /// chosen COC at every decision for this long (`online.clear_hold_s`). The default, 0,
+    /// ends it at the first COC.
+    fn clear_hold_s(&self) -> f64 {
+        0.0
+    }
+
     /// Whether some belief within `bounds` may be a threat (see
     /// [`casx_logics::OnlineLogic::may_threaten`]). `false` lets the simulator skip drawing the
     /// belief and querying while nothing is in force; the default, `true`, never skips.
@@ -174,6 +181,10 @@ impl<L: AdvisoryLogic + ?Sized> AdvisoryLogic for &L {
 
     fn hold_s(&self) -> f64 {
         (**self).hold_s()
+    }
+
+    fn clear_hold_s(&self) -> f64 {
+        (**self).clear_hold_s()
     }
 }
 

@@ -89,12 +89,14 @@ impl TableLogic {
             })
             .collect();
         let taus = inner.config().solve().tau_values();
-        // The advisory is held for one table time step (10 s for the speed logic).
-        let hold_s = if taus.len() >= 2 {
+        // The advisory is held for one table time step (10 s for the speed logic), or for the
+        // online minimum advisory duration when that is longer.
+        let step_s = if taus.len() >= 2 {
             (taus[1] - taus[0]).max(1.0)
         } else {
             1.0
         };
+        let hold_s = step_s.max(inner.online().min_advisory_s);
         let dimension = inner.dimension().into();
         Self {
             inner,
@@ -178,6 +180,10 @@ impl AdvisoryLogic for TableLogic {
 
     fn hold_s(&self) -> f64 {
         self.hold_s
+    }
+
+    fn clear_hold_s(&self) -> f64 {
+        self.inner.online().clear_hold_s
     }
 
     fn may_threaten(&self, bounds: &casx_logics::BeliefBounds) -> bool {

@@ -278,3 +278,117 @@ fn no_logic_is_queried_before_the_track_is_established() {
             .contains("track_initiation_reports")
     );
 }
+
+/// A vertical logic that answers from a script, one answer per query (then COC), with the
+/// given minimum advisory duration and clear-of-conflict hysteresis: the closed loop's hold
+/// rules, checked by hand.
+struct ScriptedLogic {
+    rule: casx_sim::rule::RuleLogic,
+    script: Vec<usize>,
+    calls: std::sync::atomic::AtomicUsize,
+    hold_s: f64,
+    clear_hold_s: f64,
+}
+
+impl casx_sim::AdvisoryLogic for ScriptedLogic {
+    fn dimension(&self) -> Dimension {
+        V
+    }
+
+    fn advisories(&self) -> &[casx_sim::AdvisoryInfo] {
+        casx_sim::AdvisoryLogic::advisories(&self.rule)
+    }
+
+    fn advise(
+        &self,
+        _belief: &[(f64, casx_sim::RelativeState)],
+        _previous: usize,
+        _mask: casx_sim::logic::ActionMask,
+    ) -> Result<usize, casx_sim::SimError> {
+        let k = self.calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        Ok(self.script.get(k).copied().unwrap_or(0))
+    }
+
+    fn hold_s(&self) -> f64 {
+        self.hold_s
+    }
+
+    fn clear_hold_s(&self) -> f64 {
+        self.clear_hold_s
+    }
+}
+
+/// The ownship's vertical advisory in force each second from t = 2 s (the first query) to 14 s,
+/// and its advisory changes, flown with a scripted logic.
+fn scripted_advisories(script: &[usize], hold_s: f64, clear_hold_s: f64) -> (Vec<String>, u32) {
+    let logic = ScriptedLogic {
+        rule: casx_sim::rule::RuleLogic::new(V),
+        script: script.to_vec(),
+        calls: Default::default(),
+        hold_s,
+        clear_hold_s,
+    };
+    let (own, unequipped) = (
+        LogicSet::new([&logic]).expect("set"),
+        LogicSet::<&ScriptedLogic>::default(),
+    );
+    let mut steps = Vec::new();
+    let run = casx_sim::simulate_encounter_traced(
+        &head_on(9, 0.0, 0.0),
+        0,
+        Equipage {
+            own: &own,
+            intruder: &unequipped,
+        },
+        &SimConfig::default(),
+        1,
+        Some(&mut steps),
+    )
+    .expect("run");
+    let names = steps
+        .iter()
+        .filter(|s| (2.0..=14.0).contains(&s.t_s))
+        .map(|s| s.own_advisories[V.slot()].clone().unwrap_or_default())
+        .collect();
+    (names, run.record.advisory_changes)
+}
+
+#[test]
+fn minimum_advisory_duration_and_clear_hysteresis_by_hand() {
+    // The script alternates: advisory 1 (climb), COC, 1, COC, 1, then COC for good.
+    let script = [1, 0, 1, 0, 1, 0];
+    let seq = |s: &str| s.split(' ').map(String::from).collect::<Vec<_>>();
+    // The plain loop (hold one step, no hysteresis): every answer is in force for a second,
+    // 5 changes after the first alert (COC, climb, COC, climb, COC).
+    let (plain, changes) = scripted_advisories(&script, 1.0, 0.0);
+    let climb = casx_sim::AdvisoryLogic::advisories(&casx_sim::rule::RuleLogic::new(V))[1]
+        .name
+        .clone();
+    let c = climb.as_str();
+    assert_eq!(
+        plain,
+        seq(&format!(
+            "{c} COC {c} COC {c} COC COC COC COC COC COC COC COC"
+        ))
+    );
+    assert_eq!(changes, 5);
+    // A 3 s minimum duration: each advisory stays 3 s before the next query (t = 5, 9, 13);
+    // COC is not held (the next query comes the next second).
+    let (held, changes) = scripted_advisories(&script, 3.0, 0.0);
+    assert_eq!(
+        held,
+        seq(&format!("{c} {c} {c} COC {c} {c} {c} COC {c} {c} {c} COC COC"))
+    );
+    assert_eq!(changes, 5);
+    // A 3 s hysteresis: a COC answer ends the alert only after 3 s of COC answers (t = 7, 8,
+    // 9 and 10: the alert ends at 10 s); the alternation never reaches the pilot.
+    let (hysteresis, changes) = scripted_advisories(&script, 1.0, 3.0);
+    assert_eq!(
+        hysteresis,
+        seq(&format!("{c} {c} {c} {c} {c} {c} {c} {c} COC COC COC COC COC"))
+    );
+    assert_eq!(changes, 1);
+    // Both: the holds do not add up beyond what each demands.
+    let (both, changes) = scripted_advisories(&script, 3.0, 3.0);
+    assert_eq!(changes, 1, "{both:?}");
+}
