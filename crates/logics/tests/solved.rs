@@ -733,7 +733,10 @@ fn change_threshold_keeps_the_advisory_in_force_unless_a_change_pays() {
         .max_by(|&a, &b| qs[a].total_cmp(&qs[b]).then(b.cmp(&a)))
         .unwrap();
     assert_eq!(advise(l, s, wl), best);
-    assert!(best != wl && best != 0, "the tiny table changes WL here: {qs:?}");
+    assert!(
+        best != wl && best != 0,
+        "the tiny table changes WL here: {qs:?}"
+    );
     let gain = qs[best] - qs[wl];
     let with = |threshold: f64| {
         solved("horizontal-tiny")
@@ -758,34 +761,55 @@ fn change_threshold_keeps_the_advisory_in_force_unless_a_change_pays() {
 #[test]
 fn hold_settings_out_of_range_are_refused_by_name() {
     let bad: [(&str, casx_logics::OnlineConfig); 7] = [
-        ("online.min_advisory_s", casx_logics::OnlineConfig {
-            min_advisory_s: -1.0,
-            ..Default::default()
-        }),
-        ("online.min_advisory_s", casx_logics::OnlineConfig {
-            min_advisory_s: f64::NAN,
-            ..Default::default()
-        }),
-        ("online.min_advisory_s", casx_logics::OnlineConfig {
-            min_advisory_s: 121.0,
-            ..Default::default()
-        }),
-        ("online.clear_hold_s", casx_logics::OnlineConfig {
-            clear_hold_s: -0.5,
-            ..Default::default()
-        }),
-        ("online.clear_hold_s", casx_logics::OnlineConfig {
-            clear_hold_s: f64::INFINITY,
-            ..Default::default()
-        }),
-        ("online.change_threshold", casx_logics::OnlineConfig {
-            change_threshold: -1e-3,
-            ..Default::default()
-        }),
-        ("online.change_threshold", casx_logics::OnlineConfig {
-            change_threshold: f64::NAN,
-            ..Default::default()
-        }),
+        (
+            "online.min_advisory_s",
+            casx_logics::OnlineConfig {
+                min_advisory_s: -1.0,
+                ..Default::default()
+            },
+        ),
+        (
+            "online.min_advisory_s",
+            casx_logics::OnlineConfig {
+                min_advisory_s: f64::NAN,
+                ..Default::default()
+            },
+        ),
+        (
+            "online.min_advisory_s",
+            casx_logics::OnlineConfig {
+                min_advisory_s: 121.0,
+                ..Default::default()
+            },
+        ),
+        (
+            "online.clear_hold_s",
+            casx_logics::OnlineConfig {
+                clear_hold_s: -0.5,
+                ..Default::default()
+            },
+        ),
+        (
+            "online.clear_hold_s",
+            casx_logics::OnlineConfig {
+                clear_hold_s: f64::INFINITY,
+                ..Default::default()
+            },
+        ),
+        (
+            "online.change_threshold",
+            casx_logics::OnlineConfig {
+                change_threshold: -1e-3,
+                ..Default::default()
+            },
+        ),
+        (
+            "online.change_threshold",
+            casx_logics::OnlineConfig {
+                change_threshold: f64::NAN,
+                ..Default::default()
+            },
+        ),
     ];
     for (key, online) in bad {
         let err = solved("vertical-tiny")
@@ -808,5 +832,8 @@ fn hold_settings_out_of_range_are_refused_by_name() {
     let err = casx_logics::LogicConfig::from_toml_str(&text, "held.toml")
         .unwrap_err()
         .to_string();
-    assert!(err.contains("online.clear_hold_s") && err.contains("0..=120"), "{err}");
+    assert!(
+        err.contains("online.clear_hold_s") && err.contains("0..=120"),
+        "{err}"
+    );
 }

@@ -305,7 +305,9 @@ impl casx_sim::AdvisoryLogic for ScriptedLogic {
         _previous: usize,
         _mask: casx_sim::logic::ActionMask,
     ) -> Result<usize, casx_sim::SimError> {
-        let k = self.calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let k = self
+            .calls
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         Ok(self.script.get(k).copied().unwrap_or(0))
     }
 
@@ -377,7 +379,9 @@ fn minimum_advisory_duration_and_clear_hysteresis_by_hand() {
     let (held, changes) = scripted_advisories(&script, 3.0, 0.0);
     assert_eq!(
         held,
-        seq(&format!("{c} {c} {c} COC {c} {c} {c} COC {c} {c} {c} COC COC"))
+        seq(&format!(
+            "{c} {c} {c} COC {c} {c} {c} COC {c} {c} {c} COC COC"
+        ))
     );
     assert_eq!(changes, 5);
     // A 3 s hysteresis: a COC answer ends the alert only after 3 s of COC answers (t = 7, 8,
@@ -385,7 +389,9 @@ fn minimum_advisory_duration_and_clear_hysteresis_by_hand() {
     let (hysteresis, changes) = scripted_advisories(&script, 1.0, 3.0);
     assert_eq!(
         hysteresis,
-        seq(&format!("{c} {c} {c} {c} {c} {c} {c} {c} COC COC COC COC COC"))
+        seq(&format!(
+            "{c} {c} {c} {c} {c} {c} {c} {c} COC COC COC COC COC"
+        ))
     );
     assert_eq!(changes, 1);
     // Both: the holds do not add up beyond what each demands.
@@ -522,4 +528,104 @@ fn per_dimension_behaviour_agrees_with_the_trace() {
             && totals.alert_s > 0.0,
         "{totals:?}"
     );
+}
+
+/// Each dimension's advisory names second by second, for one flight of the ownship's logics.
+fn advisory_names(
+    logics: &LogicSet<&TableLogic>,
+    e: &Encounter,
+    seed: u64,
+) -> (casx_sim::EncounterRun, [Vec<String>; 3]) {
+    let unequipped = LogicSet::<&TableLogic>::default();
+    let mut steps = Vec::new();
+    let run = casx_sim::simulate_encounter_traced(
+        e,
+        0,
+        Equipage {
+            own: logics,
+            intruder: &unequipped,
+        },
+        &SimConfig::default(),
+        seed,
+        Some(&mut steps),
+    )
+    .expect("run");
+    let names = Dimension::ALL.map(|d| {
+        steps
+            .iter()
+            .map(|s| s.own_advisories[d.slot()].clone().unwrap_or_default())
+            .collect()
+    });
+    (run, names)
+}
+
+#[test]
+fn held_tiny_presets_hold_their_advisories_and_zeroed_holds_fly_as_the_paper_presets() {
+    let held: Vec<TableLogic> = [
+        "speed-hold-tiny",
+        "horizontal-hold-tiny",
+        "vertical-hold-tiny",
+    ]
+    .into_iter()
+    .map(solve)
+    .collect();
+    for logic in &held {
+        let online = logic.inner().online();
+        assert_eq!((online.min_advisory_s, online.clear_hold_s), (8.0, 20.0));
+    }
+    // Co-altitude head-ons passing 0-400 ft abeam: each held logic's advisory, once issued,
+    // stays at least 8 s, and once it has alerted it never returns to COC and alerts again
+    // within 20 s.
+    let mut alerted = 0;
+    for (k, offset) in [0.0, 200.0, 400.0].into_iter().enumerate() {
+        let e = head_on(20 + k as u64, offset, 0.0);
+        for logic in &held {
+            let d = casx_sim::AdvisoryLogic::dimension(logic);
+            let set = LogicSet::new([logic]).expect("set");
+            let (_, names) = advisory_names(&set, &e, 5);
+            let seq = &names[d.slot()];
+            let mut runs: Vec<(String, usize)> = Vec::new();
+            for name in seq {
+                match runs.last_mut() {
+                    Some((last, n)) if last == name => *n += 1,
+                    _ => runs.push((name.clone(), 1)),
+                }
+            }
+            let first = runs.iter().position(|(a, _)| a != "COC");
+            let Some(first) = first else { continue };
+            alerted += 1;
+            // Every advisory run but the one the flight ends in lasts 8 s or more.
+            for (name, n) in &runs[first..runs.len() - 1] {
+                if name != "COC" {
+                    assert!(*n >= 8, "{d:?} {offset}: {runs:?}");
+                }
+            }
+            // No COC gap between two advisories (a COC ends the alert after 20 s of COC, and
+            // none of these flights re-alerts after that).
+            let cleared = runs[first..].iter().position(|(a, _)| a == "COC");
+            if let Some(c) = cleared {
+                assert!(
+                    runs[first + c..].iter().all(|(a, _)| a == "COC"),
+                    "{d:?} {offset}: {runs:?}"
+                );
+            }
+        }
+    }
+    assert!(alerted >= 6, "the held logics alert in these head-ons");
+    // With the holds set to 0 a held preset flies exactly as its paper preset (the same table
+    // values: only its name and online settings differ): the hold rules change nothing else.
+    let paper = tables();
+    for (logic, base) in held.into_iter().zip(paper.iter()) {
+        let mut online = logic.inner().online().clone();
+        online.min_advisory_s = 0.0;
+        online.clear_hold_s = 0.0;
+        online.coaltitude_ft = base.inner().online().coaltitude_ft;
+        let zeroed = TableLogic::new(logic.into_inner().with_online(online).expect("online"));
+        let e = head_on(30, 100.0, 0.0);
+        let (a, names_a) = advisory_names(&LogicSet::new([&zeroed]).unwrap(), &e, 7);
+        let (b, names_b) = advisory_names(&LogicSet::new([base]).unwrap(), &e, 7);
+        assert_eq!(names_a, names_b);
+        assert_eq!(a.record.p_nmac, b.record.p_nmac);
+        assert_eq!(a.record.advisory_changes, b.record.advisory_changes);
+    }
 }

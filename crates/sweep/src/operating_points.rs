@@ -142,9 +142,10 @@ impl OperatingPoints {
 /// `operating_points.json` of the `casx sweep` command it records), one per logic preset (the
 /// default and the quick presets) with the classic pilot, and one per default preset with an
 /// automated response (`automated-*`, `--pilot-delay 0,0`), for `casx study --operating-point
-/// paper`, which takes for each logic the sweep of the preset it flies with the study's pilot.
+/// paper`, which takes for each logic the sweep of the preset it flies with the study's pilot,
+/// and one per held preset (`*-hold`, docs/decisions/logics.md, "Advisories that hold").
 /// docs/decisions/study.md says how they were chosen.
-pub const PAPER: [(&str, &str); 9] = [
+pub const PAPER: [(&str, &str); 12] = [
     ("speed", include_str!("../operating-points/speed.json")),
     (
         "horizontal",
@@ -177,6 +178,18 @@ pub const PAPER: [(&str, &str); 9] = [
     (
         "automated-vertical",
         include_str!("../operating-points/automated-vertical.json"),
+    ),
+    (
+        "speed-hold",
+        include_str!("../operating-points/speed-hold.json"),
+    ),
+    (
+        "horizontal-hold",
+        include_str!("../operating-points/horizontal-hold.json"),
+    ),
+    (
+        "vertical-hold",
+        include_str!("../operating-points/vertical-hold.json"),
     ),
 ];
 
