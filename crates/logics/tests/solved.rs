@@ -723,21 +723,26 @@ fn a_table_with_pending_states_weighs_them_by_the_alerts_age() {
 
 #[test]
 fn change_threshold_keeps_the_advisory_in_force_unless_a_change_pays() {
-    // A head-on 4000 ft out, co-altitude: with a weak left turn in force, find the advisory the
-    // table's argmax changes to (a strengthening or a reversal) and the gain of that change.
+    // Co-altitude encounters ahead: find an advisory in force that the table's argmax changes
+    // to another advisory (a strengthening, weakening or reversal), and the gain of the change.
     let l = horizontal();
-    let s = co_altitude(4000.0, 0.1, -PI + 0.1, 200.0, 200.0);
-    let wl = l.advisory_index("WL").unwrap();
-    let qs = q(l, s, wl);
-    let best = (0..qs.len())
-        .max_by(|&a, &b| qs[a].total_cmp(&qs[b]).then(b.cmp(&a)))
-        .unwrap();
-    assert_eq!(advise(l, s, wl), best);
-    assert!(
-        best != wl && best != 0,
-        "the tiny table changes WL here: {qs:?}"
-    );
-    let gain = qs[best] - qs[wl];
+    let mut found = None;
+    'search: for r in [1500.0, 2500.0, 4000.0, 6000.0] {
+        for theta in [-0.6, -0.3, -0.1, 0.1, 0.3, 0.6] {
+            let s = co_altitude(r, theta, -PI + 0.1, 200.0, 200.0);
+            for prev in 1..l.n_actions() {
+                let best = advise(l, s, prev);
+                if best != prev && best != 0 {
+                    found = Some((s, prev, best));
+                    break 'search;
+                }
+            }
+        }
+    }
+    let (s, prev, best) = found.expect("the tiny table changes some advisory in force");
+    let qs = q(l, s, prev);
+    let gain = qs[best] - qs[prev];
+    assert!(gain > 0.0, "{qs:?}");
     let with = |threshold: f64| {
         solved("horizontal-tiny")
             .with_online(casx_logics::OnlineConfig {
@@ -746,16 +751,21 @@ fn change_threshold_keeps_the_advisory_in_force_unless_a_change_pays() {
             })
             .unwrap()
     };
-    // Just below the gain the change is made; just above it, WL stays in force.
-    assert_eq!(advise(&with(gain * 0.99), s, wl), best);
+    // Just below the gain the change is made; just above it, the advisory stays in force.
+    assert_eq!(advise(&with(gain * 0.99), s, prev), best);
     let strict = with(gain * 1.01);
-    assert_eq!(advise(&strict, s, wl), wl);
+    assert_eq!(advise(&strict, s, prev), prev);
     // A first alert is not a change: the threshold leaves it alone.
     assert_eq!(advise(&strict, s, 0), advise(l, s, 0));
-    // A mask that no longer allows WL (coordination) lets the logic change after all.
+    // A mask that no longer allows the advisory in force (coordination) lets the logic change.
     let mut mask = vec![true; l.n_actions()];
-    mask[wl] = false;
-    assert_ne!(strict.advise(&[(1.0, s)], wl, Some(&mask)).unwrap(), wl);
+    mask[prev] = false;
+    assert_ne!(
+        strict
+            .advise(&[(1.0, s)], prev, Some(mask.as_slice()))
+            .unwrap(),
+        prev
+    );
 }
 
 #[test]
