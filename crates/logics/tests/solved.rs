@@ -720,3 +720,130 @@ fn a_table_with_pending_states_weighs_them_by_the_alerts_age() {
     // From COC there is nothing pending.
     assert_eq!(q(&l, s, 0), at(0));
 }
+
+#[test]
+fn change_threshold_keeps_the_advisory_in_force_unless_a_change_pays() {
+    // Co-altitude encounters ahead: find an advisory in force that the table's argmax changes
+    // to another advisory (a strengthening, weakening or reversal), and the gain of the change.
+    let l = horizontal();
+    let mut found = None;
+    'search: for r in [1500.0, 2500.0, 4000.0, 6000.0] {
+        for theta in [-0.6, -0.3, -0.1, 0.1, 0.3, 0.6] {
+            let s = co_altitude(r, theta, -PI + 0.1, 200.0, 200.0);
+            for prev in 1..l.n_actions() {
+                let best = advise(l, s, prev);
+                if best != prev && best != 0 {
+                    found = Some((s, prev, best));
+                    break 'search;
+                }
+            }
+        }
+    }
+    let (s, prev, best) = found.expect("the tiny table changes some advisory in force");
+    let qs = q(l, s, prev);
+    let gain = qs[best] - qs[prev];
+    assert!(gain > 0.0, "{qs:?}");
+    let with = |threshold: f64| {
+        solved("horizontal-tiny")
+            .with_online(casx_logics::OnlineConfig {
+                change_threshold: threshold,
+                ..Default::default()
+            })
+            .unwrap()
+    };
+    // Just below the gain the change is made; just above it, the advisory stays in force.
+    assert_eq!(advise(&with(gain * 0.99), s, prev), best);
+    let strict = with(gain * 1.01);
+    assert_eq!(advise(&strict, s, prev), prev);
+    // A first alert is not a change: the threshold leaves it alone.
+    assert_eq!(advise(&strict, s, 0), advise(l, s, 0));
+    // A mask that no longer allows the advisory in force (coordination) lets the logic change.
+    let mut mask = vec![true; l.n_actions()];
+    mask[prev] = false;
+    assert_ne!(
+        strict
+            .advise(&[(1.0, s)], prev, Some(mask.as_slice()))
+            .unwrap(),
+        prev
+    );
+}
+
+#[test]
+fn hold_settings_out_of_range_are_refused_by_name() {
+    let bad: [(&str, casx_logics::OnlineConfig); 7] = [
+        (
+            "online.min_advisory_s",
+            casx_logics::OnlineConfig {
+                min_advisory_s: -1.0,
+                ..Default::default()
+            },
+        ),
+        (
+            "online.min_advisory_s",
+            casx_logics::OnlineConfig {
+                min_advisory_s: f64::NAN,
+                ..Default::default()
+            },
+        ),
+        (
+            "online.min_advisory_s",
+            casx_logics::OnlineConfig {
+                min_advisory_s: 121.0,
+                ..Default::default()
+            },
+        ),
+        (
+            "online.clear_hold_s",
+            casx_logics::OnlineConfig {
+                clear_hold_s: -0.5,
+                ..Default::default()
+            },
+        ),
+        (
+            "online.clear_hold_s",
+            casx_logics::OnlineConfig {
+                clear_hold_s: f64::INFINITY,
+                ..Default::default()
+            },
+        ),
+        (
+            "online.change_threshold",
+            casx_logics::OnlineConfig {
+                change_threshold: -1e-3,
+                ..Default::default()
+            },
+        ),
+        (
+            "online.change_threshold",
+            casx_logics::OnlineConfig {
+                change_threshold: f64::NAN,
+                ..Default::default()
+            },
+        ),
+    ];
+    for (key, online) in bad {
+        let err = solved("vertical-tiny")
+            .with_online(online)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(key), "{key}: {err}");
+        let range = if key == "online.change_threshold" {
+            ">= 0"
+        } else {
+            "0..=120"
+        };
+        assert!(err.contains(range), "{key}: {err}");
+    }
+    // In a configuration file too, before any solve.
+    let text = casx_logics::presets::preset("vertical-hold-tiny")
+        .unwrap()
+        .toml
+        .replace("clear_hold_s = ", "clear_hold_s = -");
+    let err = casx_logics::LogicConfig::from_toml_str(&text, "held.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("online.clear_hold_s") && err.contains("0..=120"),
+        "{err}"
+    );
+}

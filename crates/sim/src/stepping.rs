@@ -128,6 +128,7 @@ impl<'a, L: AdvisoryLogic> EncounterStepper<'a, L> {
                         current: 0,
                         issued_at_s: 0.0,
                         alert_began_s: 0.0,
+                        clear_since_s: None,
                     }; 3],
                     pilot,
                     surveillance_rng: stream_rng(seed, id, tags[0]),
