@@ -73,6 +73,7 @@ fn study(
         model_dir,
         operating_point: casx_study::OperatingPointChoice::parse(operating_point),
         pilot_delay,
+        logics: casx_study::LogicFamily::Paper,
     };
     let observer = PyStudyObserver {
         log,

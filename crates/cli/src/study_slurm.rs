@@ -145,6 +145,10 @@ pub(crate) fn study_arguments(options: &StudyOptions) -> anyhow::Result<Vec<Stri
             .collect::<anyhow::Result<Vec<_>>>()?
             .join(","),
     });
+    if options.logics == casx_study::LogicFamily::Held {
+        args.push("--logics".into());
+        args.push("held".into());
+    }
     if options.pilot_delay != casx_dynamics::DelayModel::CLASSIC {
         args.push("--pilot-delay".into());
         args.push(options.pilot_delay.to_string());

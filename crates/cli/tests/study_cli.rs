@@ -495,3 +495,66 @@ fn a_run_file_of_the_older_layout_is_flown_again() {
     assert!(std::fs::read_to_string(&run).unwrap() == flown);
     assert!(std::fs::read(out.join("results.csv")).unwrap() == results);
 }
+
+/// `casx study --logics held`: the tiny study flies the held presets (its plan names them) and
+/// their advisories hold: the vertical and horizontal logics change at most twice in the median
+/// alerted LLCEM encounter, seldom alert again after COC and do not change inside the pilot's
+/// 5 s delay (the paper's tiny V changes 4 times in the median and re-alerts in 47%).
+#[test]
+fn the_held_study_flies_the_held_presets_and_they_hold() {
+    if casx_testutil::encounter_model_dir().is_none() {
+        return;
+    }
+    let dir = tempfile::TempDir::new().unwrap();
+    let out = dir.path().join("study");
+    let output = Command::new(CASX)
+        .current_dir(casx_testutil::repo_root())
+        .args([
+            "study", "--tiny", "--logics", "held", "--seed", "1", "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "casx study failed: {stderr}");
+    let plan = std::fs::read_to_string(out.join("study.json")).unwrap();
+    for preset in [
+        "speed-hold-tiny",
+        "horizontal-hold-tiny",
+        "vertical-hold-tiny",
+    ] {
+        assert!(plan.contains(preset), "study.json lacks {preset}: {plan}");
+    }
+    let results = read_results(&out.join("results.csv"));
+    for (logics, dimension) in [("V", "vertical"), ("H", "horizontal")] {
+        let v = |field: &str| {
+            value(
+                &results,
+                "llcem",
+                "eu",
+                logics,
+                &format!("{dimension}_{field}"),
+            )
+        };
+        assert!(
+            v("changes_median") <= 2.0,
+            "{logics}: {}",
+            v("changes_median")
+        );
+        assert!(v("realerted") <= 0.10, "{logics}: {}", v("realerted"));
+        assert!(
+            v("changed_early") <= 0.05,
+            "{logics}: {}",
+            v("changed_early")
+        );
+    }
+    // An unknown family is refused by name before any work.
+    let refused = Command::new(CASX)
+        .args(["study", "--tiny", "--logics", "holding", "--out"])
+        .arg(dir.path().join("refused"))
+        .output()
+        .unwrap();
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("expected paper or held"));
+    assert!(!dir.path().join("refused").exists());
+}

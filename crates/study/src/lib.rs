@@ -47,6 +47,41 @@ pub const LOGIC_SETS: [&str; 8] = ["none", "V", "H", "S", "V+H", "S+H", "S+V", "
 /// The equipage cases: equipped against unequipped, equipped against equipped.
 pub const EQUIPAGES: [&str; 2] = ["eu", "ee"];
 
+/// Which logics the study flies: the paper's, or the variants that hold their advisories.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LogicFamily {
+    /// The paper's logics (`speed`, `horizontal`, `vertical` and their variants).
+    #[default]
+    Paper,
+    /// The logics that hold their advisories (`speed-hold`, `horizontal-hold`, `vertical-hold`
+    /// and their variants; docs/decisions/logics.md).
+    Held,
+}
+
+impl LogicFamily {
+    /// The family by its name (`paper`, `held`).
+    pub fn parse(name: &str) -> crate::Result<Self> {
+        match name {
+            "paper" => Ok(Self::Paper),
+            "held" => Ok(Self::Held),
+            other => bail!("logics: expected paper or held, found `{other}`"),
+        }
+    }
+
+    /// The family's preset of a logic kind (`speed`, ...) in a variant (`""`, `-quick`, `-tiny`).
+    pub fn preset(self, kind: &str, variant: &str) -> String {
+        match self {
+            Self::Paper => format!("{kind}{variant}"),
+            Self::Held => format!("{kind}-hold{variant}"),
+        }
+    }
+
+    fn is_paper(&self) -> bool {
+        *self == Self::Paper
+    }
+}
+
 /// What the user asked for.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StudyOptions {
@@ -73,6 +108,9 @@ pub struct StudyOptions {
     pub operating_point: OperatingPointChoice,
     /// The pilot of every equipped aircraft ([`DelayModel::CLASSIC`] unless asked otherwise).
     pub pilot_delay: DelayModel,
+    /// The logics flown: the paper's or the held variants.
+    #[serde(default)]
+    pub logics: LogicFamily,
 }
 
 /// The resolved plan: what the options mean.
@@ -108,6 +146,10 @@ pub struct StudyPlan {
     /// before the option stay as they were).
     #[serde(default = "classic_pilot", skip_serializing_if = "is_classic_pilot")]
     pub pilot_delay: DelayModel,
+    /// The logics flown (absent: the paper's, so the plans of studies made before the option
+    /// stay as they were).
+    #[serde(default, skip_serializing_if = "LogicFamily::is_paper")]
+    pub logics: LogicFamily,
 }
 
 fn classic_pilot() -> DelayModel {
@@ -130,34 +172,13 @@ impl StudyPlan {
         if options.quick && options.tiny {
             bail!("--quick and --tiny are two variants: choose one");
         }
-        let (tables, n_llcem, n_opsuit, n_hovering, resamples, cell) = if options.tiny {
+        let (variant, n_llcem, n_opsuit, n_hovering, resamples, cell) = if options.tiny {
             // Small enough for a CI run through Slurm on 2 cores (docs/decisions/study.md).
-            (
-                ["speed-tiny", "horizontal-tiny", "vertical-tiny"],
-                300,
-                300,
-                200,
-                50,
-                1.0,
-            )
+            ("-tiny", 300, 300, 200, 50, 1.0)
         } else if options.quick {
-            (
-                ["speed-quick", "horizontal-quick", "vertical-quick"],
-                2_000,
-                2_000,
-                1_000,
-                200,
-                0.5,
-            )
+            ("-quick", 2_000, 2_000, 1_000, 200, 0.5)
         } else {
-            (
-                ["speed", "horizontal", "vertical"],
-                10_000,
-                10_000,
-                5_000,
-                1_000,
-                0.25,
-            )
+            ("", 10_000, 10_000, 5_000, 1_000, 0.25)
         };
         let sets = vec![
             (
@@ -175,6 +196,13 @@ impl StudyPlan {
                 "hovering".to_string(),
                 options.n_hovering.unwrap_or(n_hovering),
             ),
+        ];
+        let presets =
+            ["speed", "horizontal", "vertical"].map(|kind| options.logics.preset(kind, variant));
+        let tables = [
+            presets[0].as_str(),
+            presets[1].as_str(),
+            presets[2].as_str(),
         ];
         let operating_points =
             operating::choose(&options.operating_point, &tables, options.pilot_delay)?;
@@ -203,6 +231,7 @@ impl StudyPlan {
             profile_cell_nm: cell,
             operating_points,
             pilot_delay: options.pilot_delay,
+            logics: options.logics,
         })
     }
 }

@@ -93,9 +93,16 @@ pub fn choose(
                             OperatingPoints::parse(text, name).is_ok_and(|s| s.logic == *p)
                         })
                     });
+                    // Else the sweep of the preset's full-size variant (`speed-hold` for
+                    // `speed-hold-quick`), else the kind's default preset's.
+                    let full = presets.iter().find(|p| p.starts_with(kind)).map(|p| {
+                        p.trim_end_matches("-quick").trim_end_matches("-tiny")
+                    });
                     let default = || {
-                        shipped.iter().find(|(name, text)| {
-                            OperatingPoints::parse(text, name).is_ok_and(|s| s.logic == *kind)
+                        [full, Some(*kind)].into_iter().flatten().find_map(|want| {
+                            shipped.iter().find(|(name, text)| {
+                                OperatingPoints::parse(text, name).is_ok_and(|s| s.logic == want)
+                            })
                         })
                     };
                     let Some((name, text)) = own.or_else(default) else {

@@ -55,6 +55,11 @@ pub struct StudyArgs {
     /// Operating points come from sweeps flown with the same pilot.
     #[arg(long, value_name = "FIRST,SUBSEQUENT|markov", default_value = "5,3")]
     pub pilot_delay: String,
+    /// The logics flown: `paper` (the paper's speed, horizontal and vertical logics) or `held`
+    /// (their variants that hold their advisories: `speed-hold`, `horizontal-hold`,
+    /// `vertical-hold`; with `--operating-point paper`, at the points of their shipped sweeps).
+    #[arg(long, value_name = "paper|held", default_value = "paper")]
+    pub logics: String,
     /// Where the steps run: `local` (in this process) or `slurm` (a job per table and set, a job
     /// array per run, then the assembly; scripts in DIR/slurm).
     #[arg(long, value_enum, default_value_t = Backend::Local)]
@@ -109,6 +114,7 @@ impl StudyArgs {
             model_dir: self.model_dir.clone(),
             operating_point: casx_study::OperatingPointChoice::parse(&self.operating_point),
             pilot_delay: super::simulate::parse_pilot_delay(&self.pilot_delay)?,
+            logics: casx_study::LogicFamily::parse(&self.logics)?,
         })
     }
 }
@@ -303,9 +309,14 @@ mod tests {
             model_dir: Some("models".into()),
             operating_point: casx_study::OperatingPointChoice::Paper,
             pilot_delay: casx_dynamics::DelayModel::CLASSIC,
+            logics: casx_study::LogicFamily::Paper,
         };
         for options in [
             base.clone(),
+            StudyOptions {
+                logics: casx_study::LogicFamily::Held,
+                ..base.clone()
+            },
             StudyOptions {
                 quick: true,
                 tiny: false,
