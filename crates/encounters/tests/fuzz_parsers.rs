@@ -84,8 +84,19 @@ fn mutations() -> impl Strategy<Value = Vec<Mutation>> {
 // ---------------------------------------------------------------------------------------------
 // Encounter-set files.
 
-/// A valid set: head-on, crossing (ranges, so records differ) and hovering encounters.
-fn valid_set(dir: &Path) -> Vec<u8> {
+/// A valid set of crossing encounters (ranges, so records differ), made once: writing it syncs
+/// the file, which would dominate the time of a case.
+fn valid_set(_dir: &Path) -> Vec<u8> {
+    static VALID: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    VALID
+        .get_or_init(|| {
+            let dir = tempfile::tempdir().unwrap();
+            make_valid_set(dir.path())
+        })
+        .clone()
+}
+
+fn make_valid_set(dir: &Path) -> Vec<u8> {
     let crossing = GeometryGenerator::new(
         GeometryKind::Crossing,
         &[

@@ -76,7 +76,13 @@ fn mutations() -> impl Strategy<Value = Vec<Mutation>> {
     prop::collection::vec(mutation(), 1..6)
 }
 
+/// A valid table, made once (writing it syncs the file, which would dominate a case's time).
 fn valid_table() -> Vec<u8> {
+    static VALID: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    VALID.get_or_init(make_valid_table).clone()
+}
+
+fn make_valid_table() -> Vec<u8> {
     let grid = RectilinearGrid::new(vec![
         Axis::continuous("r", vec![0.0, 500.0, 510.0, 2000.0]).unwrap(),
         Axis::continuous("theta", vec![-3.0, 0.0, 1.5, 2.0, 3.0]).unwrap(),
