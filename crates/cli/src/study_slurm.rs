@@ -751,6 +751,7 @@ mod tests {
             model_dir: None,
             operating_point: OperatingPointChoice::Default,
             pilot_delay: casx_dynamics::DelayModel::CLASSIC,
+            logics: casx_study::LogicFamily::Paper,
         };
         let prepared = prepare(&options, true).unwrap();
         let jobs = plan_jobs(&prepared, 2).unwrap();

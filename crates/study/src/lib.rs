@@ -1022,6 +1022,7 @@ mod tests {
             model_dir: None,
             operating_point: super::OperatingPointChoice::Default,
             pilot_delay: casx_dynamics::DelayModel::CLASSIC,
+            logics: crate::LogicFamily::Paper,
         };
         let plan = StudyPlan::new(&options).unwrap();
         for (preset, recorded) in plan.tables.iter().zip(&plan.logic_hashes) {
