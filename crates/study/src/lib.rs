@@ -20,6 +20,7 @@
 //! [`Layout`] give a backend the plan's files).
 #![forbid(unsafe_code)]
 
+mod encounter;
 mod error;
 pub mod operating;
 mod profile;
@@ -38,6 +39,7 @@ use casx_encounters::{ModelLocator, SetReader};
 use casx_sim::{EncounterRecord, Equipage, LogicSelection, LogicSet, Shard, SimConfig, TableLogic};
 use serde::{Deserialize, Serialize};
 
+pub use encounter::{FlownEncounter, encounter_trace};
 pub use operating::OperatingPointChoice;
 pub use results::ResultRow;
 

@@ -160,6 +160,33 @@ pub struct DimensionBehaviourSummary {
     pub by_weight: Option<casx_metrics::AdvisoryBehaviour>,
 }
 
+/// The simulation settings of `casx simulate` and `casx trace` from their flags, validated.
+pub(crate) fn flight_config(
+    belief_samples: usize,
+    altimetry: AltimetryArg,
+    coordination: bool,
+    track_initiation: u32,
+    pilot_delay: &str,
+) -> anyhow::Result<SimConfig> {
+    let config = SimConfig {
+        belief_samples,
+        altimetry: match altimetry {
+            AltimetryArg::Analytic => AltimetryMode::Analytic,
+            AltimetryArg::Sampled => AltimetryMode::Sampled,
+            AltimetryArg::None => AltimetryMode::None,
+        },
+        coordination,
+        track_initiation_reports: track_initiation,
+        pilot: casx_dynamics::PilotConfig {
+            delay: parse_pilot_delay(pilot_delay)?,
+            ..casx_dynamics::PilotConfig::classic()
+        },
+        ..SimConfig::default()
+    };
+    config.validate()?;
+    Ok(config)
+}
+
 /// Collects the alerted encounters' activity of the dimensions flown, one record at a time.
 pub struct BehaviourCollector {
     dimensions: Vec<(casx_sim::Dimension, Vec<casx_metrics::DimensionActivity>)>,
@@ -434,22 +461,13 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     if args.threads == Some(0) {
         bail!("--threads must be at least 1");
     }
-    let config = SimConfig {
-        belief_samples: args.belief_samples,
-        altimetry: match args.altimetry {
-            AltimetryArg::Analytic => AltimetryMode::Analytic,
-            AltimetryArg::Sampled => AltimetryMode::Sampled,
-            AltimetryArg::None => AltimetryMode::None,
-        },
-        coordination: !args.no_coordination,
-        track_initiation_reports: args.track_initiation,
-        pilot: casx_dynamics::PilotConfig {
-            delay: parse_pilot_delay(&args.pilot_delay)?,
-            ..casx_dynamics::PilotConfig::classic()
-        },
-        ..SimConfig::default()
-    };
-    config.validate()?;
+    let config = flight_config(
+        args.belief_samples,
+        args.altimetry,
+        !args.no_coordination,
+        args.track_initiation,
+        &args.pilot_delay,
+    )?;
     let reader = SetReader::open(&args.encounters)
         .with_context(|| format!("opening encounter set {}", args.encounters.display()))?;
     let set_count = reader.header().count;
