@@ -68,12 +68,13 @@ fn study(
         n_llcem,
         n_opsuit,
         n_hovering,
-        seed,
+        seed: Some(seed),
         threads,
         model_dir,
         operating_point: casx_study::OperatingPointChoice::parse(operating_point),
         pilot_delay,
         logics: casx_study::LogicFamily::Paper,
+        spec: None,
     };
     let observer = PyStudyObserver {
         log,

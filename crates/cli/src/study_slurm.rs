@@ -129,8 +129,20 @@ pub(crate) fn study_arguments(options: &StudyOptions) -> anyhow::Result<Vec<Stri
             args.push(n.to_string());
         }
     }
-    args.push("--seed".into());
-    args.push(options.seed.to_string());
+    if let Some(seed) = options.seed {
+        args.push("--seed".into());
+        args.push(seed.to_string());
+    }
+    match &options.spec {
+        None => {}
+        Some(casx_study::SpecChoice::File(path)) => {
+            args.push("--spec".into());
+            args.push(absolute(path)?.to_string_lossy().into_owned());
+        }
+        Some(casx_study::SpecChoice::Given(_)) => {
+            anyhow::bail!("a spec given in code (with logics from code) runs locally, not on Slurm")
+        }
+    }
     if let Some(dir) = &options.model_dir {
         args.push("--model-dir".into());
         args.push(absolute(dir)?.to_string_lossy().into_owned());
@@ -198,7 +210,7 @@ fn plan_jobs(prepared: &Prepared, shards: u64) -> anyhow::Result<Vec<PlannedJob>
     let plan: &StudyPlan = &prepared.plan;
     let layout = &prepared.layout;
     let mut jobs = Vec::new();
-    let mut table_job: [Option<usize>; 3] = [None; 3];
+    let mut table_job: Vec<Option<usize>> = vec![None; plan.tables.len()];
     for (slot, job) in table_job.iter_mut().enumerate() {
         let (path, config) = table_file(prepared, slot)?;
         if path.exists() {
@@ -215,7 +227,7 @@ fn plan_jobs(prepared: &Prepared, shards: u64) -> anyhow::Result<Vec<PlannedJob>
         });
     }
     let mut set_job = Vec::new();
-    for (name, _, _) in &plan.sets {
+    for name in plan.spec.sets.iter().map(|s| &s.name) {
         let path = layout.set(name);
         if path.exists() {
             set_job.push(None);
@@ -237,14 +249,19 @@ fn plan_jobs(prepared: &Prepared, shards: u64) -> anyhow::Result<Vec<PlannedJob>
             continue;
         }
         let set = plan
+            .spec
             .sets
             .iter()
-            .position(|(name, _, _)| *name == key.set)
+            .position(|s| s.name == key.set)
             .expect("a run's set is in the plan");
-        let slots = key.table_slots()?;
+        let slots = key.table_slots(plan)?;
         let after: Vec<usize> = set_job[set]
             .into_iter()
-            .chain((0..3).filter(|&s| slots[s]).filter_map(|s| table_job[s]))
+            .chain(
+                (0..slots.len())
+                    .filter(|&s| slots[s])
+                    .filter_map(|s| table_job[s]),
+            )
             .collect();
         let stem = key.stem();
         let sharded = shards > 1;
@@ -746,12 +763,13 @@ mod tests {
             n_llcem: None,
             n_opsuit: None,
             n_hovering: None,
-            seed: 1,
+            seed: Some(1),
             threads: None,
             model_dir: None,
             operating_point: OperatingPointChoice::Default,
             pilot_delay: casx_dynamics::DelayModel::CLASSIC,
             logics: casx_study::LogicFamily::Paper,
+            spec: None,
         };
         let prepared = prepare(&options, true).unwrap();
         let jobs = plan_jobs(&prepared, 2).unwrap();
@@ -790,8 +808,8 @@ mod tests {
         std::fs::write(
             prepared.layout.run(&casx_study::RunKey {
                 set: "opsuit".into(),
-                equipage: "eu",
-                logics: "none",
+                equipage: "eu".into(),
+                logics: "none".into(),
             }),
             b"flown elsewhere",
         )

@@ -22,34 +22,41 @@
 
 mod encounter;
 mod error;
+pub mod logic;
 pub mod operating;
 mod profile;
 mod report;
 mod results;
 pub mod shards;
+pub mod spec;
 
 pub use error::{Result, StudyError};
 
 use casx_dynamics::DelayModel;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use crate::error::{Context, bail};
 use casx_encounters::{ModelLocator, SetReader};
-use casx_sim::{EncounterRecord, Equipage, LogicSelection, LogicSet, Shard, SimConfig, TableLogic};
+use casx_sim::{AdvisoryLogic, Dimension, EncounterRecord, Equipage, LogicSet, Shard, SimConfig};
 use serde::{Deserialize, Serialize};
 
 pub use encounter::{FlownEncounter, encounter_trace};
+pub use logic::{ConfiguredLogic, FlownLogic, StudyLogic};
 pub use operating::OperatingPointChoice;
 pub use results::ResultRow;
+pub use spec::{LogicEntry, LogicSource, Role, SetEntry, StudySpec};
 
-/// The logic sets of the paper, in the order of its figures.
+/// The logic combinations of the paper, in the order of its figures (the built-in `paper`
+/// spec's `combinations`).
 pub const LOGIC_SETS: [&str; 8] = ["none", "V", "H", "S", "V+H", "S+H", "S+V", "S+V+H"];
 
-/// The equipage cases: equipped against unequipped, equipped against equipped.
+/// The equipage cases of the paper: equipped against unequipped, equipped against equipped.
 pub const EQUIPAGES: [&str; 2] = ["eu", "ee"];
 
-/// Which logics the study flies: the paper's, or the variants that hold their advisories.
+/// Which built-in spec family the study flies: the paper's, or the variants that hold their
+/// advisories (`casx study --logics held`, an alias of `--spec held`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum LogicFamily {
@@ -71,17 +78,23 @@ impl LogicFamily {
         }
     }
 
-    /// The family's preset of a logic kind (`speed`, ...) in a variant (`""`, `-quick`, `-tiny`).
-    pub fn preset(self, kind: &str, variant: &str) -> String {
+    /// The family's built-in spec name (`paper`, `held`).
+    pub fn name(self) -> &'static str {
         match self {
-            Self::Paper => format!("{kind}{variant}"),
-            Self::Held => format!("{kind}-hold{variant}"),
+            Self::Paper => "paper",
+            Self::Held => "held",
         }
     }
+}
 
-    fn is_paper(&self) -> bool {
-        *self == Self::Paper
-    }
+/// Where the study's spec comes from, besides the built-in one the variant flags choose.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpecChoice {
+    /// A spec file (`casx study --spec FILE`).
+    File(PathBuf),
+    /// A spec given by a library caller (it may name logics from code).
+    Given(Box<StudySpec>),
 }
 
 /// What the user asked for.
@@ -89,153 +102,246 @@ impl LogicFamily {
 pub struct StudyOptions {
     /// The output directory.
     pub out: PathBuf,
-    /// The quick variant (smaller tables and sets).
+    /// The quick variant of the built-in spec (`paper-quick`).
     pub quick: bool,
-    /// The tiny variant (the tiny presets, a few hundred encounters: a check of the machinery,
-    /// its numbers mean nothing).
+    /// The tiny variant of the built-in spec (`paper-tiny`: a few hundred encounters, a check
+    /// of the machinery, its numbers mean nothing).
     pub tiny: bool,
-    /// LLCEM encounters (`None`: the variant's default).
+    /// Encounters of the spec's set `llcem` (`None`: the spec's count).
     pub n_llcem: Option<u64>,
-    /// OpSuit encounters.
+    /// Encounters of the set `opsuit`.
     pub n_opsuit: Option<u64>,
-    /// Hovering encounters.
+    /// Encounters of the set `hovering`.
     pub n_hovering: Option<u64>,
-    /// Master seed of sets, simulations and bootstrap.
-    pub seed: u64,
+    /// Master seed of sets, simulations and bootstrap (`None`: the spec's).
+    pub seed: Option<u64>,
     /// Worker threads (`None`: all cores).
     pub threads: Option<usize>,
     /// Where the MIT LL model files are (else the standard search).
     pub model_dir: Option<PathBuf>,
-    /// The logics' settings: the presets', or sweep points at the paper's alert rates.
+    /// The logics' settings; [`OperatingPointChoice::Default`] leaves the spec's choice.
     pub operating_point: OperatingPointChoice,
     /// The pilot of every equipped aircraft ([`DelayModel::CLASSIC`] unless asked otherwise).
     pub pilot_delay: DelayModel,
-    /// The logics flown: the paper's or the held variants.
+    /// The built-in spec family (`paper`, `held`) when no spec is given.
     #[serde(default)]
     pub logics: LogicFamily,
+    /// A spec file or a caller's spec instead of the built-in one.
+    #[serde(default)]
+    pub spec: Option<SpecChoice>,
 }
 
-/// The resolved plan: what the options mean.
+/// The resolved plan: what the options mean (`study.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StudyPlan {
     /// Format version of the plan (a directory made by another version is refused).
     pub version: u32,
-    /// Quick variant.
-    pub quick: bool,
-    /// Tiny variant (absent from the plans of the other variants, which stay as they were).
-    #[serde(default, skip_serializing_if = "is_false")]
-    pub tiny: bool,
-    /// Master seed.
-    pub seed: u64,
-    /// The table presets, one per dimension: speed, horizontal, vertical.
-    pub tables: [String; 3],
-    /// [`casx_logics::LogicConfig::full_hash`] of each preset (hex), online settings included:
-    /// a study made by a casx whose presets differ is not resumed with mixed results.
-    #[serde(default)]
-    pub logic_hashes: [String; 3],
-    /// (set name, generator model, encounter count).
-    pub sets: Vec<(String, String, u64)>,
-    /// Bootstrap resamples of each risk-ratio confidence interval.
-    pub bootstrap_resamples: usize,
+    /// The spec, with the options' overrides applied.
+    pub spec: StudySpec,
+    /// Each logic's [`StudyLogic::fingerprint`], in the spec's order: a study made by a casx
+    /// whose presets differ is not resumed with mixed results.
+    pub logic_hashes: Vec<String>,
+    /// Each logic's table step name ([`StudyLogic::table_name`]), in the spec's order.
+    pub tables: Vec<String>,
     /// Belief samples per QMDP query.
     pub belief_samples: usize,
-    /// Alerting-profile cell size (NM).
-    pub profile_cell_nm: f64,
-    /// The sweep points the logics fly at (`--operating-point`); empty: the presets' settings.
+    /// The sweep points the logics fly at; empty: their own settings.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub operating_points: Vec<operating::ChosenPoint>,
-    /// The pilot's response delays (absent: the classic pilot, so the plans of studies made
-    /// before the option stay as they were).
-    #[serde(default = "classic_pilot", skip_serializing_if = "is_classic_pilot")]
+    /// The pilot's response delays.
     pub pilot_delay: DelayModel,
-    /// The logics flown (absent: the paper's, so the plans of studies made before the option
-    /// stay as they were).
-    #[serde(default, skip_serializing_if = "LogicFamily::is_paper")]
-    pub logics: LogicFamily,
 }
 
-fn classic_pilot() -> DelayModel {
-    DelayModel::CLASSIC
-}
-
-fn is_classic_pilot(delay: &DelayModel) -> bool {
-    *delay == DelayModel::CLASSIC
-}
-
-const PLAN_VERSION: u32 = 1;
-
-fn is_false(b: &bool) -> bool {
-    !*b
-}
+const PLAN_VERSION: u32 = 2;
 
 impl StudyPlan {
-    /// The plan for the options (the defaults live here, documented in docs/decisions/study.md).
-    pub fn new(options: &StudyOptions) -> crate::Result<Self> {
+    /// The spec the options name, with their overrides (counts, seed, operating point).
+    pub fn spec(options: &StudyOptions) -> crate::Result<StudySpec> {
         if options.quick && options.tiny {
             bail!("--quick and --tiny are two variants: choose one");
         }
-        let (variant, n_llcem, n_opsuit, n_hovering, resamples, cell) = if options.tiny {
-            // Small enough for a CI run through Slurm on 2 cores (docs/decisions/study.md).
-            ("-tiny", 300, 300, 200, 50, 1.0)
-        } else if options.quick {
-            ("-quick", 2_000, 2_000, 1_000, 200, 0.5)
-        } else {
-            ("", 10_000, 10_000, 5_000, 1_000, 0.25)
+        let mut spec = match &options.spec {
+            None => {
+                let variant = if options.tiny {
+                    "-tiny"
+                } else if options.quick {
+                    "-quick"
+                } else {
+                    ""
+                };
+                StudySpec::builtin(&format!("{}{variant}", options.logics.name()))?
+            }
+            Some(choice) => {
+                if options.quick || options.tiny || options.logics != LogicFamily::Paper {
+                    bail!(
+                        "--quick, --tiny and --logics choose a built-in spec; with a spec of your own, set its sizes and logics in it"
+                    );
+                }
+                match choice {
+                    SpecChoice::File(path) => StudySpec::from_file(path)?,
+                    SpecChoice::Given(spec) => (**spec).clone(),
+                }
+            }
         };
-        let sets = vec![
-            (
-                "llcem".to_string(),
-                "llcem-close".to_string(),
-                options.n_llcem.unwrap_or(n_llcem),
-            ),
-            (
-                "opsuit".to_string(),
-                "opsuit".to_string(),
-                options.n_opsuit.unwrap_or(n_opsuit),
-            ),
-            (
-                "hovering".to_string(),
-                "hovering".to_string(),
-                options.n_hovering.unwrap_or(n_hovering),
-            ),
-        ];
-        let presets =
-            ["speed", "horizontal", "vertical"].map(|kind| options.logics.preset(kind, variant));
-        let tables = [
-            presets[0].as_str(),
-            presets[1].as_str(),
-            presets[2].as_str(),
-        ];
-        let operating_points =
-            operating::choose(&options.operating_point, &tables, options.pilot_delay)?;
-        let mut logic_hashes: [String; 3] = Default::default();
-        for (hash, preset) in logic_hashes.iter_mut().zip(tables) {
-            *hash = format!(
-                "{:016x}",
-                operating::configured(preset, &operating_points)?.full_hash()
-            );
-        }
-        for (name, _, n) in &sets {
-            if *n == 0 {
+        for (name, n) in [
+            ("llcem", options.n_llcem),
+            ("opsuit", options.n_opsuit),
+            ("hovering", options.n_hovering),
+        ] {
+            let Some(n) = n else { continue };
+            if n == 0 {
                 bail!("--n-{name} must be at least 1");
             }
+            let set = spec
+                .sets
+                .iter_mut()
+                .find(|s| s.name == name)
+                .with_context(|| format!("--n-{name}: the spec has no set {name}"))?;
+            set.count = n;
         }
-        Ok(Self {
-            version: PLAN_VERSION,
-            quick: options.quick,
-            tiny: options.tiny,
-            seed: options.seed,
-            tables: tables.map(String::from),
-            logic_hashes,
-            sets,
-            bootstrap_resamples: resamples,
-            belief_samples: SimConfig::default().belief_samples,
-            profile_cell_nm: cell,
-            operating_points,
-            pilot_delay: options.pilot_delay,
-            logics: options.logics,
-        })
+        if let Some(seed) = options.seed {
+            spec.seed = seed;
+        }
+        if options.operating_point != OperatingPointChoice::Default {
+            spec.operating_points = match &options.operating_point {
+                OperatingPointChoice::Paper => spec::OperatingPointsEntry::Named("paper".into()),
+                OperatingPointChoice::Files(files) => {
+                    spec::OperatingPointsEntry::Files(files.clone())
+                }
+                OperatingPointChoice::Default => unreachable!("checked above"),
+            };
+        }
+        check_spec(&spec)?;
+        Ok(spec)
     }
+
+    /// The plan for the options (the defaults live in the built-in specs, documented in
+    /// docs/decisions/study.md), with `code` the logics from code the spec names.
+    pub fn new(options: &StudyOptions) -> crate::Result<Self> {
+        Self::with_logics(options, &[]).map(|(plan, _)| plan)
+    }
+
+    /// [`Self::new`], returning the study's logics too (operating points applied).
+    pub fn with_logics(
+        options: &StudyOptions,
+        code: &[Arc<dyn StudyLogic>],
+    ) -> crate::Result<(Self, Vec<Arc<dyn StudyLogic>>)> {
+        let spec = Self::spec(options)?;
+        let choice = match &spec.operating_points {
+            spec::OperatingPointsEntry::Named(n) if n == "paper" => OperatingPointChoice::Paper,
+            spec::OperatingPointsEntry::Named(_) => OperatingPointChoice::Default,
+            spec::OperatingPointsEntry::Files(files) => OperatingPointChoice::Files(files.clone()),
+        };
+        let presets: Vec<String> = spec
+            .logics
+            .iter()
+            .filter_map(|l| match &l.source {
+                LogicSource::Preset(p) => Some(p.clone()),
+                _ => None,
+            })
+            .collect();
+        let presets: Vec<&str> = presets.iter().map(String::as_str).collect();
+        let operating_points = operating::choose(&choice, &presets, options.pilot_delay)?;
+        let mut logics: Vec<Arc<dyn StudyLogic>> = Vec::new();
+        for entry in &spec.logics {
+            let logic: Arc<dyn StudyLogic> = match &entry.source {
+                LogicSource::Code(name) => {
+                    let found = code
+                        .iter()
+                        .find(|l| l.tag() == entry.tag)
+                        .with_context(|| {
+                            format!(
+                                "logic {}: the spec names the logic from code `{name}`, and none with tag {} was given",
+                                entry.tag, entry.tag
+                            )
+                        })?;
+                    Arc::clone(found)
+                }
+                source => {
+                    let logic = ConfiguredLogic::new(&entry.tag, source.clone())?;
+                    operating::configured(logic, &operating_points)?
+                }
+            };
+            if logic.dimension() != entry.dimension {
+                bail!(
+                    "logic {}: the spec says {}, the logic is {}",
+                    entry.tag,
+                    entry.dimension.name(),
+                    logic.dimension().name()
+                );
+            }
+            logics.push(logic);
+        }
+        Ok((
+            Self {
+                version: PLAN_VERSION,
+                logic_hashes: logics.iter().map(|l| l.fingerprint()).collect(),
+                tables: logics.iter().map(|l| l.table_name()).collect(),
+                spec,
+                belief_samples: SimConfig::default().belief_samples,
+                operating_points,
+                pilot_delay: options.pilot_delay,
+            },
+            logics,
+        ))
+    }
+
+    /// The spec's set of a name.
+    pub fn set(&self, name: &str) -> Option<&SetEntry> {
+        self.spec.sets.iter().find(|s| s.name == name)
+    }
+
+    /// The index of a logic by tag.
+    pub fn logic_index(&self, tag: &str) -> Option<usize> {
+        self.spec.logics.iter().position(|l| l.tag == tag)
+    }
+
+    /// The equipage the unequipped baseline is flown in (once, reported under every equipage).
+    pub fn baseline_equipage(&self) -> &str {
+        &self.spec.equipages[0]
+    }
+}
+
+/// The checks of a spec that a library caller's spec needs too (a spec file's are made with
+/// line numbers when it is parsed).
+fn check_spec(spec: &StudySpec) -> crate::Result<()> {
+    for (i, l) in spec.logics.iter().enumerate() {
+        if spec.logics[..i]
+            .iter()
+            .any(|o| o.tag.eq_ignore_ascii_case(&l.tag))
+        {
+            bail!("spec {}: duplicate logic tag `{}`", spec.name, l.tag);
+        }
+    }
+    for c in &spec.combinations {
+        if c == "none" {
+            continue;
+        }
+        let mut dims = Vec::new();
+        for tag in c.split('+') {
+            let logic = spec.logic(tag).with_context(|| {
+                format!(
+                    "spec {}: combination `{c}`: no logic has tag `{tag}`",
+                    spec.name
+                )
+            })?;
+            if dims.contains(&logic.dimension) {
+                bail!(
+                    "spec {}: combination `{c}` has two {} logics",
+                    spec.name,
+                    logic.dimension.name()
+                );
+            }
+            dims.push(logic.dimension);
+        }
+    }
+    if spec.equipages.is_empty() || spec.sets.is_empty() {
+        bail!(
+            "spec {}: expected at least one equipage and one set",
+            spec.name
+        );
+    }
+    Ok(())
 }
 
 /// The output directory's layout.
@@ -303,52 +409,60 @@ impl Layout {
 }
 
 /// `S+V+H` -> `svh`, `none` -> `none` (file-name friendly).
-fn run_tag(logics: &str) -> String {
+pub(crate) fn run_tag(logics: &str) -> String {
     if logics == "none" {
         return "none".into();
     }
     logics.split('+').map(|p| p.to_ascii_lowercase()).collect()
 }
 
-/// One simulation of the plan: a set flown with a logic set in one equipage case.
+/// One simulation of the plan: a set flown with a logic combination in one equipage case.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RunKey {
     /// The set's name (`llcem`, `opsuit`, `hovering`).
     pub set: String,
     /// `eu` or `ee`.
-    pub equipage: &'static str,
-    /// One of [`LOGIC_SETS`].
-    pub logics: &'static str,
+    pub equipage: String,
+    /// One of the spec's combinations (`S+V+H`).
+    pub logics: String,
 }
 
 impl RunKey {
     /// The run's file stem, `<set>-<equipage>-<tag>` (`llcem-eu-svh`); also its name in
     /// `casx study --task run:<stem>`.
     pub fn stem(&self) -> String {
-        format!("{}-{}-{}", self.set, self.equipage, run_tag(self.logics))
+        format!("{}-{}-{}", self.set, self.equipage, run_tag(&self.logics))
     }
 
-    /// The table slots (speed, horizontal, vertical) the run flies with.
-    pub fn table_slots(&self) -> crate::Result<[bool; 3]> {
-        let selection: LogicSelection = self.logics.parse()?;
-        Ok(casx_sim::Dimension::ALL.map(|d| selection.has(d)))
+    /// Which of the plan's logics (in the spec's order) the run flies with.
+    pub fn table_slots(&self, plan: &StudyPlan) -> crate::Result<Vec<bool>> {
+        let mut slots = vec![false; plan.spec.logics.len()];
+        if self.logics != "none" {
+            for tag in self.logics.split('+') {
+                let i = plan
+                    .logic_index(tag)
+                    .with_context(|| format!("run {}: no logic has tag {tag}", self.stem()))?;
+                slots[i] = true;
+            }
+        }
+        Ok(slots)
     }
 }
 
 /// Every run of the plan, in the study's order.
 pub fn plan_runs(plan: &StudyPlan) -> Vec<RunKey> {
     let mut runs = Vec::new();
-    for (set, _, _) in &plan.sets {
-        for logics in LOGIC_SETS {
-            for equipage in EQUIPAGES {
-                // The unequipped baseline is the same in both equipage cases: fly it once.
-                if logics == "none" && equipage == "ee" {
+    for set in &plan.spec.sets {
+        for logics in &plan.spec.combinations {
+            for equipage in &plan.spec.equipages {
+                // The unequipped baseline is the same in every equipage case: fly it once.
+                if logics == "none" && equipage != plan.baseline_equipage() {
                     continue;
                 }
                 runs.push(RunKey {
-                    set: set.clone(),
-                    equipage,
-                    logics,
+                    set: set.name.clone(),
+                    equipage: equipage.clone(),
+                    logics: logics.clone(),
                 });
             }
         }
@@ -373,7 +487,7 @@ fn check_manifest(layout: &Layout, plan: &StudyPlan) -> crate::Result<()> {
             .with_context(|| format!("reading {}", path.display()))?;
         let existing: StudyPlan = serde_json::from_str(&text).with_context(|| {
             format!(
-                "{} is not a casx study plan; use a new --out directory",
+                "{} is not a casx study plan of this version; use a new --out directory",
                 path.display()
             )
         })?;
@@ -395,30 +509,32 @@ pub struct Prepared {
     pub plan: StudyPlan,
     /// Its directory.
     pub layout: Layout,
-    /// Each table slot's configuration at the plan's operating points (speed, horizontal,
-    /// vertical), resolved once.
-    configs: [casx_logics::LogicConfig; 3],
+    /// The plan's logics in the spec's order, at the plan's operating points, resolved once.
+    logics: Vec<Arc<dyn StudyLogic>>,
 }
 
 /// Resolves the plan, creates the directory and checks (or writes) its manifest; removes the
 /// temporaries of an interrupted run when `remove_temporaries`.
 pub fn prepare(options: &StudyOptions, remove_temporaries: bool) -> crate::Result<Prepared> {
-    let plan = StudyPlan::new(options)?;
+    prepare_with(options, &[], remove_temporaries)
+}
+
+/// [`prepare`] with the logics from code the spec names.
+pub fn prepare_with(
+    options: &StudyOptions,
+    code: &[Arc<dyn StudyLogic>],
+    remove_temporaries: bool,
+) -> crate::Result<Prepared> {
+    let (plan, logics) = StudyPlan::with_logics(options, code)?;
     let layout = Layout::create(&options.out)?;
     check_manifest(&layout, &plan)?;
     if remove_temporaries {
         layout.remove_stale_temporaries()?;
     }
-    let [s, h, v] = &plan.tables;
-    let configs = [
-        operating::configured(s, &plan.operating_points)?,
-        operating::configured(h, &plan.operating_points)?,
-        operating::configured(v, &plan.operating_points)?,
-    ];
     Ok(Prepared {
         plan,
         layout,
-        configs,
+        logics,
     })
 }
 
@@ -441,53 +557,34 @@ fn require(path: &Path, missing: Missing, what: &str) -> crate::Result<()> {
     Ok(())
 }
 
-/// The path of a table slot's file, `tables/<preset>-<hash>.casxq`, and its configuration.
+/// The path of a logic's table file, `tables/<preset>-<hash>.casxq`, and its configuration (a
+/// logic from code has none: an error).
 pub fn table_file(
     prepared: &Prepared,
     slot: usize,
 ) -> crate::Result<(PathBuf, casx_logics::LogicConfig)> {
-    let preset = &prepared.plan.tables[slot];
-    let config = prepared.configs[slot].clone();
-    Ok((
-        casx_sweep::store::table_path(&prepared.layout.tables(), preset, &config),
-        config,
-    ))
+    let logic = prepared
+        .logics
+        .get(slot)
+        .with_context(|| format!("the study has no logic {slot}"))?;
+    let config = logic
+        .config()
+        .with_context(|| format!("logic {} is a logic from code", logic.tag()))?
+        .clone();
+    Ok((logic.table_path(&prepared.layout.tables()), config))
 }
 
-/// Solves (or reuses) the table of a slot's preset at the study's operating point; returns its
-/// path.
+/// Solves (or reuses) the table of a logic at the study's operating point; returns its path.
 fn ensure_table(
     prepared: &Prepared,
     slot: usize,
     missing: Missing,
     observer: &dyn StudyObserver,
 ) -> crate::Result<PathBuf> {
-    let preset = &prepared.plan.tables[slot];
-    let (path, config) = table_file(prepared, slot)?;
-    require(&path, missing, "table")?;
-    casx_sweep::store::ensure_table(&prepared.layout.tables(), preset, &config, observer)
-        .with_context(|| format!("solving preset {preset}"))
-}
-
-/// Generates (or reuses) a set; returns its path.
-fn ensure_set(
-    layout: &Layout,
-    name: &str,
-    model: &str,
-    n: u64,
-    seed: u64,
-    locator: &ModelLocator,
-    observer: &dyn StudyObserver,
-) -> crate::Result<PathBuf> {
-    Ok(casx_sweep::store::ensure_set(
-        &layout.set(name),
-        name,
-        model,
-        n,
-        seed,
-        locator,
-        observer,
-    )?)
+    let logic = &prepared.logics[slot];
+    let tables = prepared.layout.tables();
+    require(&logic.table_path(&tables), missing, "table")?;
+    logic.ensure_table(&tables, observer)
 }
 
 /// The plan's set `name`, made (or reused, or refused when missing) in the layout.
@@ -498,79 +595,107 @@ fn ensure_plan_set(
     missing: Missing,
     observer: &dyn StudyObserver,
 ) -> crate::Result<PathBuf> {
-    let (_, model, n) = prepared
+    let set = prepared
         .plan
-        .sets
-        .iter()
-        .find(|(set, _, _)| set == name)
+        .set(name)
         .with_context(|| format!("the study has no set {name}"))?;
-    require(&prepared.layout.set(name), missing, "set")?;
+    let path = prepared.layout.set(name);
+    require(&path, missing, "set")?;
     let locator = ModelLocator::standard(options.model_dir.as_deref());
-    ensure_set(
-        &prepared.layout,
+    let params: Vec<(String, String)> = set
+        .params
+        .iter()
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
+    Ok(casx_sweep::store::ensure_set_with(
+        &path,
         name,
-        model,
-        *n,
-        prepared.plan.seed,
+        &set.model,
+        &params,
+        set.count,
+        prepared.plan.spec.seed,
         &locator,
         observer,
-    )
+    )?)
 }
 
-/// The opened tables, by dimension slot (speed, horizontal, vertical); a run on its own opens
-/// only the ones it flies with.
+/// The opened logics, in the spec's order; a run on its own opens only the ones it flies with.
 struct Tables {
-    slots: [Option<TableLogic>; 3],
+    slots: Vec<Option<FlownLogic>>,
+    tags: Vec<String>,
 }
 
 impl Tables {
-    /// Opens the tables of the `wanted` slots (solving the missing ones, or refusing them).
+    /// Opens the logics of the `wanted` slots (solving the missing tables, or refusing them).
     fn open(
         prepared: &Prepared,
-        wanted: [bool; 3],
+        wanted: &[bool],
         missing: Missing,
         observer: &dyn StudyObserver,
     ) -> crate::Result<Self> {
-        let mut slots: [Option<TableLogic>; 3] = [None, None, None];
-        for (slot, want) in ["speed", "horizontal", "vertical"].into_iter().enumerate() {
+        let mut slots = Vec::new();
+        for (slot, logic) in prepared.logics.iter().enumerate() {
             if !wanted[slot] {
+                slots.push(None);
                 continue;
             }
             let path = ensure_table(prepared, slot, missing, observer)?;
-            // The table is named by its solve-only hash; the preset's online settings apply on
-            // top.
-            let online = prepared.configs[slot].online().clone();
-            let logic = casx_logics::OnlineLogic::open(&path)
-                .and_then(|l| l.with_online(online))
-                .with_context(|| format!("opening {}", path.display()))?;
-            let table = TableLogic::new(logic);
-            let got = casx_sim::AdvisoryLogic::dimension(&table).name();
-            if got != want {
-                bail!("the {want} preset solved into a {got} table");
+            let flown = logic.online(&path)?;
+            let got = AdvisoryLogic::dimension(&flown);
+            if got != logic.dimension() {
+                bail!(
+                    "logic {} is {} but flies a {} logic",
+                    logic.tag(),
+                    logic.dimension().name(),
+                    got.name()
+                );
             }
-            slots[slot] = Some(table);
+            slots.push(Some(flown));
         }
-        Ok(Self { slots })
+        Ok(Self {
+            slots,
+            tags: prepared
+                .plan
+                .spec
+                .logics
+                .iter()
+                .map(|l| l.tag.clone())
+                .collect(),
+        })
     }
 
-    fn logic_set(&self, logics: &str) -> crate::Result<LogicSet<&TableLogic>> {
-        let selection: LogicSelection = logics.parse()?;
-        let mut chosen = Vec::new();
-        for d in selection.dimensions() {
-            chosen.push(
-                self.slots[d.slot()]
-                    .as_ref()
-                    .with_context(|| format!("the {} table is not open", d.name()))?,
-            );
+    fn get(&self, tag: &str) -> crate::Result<&FlownLogic> {
+        let i = self
+            .tags
+            .iter()
+            .position(|t| t == tag)
+            .with_context(|| format!("no logic has tag {tag}"))?;
+        self.slots[i]
+            .as_ref()
+            .with_context(|| format!("the table of logic {tag} is not open"))
+    }
+
+    fn logic_set(&self, logics: &str) -> crate::Result<LogicSet<&FlownLogic>> {
+        if logics == "none" {
+            return Ok(LogicSet::default());
         }
+        let chosen = logics
+            .split('+')
+            .map(|tag| self.get(tag))
+            .collect::<crate::Result<Vec<_>>>()?;
         Ok(LogicSet::new(chosen)?)
     }
 
-    fn all(&self) -> crate::Result<[&TableLogic; 3]> {
-        let [Some(s), Some(h), Some(v)] = &self.slots else {
-            bail!("the alerting profile needs all three tables");
-        };
-        Ok([s, h, v])
+    /// The alerting profile's logics with their dimensions.
+    fn profile(&self, plan: &StudyPlan) -> crate::Result<Vec<(Dimension, &FlownLogic)>> {
+        plan.spec
+            .profile
+            .iter()
+            .map(|tag| {
+                let logic = self.get(tag)?;
+                Ok((AdvisoryLogic::dimension(logic), logic))
+            })
+            .collect()
     }
 }
 
@@ -584,20 +709,15 @@ fn fly(
     seed: u64,
     observer: &dyn StudyObserver,
 ) -> crate::Result<Vec<EncounterRecord>> {
-    let own = tables.logic_set(key.logics)?;
-    let unequipped: LogicSet<&TableLogic> = LogicSet::default();
-    let intruder = if key.equipage == "ee" && key.logics != "none" {
-        tables.logic_set(key.logics)?
+    let own = tables.logic_set(&key.logics)?;
+    let intruder = if key.equipage == "ee" {
+        tables.logic_set(&key.logics)?
     } else {
         LogicSet::default()
     };
     let equipage = Equipage {
         own: &own,
-        intruder: if key.logics == "none" {
-            &unequipped
-        } else {
-            &intruder
-        },
+        intruder: &intruder,
     };
     Ok(casx_sweep::store::fly(
         set_path, range, equipage, config, seed, observer,
@@ -651,7 +771,7 @@ fn ensure_run(
         None,
         tables,
         &sim_config(plan),
-        plan.seed,
+        plan.spec.seed,
         observer,
     )?;
     casx_sweep::store::write_records(&path, &records)?;
@@ -686,8 +806,18 @@ pub struct StudyOutcome {
 
 /// Runs the whole study.
 pub fn run(options: &StudyOptions, observer: &dyn StudyObserver) -> crate::Result<StudyOutcome> {
+    run_with(options, &[], observer)
+}
+
+/// Runs the whole study with logics from code: the spec ([`SpecChoice::Given`]) names each
+/// under its tag with [`LogicSource::Code`], and `code` holds them.
+pub fn run_with(
+    options: &StudyOptions,
+    code: &[Arc<dyn StudyLogic>],
+    observer: &dyn StudyObserver,
+) -> crate::Result<StudyOutcome> {
     let start = Instant::now();
-    let prepared = prepare(options, true)?;
+    let prepared = prepare_with(options, code, true)?;
     execute(&prepared, options, Missing::Make, start, observer)
 }
 
@@ -701,27 +831,28 @@ fn execute(
 ) -> crate::Result<StudyOutcome> {
     let plan = &prepared.plan;
     let layout = &prepared.layout;
-    let tables = Tables::open(prepared, [true; 3], missing, observer)?;
+    let tables = Tables::open(
+        prepared,
+        &vec![true; prepared.logics.len()],
+        missing,
+        observer,
+    )?;
     let mut set_paths = Vec::new();
-    for (name, _, _) in &plan.sets {
-        set_paths.push(ensure_plan_set(prepared, options, name, missing, observer)?);
+    for set in &plan.spec.sets {
+        set_paths.push(ensure_plan_set(
+            prepared, options, &set.name, missing, observer,
+        )?);
     }
     let mut runs = Vec::new();
     for key in plan_runs(plan) {
         let set_path = &set_paths[plan
+            .spec
             .sets
             .iter()
-            .position(|(name, _, _)| *name == key.set)
+            .position(|s| s.name == key.set)
             .expect("a run's set is in the plan")];
         let records = ensure_run(prepared, &key, set_path, &tables, missing, observer)?;
-        runs.push((
-            (
-                key.set.clone(),
-                key.equipage.to_string(),
-                key.logics.to_string(),
-            ),
-            records,
-        ));
+        runs.push(((key.set, key.equipage, key.logics), records));
     }
     let runs = RunRecords { runs };
 
@@ -732,14 +863,25 @@ fn execute(
         observer.warning(w);
     }
     results::write_results(layout, &rows)?;
-    let histograms = results::hovering_histograms(&runs)?;
+    let histograms = results::heading_histograms(plan, &runs)?;
     results::write_histograms(layout, &histograms)?;
-    let pilot = results::pilot_response(&rows)?;
-    results::write_pilot_response(layout, &pilot)?;
+    let pilot = results::pilot_response(plan, &rows)?;
+    if let Some(pilot) = &pilot {
+        results::write_pilot_response(layout, pilot)?;
+    }
 
-    observer.step("alerting profile");
-    let profile = profile::alerting_profile(tables.all()?, plan.profile_cell_nm, plan.seed)?;
-    profile::write_profile(layout, &profile)?;
+    let profile = if plan.spec.profile.is_empty() {
+        None
+    } else {
+        observer.step("alerting profile");
+        let profile = profile::alerting_profile(
+            &tables.profile(plan)?,
+            plan.spec.profile_cell_nm,
+            plan.spec.seed,
+        )?;
+        profile::write_profile(layout, &profile)?;
+        Some(profile)
+    };
 
     observer.step("writing the report");
     let wall_s = start.elapsed().as_secs_f64();
@@ -748,12 +890,12 @@ fn execute(
         plan,
         &rows,
         &histograms,
-        &profile,
-        &pilot,
+        profile.as_ref(),
+        pilot.as_ref(),
         &warnings,
         wall_s,
     )?;
-    results::write_summary(layout, plan, &rows, &pilot, wall_s)?;
+    results::write_summary(layout, plan, &rows, pilot.as_ref(), wall_s)?;
     Ok(StudyOutcome {
         rows,
         wall_s,
@@ -849,30 +991,62 @@ fn find_run(plan: &StudyPlan, stem: &str) -> crate::Result<RunKey> {
         })
 }
 
+/// The options of a step run on its own: the plan is the directory's (`study.json` records the
+/// spec), so a job needs no spec file and no size flags; without a `study.json` the options'
+/// own plan is made.
+fn directory_options(options: &StudyOptions) -> crate::Result<StudyOptions> {
+    let path = options.out.join("study.json");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(options.clone());
+    };
+    let plan: StudyPlan = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{} is not a casx study plan of this version; use a new --out directory",
+            path.display()
+        )
+    })?;
+    Ok(StudyOptions {
+        quick: false,
+        tiny: false,
+        n_llcem: None,
+        n_opsuit: None,
+        n_hovering: None,
+        seed: None,
+        operating_point: OperatingPointChoice::Default,
+        pilot_delay: plan.pilot_delay,
+        logics: LogicFamily::Paper,
+        spec: Some(SpecChoice::Given(Box::new(plan.spec))),
+        ..options.clone()
+    })
+}
+
 /// Runs one step of the plan on its own; the inputs it needs must exist (the Slurm backend
-/// starts it after the jobs that make them). Returns the study's outcome for [`StudyTask::Assemble`].
+/// starts it after the jobs that make them). The plan is read from the directory's
+/// `study.json` when it has one. Returns the study's outcome for [`StudyTask::Assemble`].
 pub fn run_task(
     options: &StudyOptions,
     task: &StudyTask,
     observer: &dyn StudyObserver,
 ) -> crate::Result<Option<StudyOutcome>> {
     let start = Instant::now();
+    let options = &directory_options(options)?;
     // No removal of temporaries: the other steps of the submission are writing theirs.
     let prepared = prepare(options, false)?;
     let plan = &prepared.plan;
     match task {
         StudyTask::Table(preset) => {
-            let slot = plan
-                .tables
-                .iter()
-                .position(|p| p == preset)
-                .with_context(|| {
-                    format!(
-                        "the study has no table {preset} (its tables: {})",
-                        plan.tables.join(", ")
-                    )
-                })?;
-            ensure_table(&prepared, slot, Missing::Make, observer)?;
+            let slots: Vec<usize> = (0..plan.tables.len())
+                .filter(|&i| plan.tables[i] == *preset)
+                .collect();
+            if slots.is_empty() {
+                bail!(
+                    "the study has no table {preset} (its tables: {})",
+                    plan.tables.join(", ")
+                );
+            }
+            for slot in slots {
+                ensure_table(&prepared, slot, Missing::Make, observer)?;
+            }
         }
         StudyTask::Set(name) => {
             ensure_plan_set(&prepared, options, name, Missing::Make, observer)?;
@@ -881,7 +1055,12 @@ pub fn run_task(
             let key = find_run(plan, stem)?;
             let set_path =
                 ensure_plan_set(&prepared, options, &key.set, Missing::Refuse, observer)?;
-            let tables = Tables::open(&prepared, key.table_slots()?, Missing::Refuse, observer)?;
+            let tables = Tables::open(
+                &prepared,
+                &key.table_slots(plan)?,
+                Missing::Refuse,
+                observer,
+            )?;
             match shard {
                 None => {
                     ensure_run(&prepared, &key, &set_path, &tables, Missing::Make, observer)?;
@@ -901,7 +1080,7 @@ pub fn run_task(
                         Some(*shard),
                         &tables,
                         &sim_config(plan),
-                        plan.seed,
+                        plan.spec.seed,
                         observer,
                     )?;
                     casx_sweep::store::write_records(&path, &records)?;
@@ -968,8 +1147,29 @@ impl Prepared {
 
 #[cfg(test)]
 mod tests {
-    use super::{Layout, StudyObserver, StudyOptions, StudyPlan, ensure_set};
+    use super::{Layout, StudyObserver, StudyOptions, StudyPlan};
     use casx_encounters::{EncounterGenerator, HoveringGenerator, SetHeader, SetWriter};
+    use std::path::PathBuf;
+
+    fn ensure_set(
+        layout: &Layout,
+        name: &str,
+        model: &str,
+        n: u64,
+        seed: u64,
+        locator: &casx_encounters::ModelLocator,
+        observer: &dyn StudyObserver,
+    ) -> crate::Result<PathBuf> {
+        Ok(casx_sweep::store::ensure_set(
+            &layout.set(name),
+            name,
+            model,
+            n,
+            seed,
+            locator,
+            observer,
+        )?)
+    }
 
     struct Quiet;
     impl StudyObserver for Quiet {}
@@ -1019,12 +1219,13 @@ mod tests {
             n_llcem: None,
             n_opsuit: None,
             n_hovering: None,
-            seed: 1,
+            seed: Some(1),
             threads: None,
             model_dir: None,
             operating_point: super::OperatingPointChoice::Default,
             pilot_delay: casx_dynamics::DelayModel::CLASSIC,
             logics: crate::LogicFamily::Paper,
+            spec: None,
         };
         let plan = StudyPlan::new(&options).unwrap();
         for (preset, recorded) in plan.tables.iter().zip(&plan.logic_hashes) {

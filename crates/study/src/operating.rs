@@ -14,6 +14,8 @@ use casx_sweep::OperatingPoints;
 use serde::{Deserialize, Serialize};
 
 use super::results::{ResultRow, find};
+use crate::logic::{ConfiguredLogic, StudyLogic};
+use std::sync::Arc;
 
 /// Which settings the study's logics take.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -85,8 +87,10 @@ pub fn choose(
                     OperatingPoints::parse(text, name).is_ok_and(|p| p.pilot_delay == pilot)
                 })
                 .collect();
-            ["speed", "horizontal", "vertical"]
+            casx_sim::Dimension::ALL
                 .iter()
+                .map(|d| d.name())
+                .filter(|kind| presets.is_empty() || presets.iter().any(|p| p.starts_with(kind)))
                 .map(|kind| {
                     let own = presets.iter().find(|p| p.starts_with(kind)).and_then(|p| {
                         shipped.iter().find(|(name, text)| {
@@ -99,7 +103,7 @@ pub fn choose(
                         p.trim_end_matches("-quick").trim_end_matches("-tiny")
                     });
                     let default = || {
-                        [full, Some(*kind)].into_iter().flatten().find_map(|want| {
+                        [full, Some(kind)].into_iter().flatten().find_map(|want| {
                             shipped.iter().find(|(name, text)| {
                                 OperatingPoints::parse(text, name).is_ok_and(|s| s.logic == want)
                             })
@@ -160,26 +164,34 @@ pub fn choose(
             sweep_risk_ratio: point.llcem_risk_ratio,
         });
     }
-    // Plan order: speed, horizontal, vertical (the study's slots).
+    // Dimension order: speed, horizontal, vertical.
     chosen.sort_by_key(|c| {
-        ["speed", "horizontal", "vertical"]
+        casx_sim::Dimension::ALL
             .iter()
-            .position(|k| *k == c.kind)
+            .position(|d| d.name() == c.kind)
     });
     Ok(chosen)
 }
 
-/// A preset's configuration with the chosen point of its kind applied (if any).
-pub fn configured(preset: &str, chosen: &[ChosenPoint]) -> crate::Result<casx_logics::LogicConfig> {
-    let config = casx_logics::presets::preset_config(preset)?;
-    match chosen.iter().find(|c| c.kind == config.kind().as_str()) {
-        Some(c) => casx_sweep::apply_settings(&config, &c.settings).with_context(|| {
-            format!(
-                "applying the operating point {} of {} to preset {preset}",
-                c.point, c.source
-            )
-        }),
-        None => Ok(config),
+/// A configured logic with the chosen point of its kind applied (if any), through its settings
+/// by key.
+pub fn configured(
+    logic: ConfiguredLogic,
+    chosen: &[ChosenPoint],
+) -> crate::Result<Arc<dyn StudyLogic>> {
+    match chosen
+        .iter()
+        .find(|c| c.kind == logic.config.kind().as_str())
+    {
+        Some(c) => Ok(Arc::from(logic.with_settings(&c.settings).with_context(
+            || {
+                format!(
+                    "applying the operating point {} of {} to logic {} ({})",
+                    c.point, c.source, logic.tag, logic.label
+                )
+            },
+        )?)),
+        None => Ok(Arc::new(logic)),
     }
 }
 
@@ -187,7 +199,7 @@ pub fn configured(preset: &str, chosen: &[ChosenPoint]) -> crate::Result<casx_lo
 /// and risk ratio next to the paper's, equipped against unequipped.
 pub fn report_section(
     chosen: &[ChosenPoint],
-    tables: &[String; 3],
+    plan: &crate::StudyPlan,
     rows: &[ResultRow],
 ) -> Option<ReportSection> {
     if chosen.is_empty() {
@@ -210,15 +222,32 @@ pub fn report_section(
         rows: Vec::new(),
     };
     let mut notes = Vec::new();
-    for c in chosen {
-        let (logics, kind) = match c.kind.as_str() {
-            "speed" => ("S", casx_logics::LogicKind::Speed),
-            "horizontal" => ("H", casx_logics::LogicKind::Horizontal),
-            _ => ("V", casx_logics::LogicKind::Vertical),
+    let risk_set = plan
+        .spec
+        .set_for(crate::Role::RiskRatio)
+        .map(|s| s.name.as_str());
+    let alert_set = plan
+        .spec
+        .set_for(crate::Role::AlertRate)
+        .map(|s| s.name.as_str());
+    // Each configured logic of a kind with a point: its row is the logic flown alone.
+    let points = plan.spec.logics.iter().filter_map(|l| {
+        let c = chosen.iter().find(|c| c.kind == l.dimension.name())?;
+        match l.source {
+            crate::LogicSource::Code(_) => None,
+            _ => Some((l, c)),
+        }
+    });
+    for (logic, c) in points {
+        let logics = logic.tag.as_str();
+        let kind = match c.kind.as_str() {
+            "speed" => casx_logics::LogicKind::Speed,
+            "horizontal" => casx_logics::LogicKind::Horizontal,
+            _ => casx_logics::LogicKind::Vertical,
         };
         let paper = casx_sweep::paper_point(kind, "eu")?;
-        let llcem = find(rows, "llcem", "eu", logics);
-        let opsuit = find(rows, "opsuit", "eu", logics);
+        let llcem = risk_set.and_then(|s| find(rows, s, "eu", logics));
+        let opsuit = alert_set.and_then(|s| find(rows, s, "eu", logics));
         let rr = llcem.and_then(|r| r.risk_ratio);
         table.rows.push(vec![
             logics.into(),
@@ -235,7 +264,7 @@ pub fn report_section(
             format!("{:.4}", paper.risk_ratio),
             rr.map_or("-".into(), |v| format!("{:.2}", v / paper.risk_ratio)),
         ]);
-        if let Some(preset) = tables.iter().find(|t| t.starts_with(c.kind.as_str()))
+        if let crate::LogicSource::Preset(preset) = &logic.source
             && *preset != c.sweep_logic
         {
             notes.push(format!(
@@ -288,7 +317,14 @@ mod tests {
                         .starts_with(&format!("casx sweep --logic {preset} ")),
                     "{c:?}"
                 );
-                let config = configured(preset, &chosen).unwrap();
+                let logic =
+                    ConfiguredLogic::new("X", crate::LogicSource::Preset(preset.to_string()))
+                        .unwrap();
+                let config = configured(logic, &chosen)
+                    .unwrap()
+                    .config()
+                    .unwrap()
+                    .clone();
                 for (key, value) in &c.settings {
                     // An online number at its default (0) is left out of the configuration's TOML.
                     let got = casx_sweep::settings::current_value(&config, key)

@@ -16,7 +16,7 @@ use casx_dynamics::AircraftState;
 use casx_metrics::report::{ALERT_H, ALERT_S, ALERT_V, AlertingProfile, alert_category};
 use casx_sim::surveillance::{Nacp, SurveillanceModel};
 use casx_sim::tracker::Kinematics;
-use casx_sim::{AdvisoryLogic, TableLogic};
+use casx_sim::{AdvisoryLogic, Dimension};
 use rayon::prelude::*;
 
 use super::{Layout, write_atomic};
@@ -41,15 +41,20 @@ fn centers(lo: f64, hi: f64, cell: f64) -> Vec<f64> {
     (0..n).map(|i| lo + (i as f64 + 0.5) * cell).collect()
 }
 
-/// Computes the profile for the tables in slot order (speed, horizontal, vertical).
-pub fn alerting_profile(
-    tables: [&TableLogic; 3],
+/// Computes the profile of logics of distinct dimensions (the spec's `profile`); a cell's
+/// category names the dimensions that alert there.
+pub fn alerting_profile<L: AdvisoryLogic>(
+    logics: &[(Dimension, L)],
     cell_nm: f64,
     seed: u64,
 ) -> crate::Result<AlertingProfile> {
     let cross = centers(-CROSS_TRACK_NM, CROSS_TRACK_NM, cell_nm);
     let along = centers(ALONG_TRACK_NM.0, ALONG_TRACK_NM.1, cell_nm);
-    let bits = [ALERT_S, ALERT_H, ALERT_V];
+    let bit_of = |d: Dimension| match d {
+        Dimension::Speed => ALERT_S,
+        Dimension::Horizontal => ALERT_H,
+        Dimension::Vertical => ALERT_V,
+    };
     let surveillance = SurveillanceModel::default();
     let nx = cross.len();
     let cells: Vec<crate::Result<u8>> = (0..nx * along.len())
@@ -101,7 +106,8 @@ pub fn alerting_profile(
                         (1.0 / BELIEF_SAMPLES as f64, rel)
                     })
                     .collect();
-                for (table, bit) in tables.iter().zip(bits) {
+                for (dimension, table) in logics {
+                    let bit = bit_of(*dimension);
                     if mask & bit == 0
                         && table.advise(&belief, 0, casx_sim::logic::ALL_ACTIONS)? != 0
                     {

@@ -12,7 +12,8 @@ use casx_metrics::report::{
 use casx_metrics::{HeadingHistogram, ResponseModel};
 
 use super::results::{PilotResponse, ResultRow, TABLE4_P_NONE, find};
-use super::{EQUIPAGES, LOGIC_SETS, Layout, StudyPlan, write_atomic};
+use super::{Layout, StudyPlan, write_atomic};
+use crate::spec::{LogicSource, Role, SetEntry};
 
 fn figure(layout: &Layout, id: &str, svg: Svg, caption: &str) -> crate::Result<Block> {
     write_atomic(
@@ -30,14 +31,54 @@ fn fmt(v: Option<f64>) -> String {
     v.map_or_else(|| "-".to_string(), |x| format!("{x:.4}"))
 }
 
-/// The scatter points of one equipage: risk ratio on LLCEM, alert rate on OpSuit.
-fn scatter_points(rows: &[ResultRow], equipage: &str) -> Vec<ScatterPoint> {
-    LOGIC_SETS
+/// The tags of the logics the paper has: a built-in preset of the paper's logics (or their held
+/// variants, which the held study compares with the paper) under its dimension's letter.
+fn paper_tags(plan: &StudyPlan) -> Vec<&str> {
+    plan.spec
+        .logics
         .iter()
-        .filter(|l| **l != "none")
+        .filter(|l| match &l.source {
+            LogicSource::Preset(p) => {
+                let base = p.trim_end_matches("-quick").trim_end_matches("-tiny");
+                let base = base.trim_end_matches("-hold");
+                base == l.dimension.name() && l.tag == l.dimension.letter().to_string()
+            }
+            _ => false,
+        })
+        .map(|l| l.tag.as_str())
+        .collect()
+}
+
+/// Whether a combination is one the paper flew (all its logics are the paper's).
+fn is_paper_combination(paper: &[&str], logics: &str) -> bool {
+    logics != "none" && logics.split('+').all(|t| paper.contains(&t))
+}
+
+/// Whether a set is the paper's set of a model (its model, with the default parameters).
+fn is_paper_set(set: &SetEntry, model: &str) -> bool {
+    set.model == model && set.params.is_empty()
+}
+
+/// `llcem (llcem-close, 10000 encounters)`.
+fn set_label(set: &SetEntry) -> String {
+    format!("{} ({}, {} encounters)", set.name, set.model, set.count)
+}
+
+/// The scatter points of one equipage: risk ratio on the risk set, alert rate on the alert set.
+fn scatter_points(
+    plan: &StudyPlan,
+    rows: &[ResultRow],
+    risk: &str,
+    alert: &str,
+    equipage: &str,
+) -> Vec<ScatterPoint> {
+    plan.spec
+        .combinations
+        .iter()
+        .filter(|l| *l != "none")
         .filter_map(|logics| {
-            let llcem = find(rows, "llcem", equipage, logics)?;
-            let opsuit = find(rows, "opsuit", equipage, logics)?;
+            let llcem = find(rows, risk, equipage, logics)?;
+            let opsuit = find(rows, alert, equipage, logics)?;
             Some(ScatterPoint {
                 logics: logics.to_string(),
                 alert_rate: opsuit.alert_rate,
@@ -47,6 +88,11 @@ fn scatter_points(rows: &[ResultRow], equipage: &str) -> Vec<ScatterPoint> {
             })
         })
         .collect()
+}
+
+/// The rows of one set, in results order.
+fn set_rows<'a>(rows: &'a [ResultRow], set: &'a str) -> impl Iterator<Item = &'a ResultRow> {
+    rows.iter().filter(move |r| r.set == set)
 }
 
 fn results_table(rows: &[ResultRow], set: &str) -> ReportTable {
@@ -69,13 +115,7 @@ fn results_table(rows: &[ResultRow], set: &str) -> ReportTable {
         ]
         .map(String::from)
         .to_vec(),
-        rows: EQUIPAGES
-            .iter()
-            .flat_map(|eq| {
-                LOGIC_SETS
-                    .iter()
-                    .filter_map(move |l| find(rows, set, eq, l))
-            })
+        rows: set_rows(rows, set)
             .map(|r| {
                 vec![
                     r.equipage.clone(),
@@ -135,13 +175,7 @@ fn behaviour_table(rows: &[ResultRow], set: &str) -> ReportTable {
         ]
         .map(String::from)
         .to_vec(),
-        rows: EQUIPAGES
-            .iter()
-            .flat_map(|eq| {
-                LOGIC_SETS
-                    .iter()
-                    .filter_map(move |l| find(rows, set, eq, l))
-            })
+        rows: set_rows(rows, set)
             .filter(|r| r.logics != "none")
             .flat_map(|r| {
                 let dims = r.advisory_behaviour.len();
@@ -170,10 +204,11 @@ fn behaviour_table(rows: &[ResultRow], set: &str) -> ReportTable {
 fn changes_series(rows: &[ResultRow], set: &str, equipage: &str) -> Vec<ChangesSeries> {
     // The single logics and the full blend: all seven sets' dimensions are 12 lines (the table
     // has them all).
-    LOGIC_SETS
-        .iter()
-        .filter(|l| **l != "none" && (!l.contains('+') || l.matches('+').count() == 2))
-        .filter_map(|l| find(rows, set, equipage, l))
+    set_rows(rows, set)
+        .filter(|r| r.equipage == equipage)
+        .filter(|r| {
+            r.logics != "none" && (!r.logics.contains('+') || r.logics.matches('+').count() == 2)
+        })
         .flat_map(|r| {
             let dims = r.advisory_behaviour.len();
             r.advisory_behaviour.iter().map(move |b| ChangesSeries {
@@ -210,112 +245,188 @@ fn pilot_sentence(delay: casx_dynamics::DelayModel) -> String {
     )
 }
 
-/// Renders every figure, writes them and `report.html`; returns the report's path.
+/// Renders every figure, writes them and `report.html`; returns the report's path. Each
+/// figure names its sets; the paper's markers appear only for the logics and sets the paper has.
+#[allow(clippy::too_many_arguments)]
 pub fn write_report(
     layout: &Layout,
     plan: &StudyPlan,
     rows: &[ResultRow],
     histograms: &[(String, HeadingHistogram)],
-    profile: &AlertingProfile,
-    pilot: &PilotResponse,
+    profile: Option<&AlertingProfile>,
+    pilot: Option<&PilotResponse>,
     warnings: &[String],
     wall_s: f64,
 ) -> crate::Result<PathBuf> {
     let mut sections = Vec::new();
+    let paper = paper_tags(plan);
+    let spec = &plan.spec;
 
     // Risk ratio against alert rate.
-    let mut blocks = vec![
-        Block::Paragraph(
-            "P(NMAC) risk ratio (paper eq. 2) on the LLCEM set against the alert rate on the OpSuit set, for every \
-             logic set alone and blended. Error bars: 95% percentile-bootstrap confidence intervals over encounters. \
-             Faint markers: the paper's values. Right panels zoom in without speed-only."
-                .into(),
-        ),
-        Block::Paragraph(pilot_sentence(plan.pilot_delay)),
-    ];
-    for (equipage, title, paper) in [
-        ("eu", "Equipped against unequipped intruders", &PAPER_EU[..]),
-        (
-            "ee",
-            "Equipped against equipped intruders (coordinated)",
-            &PAPER_EE[..],
-        ),
-    ] {
-        let svg = risk_alert_scatter(&ScatterFigure {
-            title: title.to_string(),
-            points: scatter_points(rows, equipage),
-            reference: paper_scatter_points(paper),
-        })?;
-        blocks.push(figure(
-            layout,
-            &format!("risk-alert-{equipage}"),
-            svg,
-            title,
-        )?);
+    let mut blocks = Vec::new();
+    match (spec.set_for(Role::RiskRatio), spec.set_for(Role::AlertRate)) {
+        (Some(risk), Some(alert)) => {
+            let with_paper = is_paper_set(risk, "llcem-close") && is_paper_set(alert, "opsuit");
+            blocks.push(Block::Paragraph(format!(
+                "P(NMAC) risk ratio (paper eq. 2) on set {} against the alert rate on set {}, for every logic \
+                 combination of the study. Error bars: 95% percentile-bootstrap confidence intervals over encounters. {}\
+                 Right panels zoom in without speed-only.",
+                set_label(risk),
+                set_label(alert),
+                if with_paper {
+                    "Faint markers: the paper's values (LLCEM and OpSuit), for the paper's logics. "
+                } else {
+                    ""
+                }
+            )));
+            blocks.push(Block::Paragraph(pilot_sentence(plan.pilot_delay)));
+            for (equipage, title, reference) in [
+                ("eu", "Equipped against unequipped intruders", &PAPER_EU[..]),
+                (
+                    "ee",
+                    "Equipped against equipped intruders (coordinated)",
+                    &PAPER_EE[..],
+                ),
+            ] {
+                if !spec.equipages.iter().any(|e| e == equipage) {
+                    continue;
+                }
+                let reference: Vec<_> = if with_paper {
+                    paper_scatter_points(reference)
+                        .into_iter()
+                        .filter(|p| {
+                            is_paper_combination(&paper, &p.logics)
+                                && spec.combinations.contains(&p.logics)
+                        })
+                        .collect()
+                } else {
+                    Vec::new()
+                };
+                let title = format!("{title}: {} against {}", risk.name, alert.name);
+                let svg = risk_alert_scatter(&ScatterFigure {
+                    title: title.clone(),
+                    points: scatter_points(plan, rows, &risk.name, &alert.name, equipage),
+                    reference,
+                })?;
+                blocks.push(figure(
+                    layout,
+                    &format!("risk-alert-{equipage}"),
+                    svg,
+                    &title,
+                )?);
+            }
+        }
+        _ => blocks.push(Block::Paragraph(
+            "The spec has no pair of risk_ratio and alert_rate sets: no safety-against-alerting figure.".into(),
+        )),
     }
-    blocks.push(Block::Table(results_table(rows, "llcem")));
-    blocks.push(Block::Table(results_table(rows, "opsuit")));
+    let heading_set = spec
+        .set_for(Role::HeadingHistogram)
+        .map(|s| s.name.as_str());
+    for set in spec
+        .sets
+        .iter()
+        .filter(|s| Some(s.name.as_str()) != heading_set)
+    {
+        blocks.push(Block::Table(results_table(rows, &set.name)));
+    }
     sections.push(ReportSection {
         heading: "Safety and alerting".into(),
         blocks,
     });
 
-    // Hovering.
-    let bars: Vec<RiskBar> = [("S", "Speed"), ("V", "Vertical"), ("H", "Horizontal")]
-        .iter()
-        .filter_map(|(logics, label)| {
-            let r = find(rows, "hovering", "eu", logics)?;
-            Some(RiskBar {
-                label: label.to_string(),
-                logics: logics.to_string(),
-                risk_ratio: r.risk_ratio?,
-                ci_low: r.ci_low,
-                ci_high: r.ci_high,
-                reference: PAPER_HOVERING
-                    .iter()
-                    .find(|(l, _)| l == logics)
-                    .map(|(_, v)| *v),
+    // The heading-histogram set (the paper's hovering set).
+    if let Some(set) = spec.set_for(Role::HeadingHistogram) {
+        let equipage = super::results::figure_equipage(plan);
+        let with_paper = is_paper_set(set, "hovering") && equipage == "eu";
+        let bars: Vec<RiskBar> = spec
+            .logics
+            .iter()
+            .filter_map(|l| {
+                let r = find(rows, &set.name, equipage, &l.tag)?;
+                Some(RiskBar {
+                    label: format!("{} ({})", l.tag, l.dimension.name()),
+                    logics: l.tag.clone(),
+                    risk_ratio: r.risk_ratio?,
+                    ci_low: r.ci_low,
+                    ci_high: r.ci_high,
+                    reference: if with_paper && paper.contains(&l.tag.as_str()) {
+                        PAPER_HOVERING
+                            .iter()
+                            .find(|(t, _)| *t == l.tag)
+                            .map(|(_, v)| *v)
+                    } else {
+                        None
+                    },
+                })
             })
-        })
-        .collect();
-    let mut blocks = vec![Block::Paragraph(
-        "A hovering rotorcraft ownship (heading north) against fixed-wing intruders that loiter, transit, land or \
-         take off, each passing within 500 ft horizontally and 100 ft vertically (an NMAC without avoidance); \
-         equipped against unequipped. A horizontal advisory first needs the rotorcraft to reach 30 kt at 0.0625 g."
-            .into(),
-    )];
-    if !bars.is_empty() {
-        blocks.push(figure(
-            layout,
-            "hovering-risk",
-            risk_ratio_bars("Hovering set: risk ratio", &bars)?,
-            "Hovering risk ratios; dashed: the paper",
-        )?);
+            .collect();
+        let mut blocks = vec![Block::Paragraph(if set.model == "hovering" {
+            format!(
+                "Set {}: a hovering rotorcraft ownship (heading north) against fixed-wing intruders that loiter, transit, \
+                 land or take off, each passing within 500 ft horizontally and 100 ft vertically (an NMAC without \
+                 avoidance); equipped against unequipped. A horizontal advisory first needs the rotorcraft to reach \
+                 30 kt at 0.0625 g.",
+                set_label(set)
+            )
+        } else {
+            format!(
+                "Set {}: risk ratios of each logic alone and its NMACs by relative heading at CPA ({equipage}).",
+                set_label(set)
+            )
+        })];
+        if !bars.is_empty() {
+            blocks.push(figure(
+                layout,
+                "hovering-risk",
+                risk_ratio_bars(&format!("Set {}: risk ratio", set.name), &bars)?,
+                &format!(
+                    "Risk ratios on set {}{}",
+                    set.name,
+                    if with_paper {
+                        "; dashed: the paper"
+                    } else {
+                        ""
+                    }
+                ),
+            )?);
+        }
+        let series: Vec<HistogramSeries> = histograms
+            .iter()
+            .filter(|(tag, _)| {
+                // The paper's figure shows the speed and horizontal logics (vertical NMACs are
+                // few); other logics are all shown.
+                !(paper.contains(&tag.as_str()) && tag == "V")
+            })
+            .map(|(tag, h)| HistogramSeries {
+                label: spec.logic(tag).map_or(tag.clone(), |l| {
+                    format!("{} ({} logic)", l.tag, l.dimension.name())
+                }),
+                logics: tag.clone(),
+                histogram: h.clone(),
+            })
+            .collect();
+        if !series.is_empty() {
+            blocks.push(figure(
+                layout,
+                "hovering-heading",
+                heading_histogram_overlay(
+                    &format!("Set {}: NMACs by relative heading at CPA", set.name),
+                    &series,
+                    HistogramQuantity::NmacCount,
+                )?,
+                &format!(
+                    "Encounters of set {} with an NMAC by the intruder's heading relative to the ownship's at CPA (7.2 deg bins)",
+                    set.name
+                ),
+            )?);
+        }
+        blocks.push(Block::Table(results_table(rows, &set.name)));
+        sections.push(ReportSection {
+            heading: format!("Set {}: by heading", set.name),
+            blocks,
+        });
     }
-    let series: Vec<HistogramSeries> = histograms
-        .iter()
-        .filter(|(l, _)| l != "V")
-        .map(|(logics, h)| HistogramSeries {
-            label: if logics == "S" {
-                "Speed logic".into()
-            } else {
-                "Horizontal logic".into()
-            },
-            logics: logics.clone(),
-            histogram: h.clone(),
-        })
-        .collect();
-    blocks.push(figure(
-        layout,
-        "hovering-heading",
-        heading_histogram_overlay("Hovering set: NMACs by relative heading at CPA", &series, HistogramQuantity::NmacCount)?,
-        "Encounters with an NMAC by the intruder's heading relative to the ownship's at CPA (7.2 deg bins)",
-    )?);
-    blocks.push(Block::Table(results_table(rows, "hovering")));
-    sections.push(ReportSection {
-        heading: "Hovering".into(),
-        blocks,
-    });
 
     // Advisory behaviour.
     let mut blocks = vec![Block::Paragraph(
@@ -326,21 +437,29 @@ pub fn write_report(
          seconds with an advisory in force. Fielded ACAS X logics hold one advisory per encounter."
             .into(),
     )];
-    let series = changes_series(rows, "llcem", "eu");
+    let changes_set = spec.set_for(Role::RiskRatio).unwrap_or(&spec.sets[0]);
+    let equipage = super::results::figure_equipage(plan);
+    let series = changes_series(rows, &changes_set.name, equipage);
     if !series.is_empty() {
         blocks.push(figure(
             layout,
             "advisory-changes-llcem-eu",
             advisory_changes_figure(
-                "LLCEM set, equipped against unequipped: advisory changes per alerted encounter",
+                &format!(
+                    "Set {} ({equipage}): advisory changes per alerted encounter",
+                    changes_set.name
+                ),
                 &series,
             )?,
-            "Share of the alerted LLCEM encounters (equipped against unequipped) by number of advisory changes, \
-             each logic alone and each dimension of S+V+H (dashed); every logic set is in the tables below",
+            &format!(
+                "Share of the alerted encounters of set {} ({equipage}) by number of advisory changes, each logic \
+                 alone and each dimension of the three-logic blends (dashed); every combination is in the tables below",
+                set_label(changes_set)
+            ),
         )?);
     }
-    for set in ["llcem", "opsuit", "hovering"] {
-        let table = behaviour_table(rows, set);
+    for set in &spec.sets {
+        let table = behaviour_table(rows, &set.name);
         if !table.rows.is_empty() {
             blocks.push(Block::Table(table));
         }
@@ -351,85 +470,120 @@ pub fn write_report(
     });
 
     // Alerting profile.
-    sections.push(ReportSection {
-        heading: "Alerting profile".into(),
-        blocks: vec![
-            Block::Paragraph(format!(
-                "Which logics alert against a co-altitude intruder at each position around an unresponsive ownship \
-                 (at the origin, flying up the page at {} ft/s; intruder at {} ft/s, {} headings per cell, \
-                 surveillance noise on, {} belief samples). A cell is colored by every logic that alerts there for \
-                 at least one intruder heading.",
-                super::profile::OWN_SPEED_FPS,
-                super::profile::INTRUDER_SPEED_FPS,
-                super::profile::HEADINGS,
-                super::profile::BELIEF_SAMPLES
-            )),
-            figure(layout, "alerting-profile", alerting_profile("Alerting profile (top view)", profile)?, "Alerting regions, NM")?,
-        ],
-    });
+    if let Some(profile) = profile {
+        sections.push(ReportSection {
+            heading: "Alerting profile".into(),
+            blocks: vec![
+                Block::Paragraph(format!(
+                    "Where the logics {} alert against a co-altitude intruder at each position around an unresponsive \
+                     ownship (at the origin, flying up the page at {} ft/s; intruder at {} ft/s, {} headings per cell, \
+                     surveillance noise on, {} belief samples; no encounter set). A cell is colored by every \
+                     dimension whose logic alerts there for at least one intruder heading.",
+                    spec.profile.join(", "),
+                    super::profile::OWN_SPEED_FPS,
+                    super::profile::INTRUDER_SPEED_FPS,
+                    super::profile::HEADINGS,
+                    super::profile::BELIEF_SAMPLES
+                )),
+                figure(
+                    layout,
+                    "alerting-profile",
+                    alerting_profile("Alerting profile (top view)", profile)?,
+                    "Alerting regions, NM",
+                )?,
+            ],
+        });
+    }
 
     // Pilot response.
-    let paper = ResponseModel::parse(PAPER_TABLE4_PNMAC)?;
-    let paper_without = paper.without("S")?;
-    let curves = [
-        PilotResponseCurve {
-            label: "Without speed".into(),
-            points: pilot.sweep_without_speed.clone(),
-        },
-        PilotResponseCurve {
-            label: "With speed".into(),
-            points: pilot.sweep_with_speed.clone(),
-        },
-    ];
-    let reference = [
-        PilotResponseCurve {
-            label: "Without speed (paper)".into(),
-            points: paper_without.sweep(200)?,
-        },
-        PilotResponseCurve {
-            label: "With speed (paper)".into(),
-            points: paper.sweep(200)?,
-        },
-    ];
-    sections.push(ReportSection {
-        heading: "Pilot response".into(),
-        blocks: vec![
-            Block::Paragraph(format!(
-                "The probabilistic pilot-response model: with N advisory dimensions the pilot responds to each \
-                 independently with p = 1 - P_none^(1/N). P(NMAC | subset responded) is the study's LLCEM \
-                 equipped-equipped P(NMAC) of that logic set. Table at P_none = {TABLE4_P_NONE}."
-            )),
-            Block::Table(pilot_response_table("System P(NMAC) by responded subset", &[pilot.with_speed.clone(), pilot.without_speed.clone()])),
-            figure(
-                layout,
-                "pilot-response",
-                pilot_response_curve("Total system P(NMAC) / P(NMAC | no response)", &curves, &reference)?,
-                "Against the probability of no response; dashed: from the paper's Table 4",
-            )?,
-        ],
-    });
+    if let (Some(pilot), Some(set)) = (pilot, spec.set_for(Role::PilotResponse)) {
+        let curves = [
+            PilotResponseCurve {
+                label: "Without speed".into(),
+                points: pilot.sweep_without_speed.clone(),
+            },
+            PilotResponseCurve {
+                label: "With speed".into(),
+                points: pilot.sweep_with_speed.clone(),
+            },
+        ];
+        let with_paper = is_paper_set(set, "llcem-close") && paper.len() == 3;
+        let reference = if with_paper {
+            let table4 = ResponseModel::parse(PAPER_TABLE4_PNMAC)?;
+            let table4_without = table4.without("S")?;
+            vec![
+                PilotResponseCurve {
+                    label: "Without speed (paper)".into(),
+                    points: table4_without.sweep(200)?,
+                },
+                PilotResponseCurve {
+                    label: "With speed (paper)".into(),
+                    points: table4.sweep(200)?,
+                },
+            ]
+        } else {
+            Vec::new()
+        };
+        sections.push(ReportSection {
+            heading: "Pilot response".into(),
+            blocks: vec![
+                Block::Paragraph(format!(
+                    "The probabilistic pilot-response model: with N advisory dimensions the pilot responds to each \
+                     independently with p = 1 - P_none^(1/N). P(NMAC | subset responded) is the study's \
+                     equipped-equipped P(NMAC) of that logic combination on set {}. Table at P_none = {TABLE4_P_NONE}.",
+                    set_label(set)
+                )),
+                Block::Table(pilot_response_table(
+                    "System P(NMAC) by responded subset",
+                    &[pilot.with_speed.clone(), pilot.without_speed.clone()],
+                )),
+                figure(
+                    layout,
+                    "pilot-response",
+                    pilot_response_curve(
+                        "Total system P(NMAC) / P(NMAC | no response)",
+                        &curves,
+                        &reference,
+                    )?,
+                    if with_paper {
+                        "Against the probability of no response; dashed: from the paper's Table 4"
+                    } else {
+                        "Against the probability of no response"
+                    },
+                )?,
+            ],
+        });
+    }
 
-    if let Some(section) =
-        super::operating::report_section(&plan.operating_points, &plan.tables, rows)
-    {
+    if let Some(section) = super::operating::report_section(&plan.operating_points, plan, rows) {
         sections.insert(0, section);
     }
+    let logics: Vec<String> = spec
+        .logics
+        .iter()
+        .map(|l| {
+            let source = match &l.source {
+                LogicSource::Preset(p) => format!("preset {p}"),
+                LogicSource::File(f) => format!("file {}", f.display()),
+                LogicSource::Code(c) => format!("{c}, from code"),
+            };
+            format!("{} ({}, {source})", l.tag, l.dimension.name())
+        })
+        .collect();
     let report = Report {
         title: "casx study: speed-change advisories against horizontal and vertical logics".into(),
         intro: vec![
             format!(
-                "{} run, seed {}, {:.0} s wall time. Tables: {}. Sets: {}.",
-                if plan.tiny {
-                    "Tiny"
-                } else if plan.quick {
-                    "Quick"
-                } else {
-                    "Default"
-                },
-                plan.seed,
+                "Spec {}, seed {}, {:.0} s wall time. Logics: {}. Sets: {}.",
+                spec.name,
+                spec.seed,
                 wall_s,
-                plan.tables.join(", "),
-                plan.sets.iter().map(|(n, m, c)| format!("{n} ({m}, {c} encounters)")).collect::<Vec<_>>().join(", ")
+                logics.join(", "),
+                spec.sets
+                    .iter()
+                    .map(set_label)
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
             "The paper's encounter sets are not public: compare the shape of the results, not the digits. Every \
              number in this report is also in results.csv, heading_histograms.csv, alerting_profile.csv, \

@@ -11,7 +11,9 @@ use casx_metrics::{
 use casx_sim::EncounterRecord;
 use serde::Serialize;
 
-use super::{EQUIPAGES, LOGIC_SETS, Layout, RunRecords, StudyPlan, write_atomic};
+use super::{Layout, RunRecords, StudyPlan, write_atomic};
+use crate::spec::Role;
+use casx_sim::Dimension;
 
 /// One row of `results.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -125,7 +127,7 @@ fn row(
     logics: &str,
     records: &[EncounterRecord],
 ) -> crate::Result<ResultRow> {
-    let m = casx_sweep::run_metrics(records, plan.seed, plan.bootstrap_resamples)
+    let m = casx_sweep::run_metrics(records, plan.spec.seed, plan.spec.bootstrap_resamples)
         .with_context(|| format!("the metrics of {set} {equipage} {logics}"))?;
     Ok(ResultRow {
         set: set.into(),
@@ -153,13 +155,18 @@ fn row(
     })
 }
 
-/// Every row of `results.csv`: the unequipped baseline appears under both equipage cases.
+/// Every row of `results.csv`: the unequipped baseline appears under every equipage case.
 pub fn result_rows(plan: &StudyPlan, runs: &RunRecords) -> crate::Result<Vec<ResultRow>> {
     let mut rows = Vec::new();
-    for (set, _, _) in &plan.sets {
-        for equipage in EQUIPAGES {
-            for logics in LOGIC_SETS {
-                let flown = if logics == "none" { "eu" } else { equipage };
+    for set in &plan.spec.sets {
+        let set = set.name.as_str();
+        for equipage in &plan.spec.equipages {
+            for logics in &plan.spec.combinations {
+                let flown = if logics == "none" {
+                    plan.baseline_equipage()
+                } else {
+                    equipage
+                };
                 let records = runs
                     .get(set, flown, logics)
                     .with_context(|| format!("missing run {set} {flown} {logics}"))?;
@@ -244,18 +251,37 @@ pub fn find<'a>(
         .find(|r| r.set == set && r.equipage == equipage && r.logics == logics)
 }
 
-/// The hovering set's NMACs by relative heading at CPA for the speed, horizontal and vertical
-/// logics (equipped-unequipped), the paper's 50 bins of 7.2 deg.
-pub fn hovering_histograms(runs: &RunRecords) -> crate::Result<Vec<(String, HeadingHistogram)>> {
-    ["S", "H", "V"]
+/// The equipage of the single-set figures: equipped against unequipped when flown.
+pub fn figure_equipage(plan: &StudyPlan) -> &str {
+    if plan.spec.equipages.iter().any(|e| e == "eu") {
+        "eu"
+    } else {
+        &plan.spec.equipages[0]
+    }
+}
+
+/// The NMACs by relative heading at CPA of the heading-histogram set (the paper's hovering
+/// set) for every logic flown alone, in the spec's logic order, the paper's 50 bins of 7.2 deg;
+/// empty when no set has the role.
+pub fn heading_histograms(
+    plan: &StudyPlan,
+    runs: &RunRecords,
+) -> crate::Result<Vec<(String, HeadingHistogram)>> {
+    let Some(set) = plan.spec.set_for(Role::HeadingHistogram) else {
+        return Ok(Vec::new());
+    };
+    let equipage = figure_equipage(plan);
+    plan.spec
+        .logics
         .iter()
-        .map(|logics| {
+        .filter(|l| plan.spec.combinations.contains(&l.tag))
+        .map(|l| {
             let records = runs
-                .get("hovering", "eu", logics)
-                .context("missing hovering run")?;
+                .get(&set.name, equipage, &l.tag)
+                .with_context(|| format!("missing {} run of {}", set.name, l.tag))?;
             let outcomes: Vec<EncounterOutcome> = records.iter().map(outcome).collect();
             Ok((
-                logics.to_string(),
+                l.tag.clone(),
                 heading_histogram(&outcomes, PAPER_HEADING_BINS)?,
             ))
         })
@@ -302,32 +328,73 @@ pub struct PilotResponse {
 /// The paper's P_none of Table 4.
 pub const TABLE4_P_NONE: f64 = 0.1;
 
-/// Builds the pilot-response model from the rows.
-pub fn pilot_response(rows: &[ResultRow]) -> crate::Result<PilotResponse> {
-    let p = |logics: &str| -> crate::Result<f64> {
-        Ok(find(rows, "llcem", "ee", logics)
-            .with_context(|| format!("no llcem ee {logics} row"))?
-            .p_nmac)
+/// The combination of the spec flying exactly these logics, if any.
+fn combination_of<'a>(plan: &'a StudyPlan, tags: &[&str]) -> Option<&'a str> {
+    plan.spec
+        .combinations
+        .iter()
+        .find(|c| {
+            let parts: Vec<&str> = if c.as_str() == "none" {
+                Vec::new()
+            } else {
+                c.split('+').collect()
+            };
+            parts.len() == tags.len() && tags.iter().all(|t| parts.contains(t))
+        })
+        .map(String::as_str)
+}
+
+/// Builds the pilot-response model from the rows of the pilot-response set, equipped against
+/// equipped, over the first logic of each dimension in the spec; `None` when the spec has no
+/// such set, no `ee` case, not all three dimensions or not every subset of them flown.
+pub fn pilot_response(
+    plan: &StudyPlan,
+    rows: &[ResultRow],
+) -> crate::Result<Option<PilotResponse>> {
+    let Some(set) = plan.spec.set_for(Role::PilotResponse) else {
+        return Ok(None);
     };
-    let entries = vec![
-        ("None".to_string(), p("none")?),
-        ("H".to_string(), p("H")?),
-        ("V".to_string(), p("V")?),
-        ("S".to_string(), p("S")?),
-        ("H+S".to_string(), p("S+H")?),
-        ("V+S".to_string(), p("S+V")?),
-        ("H+V".to_string(), p("V+H")?),
-        ("H+V+S".to_string(), p("S+V+H")?),
+    if !plan.spec.equipages.iter().any(|e| e == "ee") {
+        return Ok(None);
+    }
+    let mut tags = Vec::new();
+    for d in Dimension::ALL {
+        match plan.spec.logics.iter().find(|l| l.dimension == d) {
+            Some(l) => tags.push(l.tag.as_str()),
+            None => return Ok(None),
+        }
+    }
+    let [s, h, v] = [tags[0], tags[1], tags[2]];
+    // The response model's subsets, by dimension letters (its `without("S")` drops speed).
+    let subsets: [(&str, Vec<&str>); 8] = [
+        ("None", vec![]),
+        ("H", vec![h]),
+        ("V", vec![v]),
+        ("S", vec![s]),
+        ("H+S", vec![s, h]),
+        ("V+S", vec![s, v]),
+        ("H+V", vec![v, h]),
+        ("H+V+S", vec![s, v, h]),
     ];
+    let mut entries = Vec::new();
+    for (name, subset) in subsets {
+        let Some(logics) = combination_of(plan, &subset) else {
+            return Ok(None);
+        };
+        let p = find(rows, &set.name, "ee", logics)
+            .with_context(|| format!("no {} ee {logics} row", set.name))?
+            .p_nmac;
+        entries.push((name.to_string(), p));
+    }
     let model = ResponseModel::new(entries.iter().map(|(k, v)| (k.as_str(), *v)))?;
     let without = model.without("S")?;
-    Ok(PilotResponse {
+    Ok(Some(PilotResponse {
         with_speed: model.evaluate(TABLE4_P_NONE)?,
         without_speed: without.evaluate(TABLE4_P_NONE)?,
         sweep_with_speed: model.sweep(200)?,
         sweep_without_speed: without.sweep(200)?,
         entries,
-    })
+    }))
 }
 
 /// Writes `pilot_response.csv` (the sweep of both systems).
@@ -355,19 +422,19 @@ pub fn write_summary(
     layout: &Layout,
     plan: &StudyPlan,
     rows: &[ResultRow],
-    pilot: &PilotResponse,
+    pilot: Option<&PilotResponse>,
     wall_s: f64,
 ) -> crate::Result<()> {
     let value = serde_json::json!({
         "plan": plan,
         "wall_s": wall_s,
         "results": rows,
-        "pilot_response": {
+        "pilot_response": pilot.map(|pilot| serde_json::json!({
             "p_none": TABLE4_P_NONE,
             "entries": pilot.entries,
             "with_speed": pilot.with_speed,
             "without_speed": pilot.without_speed,
-        },
+        })),
     });
     write_atomic(
         &layout.file("summary.json"),

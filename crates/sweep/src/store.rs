@@ -165,7 +165,23 @@ pub fn ensure_set(
     locator: &ModelLocator,
     observer: &dyn StepObserver,
 ) -> Result<PathBuf> {
-    let (generator, sources) = casx_encounters::generator_for(model, &[], locator)?;
+    ensure_set_with(path, name, model, &[], n, seed, locator, observer)
+}
+
+/// [`ensure_set`] with generator parameters (`casx encounters generate --param K=V`): a study
+/// spec's set may set them; the set's header records them, so a set made with others is refused.
+#[allow(clippy::too_many_arguments)]
+pub fn ensure_set_with(
+    path: &Path,
+    name: &str,
+    model: &str,
+    params: &[(String, String)],
+    n: u64,
+    seed: u64,
+    locator: &ModelLocator,
+    observer: &dyn StepObserver,
+) -> Result<PathBuf> {
+    let (generator, sources) = casx_encounters::generator_for(model, params, locator)?;
     for source in &sources {
         if let ModelSource::Downloaded { path, url } = source {
             observer.step(&format!(

@@ -1,9 +1,10 @@
-//! `casx study`: the paper's whole study on built-in defaults (the library `casx_study`).
+//! `casx study`: a whole study from a spec (the built-in `paper` by default; the library
+//! `casx_study`), and `casx study spec show NAME`.
 
 use std::path::PathBuf;
 
 use anyhow::Context;
-use clap::{Args, ValueEnum};
+use clap::{Args, Subcommand, ValueEnum};
 
 use crate::slurm::SbatchFlags;
 use crate::study_slurm::SlurmBackend;
@@ -11,29 +12,39 @@ use casx_study::{StudyObserver, StudyOptions, StudyTask};
 
 /// Arguments of `casx study`.
 #[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct StudyArgs {
+    /// `spec show NAME`: print a built-in spec.
+    #[command(subcommand)]
+    pub command: Option<StudyCommand>,
+    /// The study spec: a built-in one (paper, paper-quick, paper-tiny, held, held-quick,
+    /// held-tiny; `casx study spec show NAME` prints it) or a spec TOML file. Default: paper.
+    #[arg(long, value_name = "NAME|FILE.toml")]
+    pub spec: Option<String>,
     /// Output directory (created; rerunning with the same options resumes it).
     #[arg(long, value_name = "DIR", default_value = "casx-study")]
     pub out: PathBuf,
-    /// The quick variant: smaller tables and sets (about 1 minute on 2 cores).
+    /// The quick variant of the built-in spec (`paper-quick`): smaller tables and sets (about 1
+    /// minute on 2 cores).
     #[arg(long, conflicts_with = "tiny")]
     pub quick: bool,
-    /// The tiny variant: the tiny presets and a few hundred encounters per set, a check of the
-    /// machinery whose numbers mean nothing (seconds).
+    /// The tiny variant of the built-in spec (`paper-tiny`): the tiny presets and a few hundred
+    /// encounters per set, a check of the machinery whose numbers mean nothing (seconds).
     #[arg(long)]
     pub tiny: bool,
-    /// LLCEM encounters (importance-sampled `llcem-close`).
+    /// Encounters of the spec's set `llcem` (the paper's importance-sampled `llcem-close`).
     #[arg(long, value_name = "N")]
     pub n_llcem: Option<u64>,
-    /// OpSuit encounters.
+    /// Encounters of the spec's set `opsuit`.
     #[arg(long, value_name = "N")]
     pub n_opsuit: Option<u64>,
-    /// Hovering encounters.
+    /// Encounters of the spec's set `hovering`.
     #[arg(long, value_name = "N")]
     pub n_hovering: Option<u64>,
-    /// Master seed of the sets, the simulations and the bootstrap.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// Master seed of the sets, the simulations and the bootstrap (default: the spec's, 1 in
+    /// the built-in ones).
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -41,9 +52,10 @@ pub struct StudyArgs {
     /// then a download).
     #[arg(long, value_name = "DIR")]
     pub model_dir: Option<PathBuf>,
-    /// The logics' settings: default (the presets'), paper (for each logic, the point of the
-    /// sweep shipped in the repository whose OpSuit alert rate is nearest the paper's) or the
-    /// operating_points.json files of casx sweeps (comma-separated, one per logic).
+    /// The logics' settings: default (the spec's `operating_points`, the presets' own in the
+    /// built-in specs), paper (for each logic, the point of the sweep shipped in the repository
+    /// whose OpSuit alert rate is nearest the paper's) or the operating_points.json files of
+    /// casx sweeps (comma-separated, one per logic).
     #[arg(
         long,
         value_name = "default|paper|FILE.json",
@@ -55,9 +67,10 @@ pub struct StudyArgs {
     /// Operating points come from sweeps flown with the same pilot.
     #[arg(long, value_name = "FIRST,SUBSEQUENT|markov", default_value = "5,3")]
     pub pilot_delay: String,
-    /// The logics flown: `paper` (the paper's speed, horizontal and vertical logics) or `held`
-    /// (their variants that hold their advisories: `speed-hold`, `horizontal-hold`,
+    /// The built-in spec's logics: `paper` (the paper's speed, horizontal and vertical logics) or
+    /// `held` (their variants that hold their advisories: `speed-hold`, `horizontal-hold`,
     /// `vertical-hold`; with `--operating-point paper`, at the points of their shipped sweeps).
+    /// An alias of `--spec held`.
     #[arg(long, value_name = "paper|held", default_value = "paper")]
     pub logics: String,
     /// Where the steps run: `local` (in this process) or `slurm` (a job per table and set, a job
@@ -90,6 +103,27 @@ pub struct StudyArgs {
     pub started_at: Option<u64>,
 }
 
+/// The subcommands of `casx study`.
+#[derive(Debug, Subcommand)]
+pub enum StudyCommand {
+    /// Study specs.
+    Spec {
+        /// What to do with them.
+        #[command(subcommand)]
+        action: SpecAction,
+    },
+}
+
+/// `casx study spec ...`.
+#[derive(Debug, Subcommand)]
+pub enum SpecAction {
+    /// Print a built-in spec (commented TOML; `> my.toml`, edit, `casx study --spec my.toml`).
+    Show {
+        /// paper, paper-quick, paper-tiny, held, held-quick or held-tiny.
+        name: String,
+    },
+}
+
 /// Where `casx study` runs its steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Backend {
@@ -102,10 +136,33 @@ pub enum Backend {
 impl StudyArgs {
     /// The study's options (what the plan is made from).
     pub fn options(&self) -> anyhow::Result<StudyOptions> {
+        let mut logics = casx_study::LogicFamily::parse(&self.logics)?;
+        let (mut quick, mut tiny) = (self.quick, self.tiny);
+        let mut spec = None;
+        if let Some(name) = &self.spec {
+            anyhow::ensure!(
+                !quick && !tiny && self.logics == "paper",
+                "--spec names the whole study: it does not go with --quick, --tiny or --logics (the built-in specs paper-quick, paper-tiny, held, ... are their variants)"
+            );
+            if casx_study::spec::BUILTIN.contains(&name.as_str()) {
+                let (family, variant) = name.split_once('-').unwrap_or((name, ""));
+                logics = casx_study::LogicFamily::parse(family)?;
+                quick = variant == "quick";
+                tiny = variant == "tiny";
+            } else {
+                let path = PathBuf::from(name);
+                anyhow::ensure!(
+                    path.is_file(),
+                    "--spec {name}: no such file, and not a built-in spec (expected one of {}, or a spec TOML file)",
+                    casx_study::spec::BUILTIN.join(", ")
+                );
+                spec = Some(casx_study::SpecChoice::File(path));
+            }
+        }
         Ok(StudyOptions {
             out: self.out.clone(),
-            quick: self.quick,
-            tiny: self.tiny,
+            quick,
+            tiny,
             n_llcem: self.n_llcem,
             n_opsuit: self.n_opsuit,
             n_hovering: self.n_hovering,
@@ -114,14 +171,24 @@ impl StudyArgs {
             model_dir: self.model_dir.clone(),
             operating_point: casx_study::OperatingPointChoice::parse(&self.operating_point),
             pilot_delay: super::simulate::parse_pilot_delay(&self.pilot_delay)?,
-            logics: casx_study::LogicFamily::parse(&self.logics)?,
+            logics,
+            spec,
         })
     }
 }
 
 /// Run `casx study`.
 pub fn run(args: StudyArgs) -> anyhow::Result<()> {
+    if let Some(StudyCommand::Spec {
+        action: SpecAction::Show { name },
+    }) = &args.command
+    {
+        print!("{}", casx_study::spec::builtin_text(name)?);
+        return Ok(());
+    }
     let options = args.options()?;
+    // Bad input is refused before any work: the plan (spec, logics, operating points) first.
+    casx_study::StudyPlan::new(&options)?;
     let observer = crate::progress::StepLines::default();
     if args.backend == Backend::Slurm {
         anyhow::ensure!(
@@ -183,7 +250,8 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         outcome.report.display()
     );
     for row in outcome.rows.iter().filter(|r| r.logics != "none") {
-        if row.set == "llcem" || row.set == "hovering" {
+        // The sets with a nominal risk (the paper's LLCEM and hovering sets).
+        if row.risk_ratio.is_some() {
             println!(
                 "  {:<9} {} {:<6} risk ratio {}  alert rate {:.3}",
                 row.set,
@@ -304,12 +372,13 @@ mod tests {
             n_llcem: Some(7),
             n_opsuit: None,
             n_hovering: Some(3),
-            seed: 5,
+            seed: Some(5),
             threads: None,
             model_dir: Some("models".into()),
             operating_point: casx_study::OperatingPointChoice::Paper,
             pilot_delay: casx_dynamics::DelayModel::CLASSIC,
             logics: casx_study::LogicFamily::Paper,
+            spec: None,
         };
         for options in [
             base.clone(),
