@@ -17,6 +17,15 @@ pub enum StudyError {
         #[source]
         source: Box<StudyError>,
     },
+    /// A logic from code failed ([`crate::StudyLogic`] of another crate).
+    #[error("logic {tag}: {source}")]
+    Logic {
+        /// The logic's tag.
+        tag: String,
+        /// Why it failed.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
     /// An I/O error (wrapped in [`StudyError::Step`] naming the file).
     #[error(transparent)]
     Io(#[from] std::io::Error),

@@ -57,6 +57,9 @@ pub struct OperatingPoints {
     pub points: Vec<OperatingPoint>,
 }
 
+/// The kinds a sweep (and so an operating point) can be of: the logic configurations' kinds.
+const LOGIC_KINDS: [LogicKind; 3] = [LogicKind::Speed, LogicKind::Horizontal, LogicKind::Vertical];
+
 impl OperatingPoints {
     /// Parses and checks an operating-points file.
     pub fn parse(text: &str, source_name: &str) -> Result<Self> {
@@ -75,7 +78,7 @@ impl OperatingPoints {
                 points.format
             )));
         }
-        if !["speed", "horizontal", "vertical"].contains(&points.kind.as_str()) {
+        if !LOGIC_KINDS.iter().any(|k| k.as_str() == points.kind) {
             return Err(err(format!(
                 "kind `{}` (expected speed, horizontal or vertical)",
                 points.kind
@@ -99,11 +102,10 @@ impl OperatingPoints {
 
     /// The logic kind.
     pub fn logic_kind(&self) -> LogicKind {
-        match self.kind.as_str() {
-            "speed" => LogicKind::Speed,
-            "horizontal" => LogicKind::Horizontal,
-            _ => LogicKind::Vertical,
-        }
+        LOGIC_KINDS
+            .into_iter()
+            .find(|k| k.as_str() == self.kind)
+            .unwrap_or(LogicKind::Vertical)
     }
 
     /// The point whose OpSuit alert rate is nearest the paper's for this logic alone,
