@@ -136,6 +136,13 @@ pub struct StudyOptions {
 pub struct StudyPlan {
     /// Format version of the plan (a directory made by another version is refused).
     pub version: u32,
+    /// A quick variant (the spec's name ends in `-quick`, as `paper-quick`'s, `--quick`): for
+    /// the readers of `study.json`, such as the Python package's `load_study`.
+    pub quick: bool,
+    /// A tiny variant (the name ends in `-tiny`, `--tiny`).
+    pub tiny: bool,
+    /// The master seed (the spec's, with `--seed` applied: `spec.seed`).
+    pub seed: u64,
     /// The spec, with the options' overrides applied.
     pub spec: StudySpec,
     /// Each logic's [`StudyLogic::fingerprint`], in the spec's order: a study made by a casx
@@ -275,6 +282,9 @@ impl StudyPlan {
         Ok((
             Self {
                 version: PLAN_VERSION,
+                quick: spec.name.ends_with("-quick"),
+                tiny: spec.name.ends_with("-tiny"),
+                seed: spec.seed,
                 logic_hashes: logics.iter().map(|l| l.fingerprint()).collect(),
                 tables: logics.iter().map(|l| l.table_name()).collect(),
                 spec,
