@@ -4,6 +4,7 @@
 //! a study script) can depend on one crate. See `ARCHITECTURE.md` for what each crate does.
 #![forbid(unsafe_code)]
 
+pub use casx_cluster as cluster;
 pub use casx_dynamics as dynamics;
 pub use casx_encounters as encounters;
 pub use casx_logics as logics;

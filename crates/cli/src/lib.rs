@@ -1,9 +1,8 @@
 //! The modules of the `casx` command line as a library: the subcommands, the terminal progress
-//! bars and the Slurm submission of sharded solves and of the study (`casx_study` is the study
-//! itself).
+//! bars and the cluster workers' command lines (`casx_study` is the study itself, `casx_cluster`
+//! its and the sharded solve's cluster execution).
 #![forbid(unsafe_code)]
 
 pub mod cmd;
 pub mod progress;
-pub mod slurm;
-pub mod study_slurm;
+pub mod worker;

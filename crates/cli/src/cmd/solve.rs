@@ -73,7 +73,7 @@ pub struct SolveArgs {
     pub backend: String,
     /// Slurm: the sbatch options (`--mem` default: the plan's worker memory).
     #[command(flatten)]
-    pub sbatch: crate::slurm::SbatchFlags,
+    pub sbatch: crate::worker::SbatchFlags,
     /// Slurm: wait until the assembly job has finished (`sbatch --wait`).
     #[arg(long)]
     pub wait: bool,

@@ -1,7 +1,8 @@
 //! The sharded modes of `casx solve`: one worker, the assembly, the plan, and a whole sharded
-//! solve in this process (`--backend local`) or as Slurm job arrays (`--backend slurm`).
+//! solve (`casx_cluster::solve`'s graph) in this process (`--backend local`) or as Slurm job
+//! arrays (`--backend slurm`).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Context;
@@ -10,7 +11,8 @@ use casx_mdp::sharded::{self, Shard, ShardObserver};
 use indicatif::ProgressBar;
 
 use super::solve::{SolveArgs, gib, proc_kb};
-use crate::slurm::{self, SbatchOptions};
+use crate::worker::SolveWorker;
+use casx_cluster::{Backend, Local};
 
 struct BarShard<'a>(&'a ProgressBar);
 
@@ -209,35 +211,23 @@ fn local(
     shards: usize,
     rows_cache: Option<&Path>,
 ) -> anyhow::Result<()> {
-    let (_, options, _) = casx_logics::sharded::setup(config)?;
-    let steps = sharded::step_count(&options);
-    let bar = crate::progress::bar(
-        (steps * shards) as u64,
-        &format!("sharded solve {}", config.name()),
-    );
+    let graph = casx_cluster::solve::graph(config, shards, out)?;
+    let backend = Local {
+        executor: casx_cluster::solve::LocalSolve {
+            config: config.clone(),
+            work: work.to_path_buf(),
+            out: out.to_path_buf(),
+            rows_cache: rows_cache.map(Path::to_path_buf),
+        },
+    };
+    let observer = crate::progress::StepLines::default();
     let started = Instant::now();
-    for step in 0..steps {
-        for index in 0..shards {
-            let shard = Shard {
-                index,
-                count: shards,
-            };
-            casx_logics::sharded::solve_shard_cached(
-                config,
-                work,
-                step,
-                shard,
-                rows_cache,
-                &mut casx_mdp::solver::NoObserver,
-            )?;
-            bar.inc(1);
-        }
-    }
-    bar.finish_and_clear();
-    casx_logics::sharded::assemble(config, work, out)?;
+    backend.execute(&graph, &observer)?;
+    observer.finish_bar();
     println!(
-        "solved {} sharded: {steps} steps x {shards} shards in {:.2} s, {} threads -> {}",
+        "solved {} sharded: {} steps x {shards} shards in {:.2} s, {} threads -> {}",
         config.name(),
+        graph.jobs.len() - 1,
         started.elapsed().as_secs_f64(),
         rayon::current_num_threads(),
         out.display()
@@ -314,38 +304,6 @@ fn plan(args: &SolveArgs, config: &LogicConfig, threads: usize) -> anyhow::Resul
     Ok(())
 }
 
-/// The first `error:` line in the job logs (in file-name order: the earliest step first).
-fn first_error(logs: &Path) -> Option<(PathBuf, String)> {
-    let mut files: Vec<PathBuf> = std::fs::read_dir(logs)
-        .ok()?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .collect();
-    files.sort();
-    files.into_iter().find_map(|path| {
-        let text = std::fs::read_to_string(&path).ok()?;
-        let line = text.lines().find(|l| l.starts_with("error:"))?.to_string();
-        Some((path, line))
-    })
-}
-
-/// The `--logic` argument as the job scripts must give it: a preset name as is, a file by its
-/// absolute path.
-fn logic_argument(logic: &str) -> anyhow::Result<String> {
-    if casx_logics::presets::preset(logic).is_ok() {
-        return Ok(logic.to_string());
-    }
-    let path = std::fs::canonicalize(logic).with_context(|| format!("locating {logic}"))?;
-    Ok(path.to_string_lossy().into_owned())
-}
-
-fn absolute(path: &Path) -> anyhow::Result<PathBuf> {
-    Ok(if path.is_absolute() {
-        path.to_path_buf()
-    } else {
-        std::env::current_dir()?.join(path)
-    })
-}
-
 fn submit(
     args: &SolveArgs,
     config: &LogicConfig,
@@ -353,105 +311,37 @@ fn submit(
     out: &Path,
     shards: usize,
 ) -> anyhow::Result<()> {
-    let mut options = args.sbatch.options()?;
-    let cpus = options.cpus_per_task.unwrap_or(1);
-    if options.mem.is_none() {
-        let (_, plan) = casx_logics::sharded::plan(config, 2, cpus)?;
-        options.mem = Some(format!("{}M", plan.worker_memory_bytes.div_ceil(1 << 20)));
+    let mut sbatch = args.sbatch.options()?;
+    if sbatch.mem.is_none() {
+        let cpus = sbatch.cpus_per_task.unwrap_or(1);
+        sbatch.mem = Some(casx_cluster::solve::worker_memory(config, cpus)?);
     }
-    casx_logics::sharded::prepare(config, work)?;
-    let work = std::fs::canonicalize(work)?;
-    let out = absolute(out)?;
-    let scripts_dir = work.join("slurm");
-    let logs = scripts_dir.join("logs");
-    std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
-    let casx = std::env::current_exe().context("locating the casx binary")?;
-    let casx = slurm::shell_quote(&casx.to_string_lossy());
-    let logic = slurm::shell_quote(&logic_argument(&args.logic)?);
-    let work_q = slurm::shell_quote(&work.to_string_lossy());
-    let (_, solve_options, _) = casx_logics::sharded::setup(config)?;
-    let steps = sharded::step_count(&solve_options);
-    // Passed as given: a node-local directory (the same path on every node). Slurm does not
-    // keep an array task on one node from step to step, so a task that lands elsewhere finds no
-    // file and rebuilds it (one step's row build), never a wrong one.
-    let rows_cache = match &args.rows_cache {
-        Some(dir) => format!(
-            " --rows-cache {}",
-            slurm::shell_quote(&absolute(dir)?.to_string_lossy())
-        ),
-        None => String::new(),
+    let worker = SolveWorker::new(&args.logic, work, out, args.rows_cache.as_deref())?;
+    let backend = casx_cluster::Slurm {
+        scripts_dir: worker.work.join("slurm"),
+        worker,
+        sbatch,
+        default_mem: None,
+        wait: args.wait,
     };
-    let mut scripts = Vec::with_capacity(steps + 1);
-    for step in 0..steps {
-        let command = format!(
-            "exec {casx} solve --logic {logic} --shard \"${{SLURM_ARRAY_TASK_ID}}/{shards}\" --layer {step} --work {work_q}{rows_cache} --threads \"${{SLURM_CPUS_PER_TASK:-1}}\""
-        );
-        scripts.push(slurm::write_script(
-            &scripts_dir.join(format!("step-{step:04}.sbatch")),
-            &format!("casx-{}-{step}", config.name()),
-            Some(shards),
-            &logs.join(format!("step-{step:04}-%a.log")),
-            &options,
-            &command,
-        )?);
-    }
-    let assemble_options = SbatchOptions {
-        cpus_per_task: Some(1),
-        ..options.clone()
-    };
-    let command = format!(
-        "exec {casx} solve --logic {logic} --assemble --work {work_q} --out {}",
-        slurm::shell_quote(&out.to_string_lossy())
-    );
-    scripts.push(slurm::write_script(
-        &scripts_dir.join("assemble.sbatch"),
-        &format!("casx-{}-assemble", config.name()),
-        None,
-        &logs.join("assemble.log"),
-        &assemble_options,
-        &command,
-    )?);
-    let chain: Vec<(slurm::JobScript, Vec<usize>)> = scripts
-        .iter()
-        .enumerate()
-        .map(|(i, s)| (s.clone(), i.checked_sub(1).into_iter().collect()))
-        .collect();
-    let submit_sh = slurm::write_submit_script(&scripts_dir, &chain)?;
-    eprintln!(
-        "{} job scripts in {} (resubmit with {})",
-        scripts.len(),
-        scripts_dir.display(),
-        submit_sh.display()
-    );
-    let started = Instant::now();
-    let ids = slurm::submit_chain(&scripts, args.wait)?;
-    std::fs::write(scripts_dir.join("jobs.txt"), ids.join("\n") + "\n")
-        .with_context(|| format!("writing {}", scripts_dir.join("jobs.txt").display()))?;
+    let observer = crate::progress::StepLines::default();
+    let submission = casx_cluster::solve::submit(config, work, shards, out, &backend, &observer)?;
+    let steps = submission.jobs.len() - 1;
     if args.wait {
-        if !out.is_file() {
-            anyhow::bail!(
-                "the Slurm chain ended without {} (the assembly job {} was cancelled or failed){}",
-                out.display(),
-                ids.last().expect("jobs"),
-                first_error(&logs).map_or(String::new(), |(log, line)| format!(
-                    ": {} says `{line}`",
-                    log.display()
-                ))
-            );
-        }
         println!(
             "solved {} on Slurm: {steps} job arrays x {shards} tasks + assembly in {:.1} s -> {}",
             config.name(),
-            started.elapsed().as_secs_f64(),
+            observer.start.elapsed().as_secs_f64(),
             out.display()
         );
     } else {
         println!(
-            "submitted {} jobs for {}; the table will be {} (assembly job {})",
-            ids.len(),
+            "submitted {} jobs for {}; the table will be {} (assembly job {}, ids in {})",
+            submission.jobs.len(),
             config.name(),
             out.display(),
-            ids.last().expect("jobs")
+            submission.last().id,
+            submission.jobs_txt().display()
         );
     }
     Ok(())

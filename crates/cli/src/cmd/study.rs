@@ -2,11 +2,9 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
 use clap::{Args, ValueEnum};
 
-use crate::slurm::SbatchFlags;
-use crate::study_slurm::SlurmBackend;
+use crate::worker::{SbatchFlags, StudyWorker};
 use casx_study::{StudyObserver, StudyOptions, StudyTask};
 
 /// Arguments of `casx study`.
@@ -206,24 +204,18 @@ fn slurm(
     wait: bool,
     observer: &crate::progress::StepLines,
 ) -> anyhow::Result<()> {
-    let backend = SlurmBackend {
-        shards,
-        sbatch: flags.options()?,
-        casx: std::env::current_exe().context("locating the casx binary")?,
-        workdir: std::env::current_dir().context("reading the working directory")?,
-    };
     // `--wait` on a directory whose submission is still running follows that submission (made
     // by an earlier `casx study --backend slurm` without `--wait`, or one that was interrupted).
-    if wait && let Some(earlier) = crate::study_slurm::attach(options)? {
+    if wait && let Some(earlier) = casx_cluster::study::attach(options)? {
         let ids: Vec<&str> = earlier.jobs.iter().map(|j| j.id.as_str()).collect();
         observer.step(&format!(
             "following the earlier submission's {} jobs, ids {} .. {} (listed in {}): nothing is submitted",
             earlier.jobs.len(),
             ids.first().expect("a submission has jobs"),
-            earlier.assemble().id,
-            earlier.scripts_dir.join("jobs.txt").display()
+            earlier.last().id,
+            earlier.jobs_txt().display()
         ));
-        crate::study_slurm::wait(&earlier, observer)?;
+        casx_cluster::slurm::wait(&earlier, observer)?;
         println!(
             "study done on Slurm (followed the earlier submission for {:.0} s): {}",
             observer.start.elapsed().as_secs_f64(),
@@ -231,41 +223,45 @@ fn slurm(
         );
         return Ok(());
     }
-    let submission = crate::study_slurm::submit(options, &backend, observer)?;
-    let tasks: usize = submission.jobs.iter().map(|j| j.array.unwrap_or(1)).sum();
+    let options = casx_cluster::study::absolute_options(options)?;
+    let backend = casx_cluster::Slurm {
+        worker: StudyWorker::new(&options)?,
+        sbatch: flags.options()?,
+        default_mem: Some(casx_cluster::study::JOB_MEMORY.into()),
+        scripts_dir: casx_cluster::study::scripts_dir(&options.out),
+        wait: false,
+    };
+    let submission = casx_cluster::study::submit(&options, &backend, shards, observer)?;
     let ids: Vec<&str> = submission.jobs.iter().map(|j| j.id.as_str()).collect();
-    let out = submission
-        .scripts_dir
-        .parent()
-        .expect("the scripts are in the study directory");
     // The full list is in jobs.txt: a study is about a hundred jobs.
     observer.step(&format!(
-        "submitted {} jobs ({tasks} tasks), ids {} .. {} (the assembly), listed in {}",
+        "submitted {} jobs ({} tasks), ids {} .. {} (the assembly), listed in {}",
         submission.jobs.len(),
+        submission.task_count(),
         ids.first().expect("the assembly job is always submitted"),
-        submission.assemble().id,
-        submission.scripts_dir.join("jobs.txt").display()
+        submission.last().id,
+        submission.jobs_txt().display()
     ));
+    let report = options.out.join("report.html");
     if !wait {
         println!(
             "submitted the study to Slurm: {} jobs, the last ({}, the assembly) writes {}",
             submission.jobs.len(),
-            submission.assemble().id,
-            out.join("report.html").display(),
+            submission.last().id,
+            report.display(),
         );
-        let jobs_txt = submission.scripts_dir.join("jobs.txt");
         println!(
             "follow them with: squeue -j $(cut -d' ' -f1 {} | paste -sd, -)",
-            jobs_txt.display()
+            submission.jobs_txt().display()
         );
-        println!("logs: {}", submission.scripts_dir.join("logs").display());
+        println!("logs: {}", submission.logs().display());
         return Ok(());
     }
-    crate::study_slurm::wait(&submission, observer)?;
+    casx_cluster::slurm::wait(&submission, observer)?;
     println!(
         "study done on Slurm in {:.0} s: {}",
         observer.start.elapsed().as_secs_f64(),
-        out.join("report.html").display()
+        report.display()
     );
     Ok(())
 }
@@ -284,7 +280,7 @@ mod tests {
 
     /// The options a Slurm job's command line gives.
     fn reparsed(options: &StudyOptions) -> StudyOptions {
-        let mut args = crate::study_slurm::study_arguments(options).unwrap();
+        let mut args = crate::worker::study_arguments(options).unwrap();
         // `study` is the subcommand's name; the wrapper parses the arguments after it.
         args[0] = "casx".into();
         Command::try_parse_from(args)

@@ -1,55 +1,13 @@
-//! The Slurm backend: job scripts written to a directory for a person to read and resubmit,
-//! submitted with `sbatch` with `afterok` dependencies (a chain for the sharded solve, a graph
-//! for the study), and followed with `squeue`.
+//! Slurm's commands: job scripts (written to a temporary name, renamed), `submit.sh`, `sbatch`
+//! with `afterok` dependencies, `scancel`, and `squeue`'s listing.
 
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use anyhow::Context;
-use clap::Args;
 use serde::Deserialize;
 
-/// The sbatch flags shared by the commands with a Slurm backend.
-#[derive(Debug, Clone, Default, PartialEq, Args)]
-pub struct SbatchFlags {
-    /// Slurm: a TOML file of sbatch options (partition, account, time, mem, cpus_per_task, extra).
-    #[arg(long, value_name = "FILE.toml")]
-    pub sbatch_config: Option<PathBuf>,
-    /// Slurm: `--partition`.
-    #[arg(long)]
-    pub partition: Option<String>,
-    /// Slurm: `--account`.
-    #[arg(long)]
-    pub account: Option<String>,
-    /// Slurm: `--time` (e.g. 02:00:00).
-    #[arg(long)]
-    pub time: Option<String>,
-    /// Slurm: `--mem` per job (e.g. 12G; default: estimated for each job).
-    #[arg(long)]
-    pub mem: Option<String>,
-    /// Slurm: `--cpus-per-task` (also each job's threads; default 1).
-    #[arg(long)]
-    pub cpus_per_task: Option<usize>,
-}
-
-impl SbatchFlags {
-    /// The options of the TOML file (when given) with the flags' on top.
-    pub fn options(&self) -> anyhow::Result<SbatchOptions> {
-        let file = match &self.sbatch_config {
-            Some(path) => SbatchOptions::from_file(path)?,
-            None => SbatchOptions::default(),
-        };
-        Ok(file.overridden_by(SbatchOptions {
-            partition: self.partition.clone(),
-            account: self.account.clone(),
-            time: self.time.clone(),
-            mem: self.mem.clone(),
-            cpus_per_task: self.cpus_per_task,
-            extra: Vec::new(),
-        }))
-    }
-}
+use crate::error::{ClusterError, Result, io};
 
 /// sbatch options, from flags or a TOML file (flags win).
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
@@ -61,9 +19,9 @@ pub struct SbatchOptions {
     pub account: Option<String>,
     /// `--time` (Slurm's format, e.g. `02:00:00`).
     pub time: Option<String>,
-    /// `--mem` (Slurm's format, e.g. `12G`); default: the plan's worker memory.
+    /// `--mem` (Slurm's format, e.g. `12G`); default: each job's own estimate.
     pub mem: Option<String>,
-    /// `--cpus-per-task`; also the worker's `--threads`.
+    /// `--cpus-per-task`; also the worker's threads.
     pub cpus_per_task: Option<usize>,
     /// Further `#SBATCH` options, verbatim (e.g. `--qos=normal`).
     #[serde(default)]
@@ -72,14 +30,11 @@ pub struct SbatchOptions {
 
 impl SbatchOptions {
     /// Read a TOML file of sbatch options.
-    pub fn from_file(path: &Path) -> anyhow::Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("reading sbatch options {}", path.display()))?;
-        toml::from_str(&text).with_context(|| {
-            format!(
-                "{}: expected keys partition, account, time, mem, cpus_per_task, extra",
-                path.display()
-            )
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(io("reading sbatch options", path))?;
+        toml::from_str(&text).map_err(|e| ClusterError::SbatchOptions {
+            path: path.to_path_buf(),
+            message: e.to_string(),
         })
     }
 
@@ -147,7 +102,7 @@ pub fn write_script(
     log: &Path,
     options: &SbatchOptions,
     command: &str,
-) -> anyhow::Result<JobScript> {
+) -> Result<JobScript> {
     let mut text = String::from("#!/bin/bash\n");
     text.push_str(&format!("#SBATCH --job-name={name}\n"));
     if let Some(n) = array {
@@ -158,25 +113,29 @@ pub fn write_script(
     text.push_str("set -euo pipefail\n");
     text.push_str(command);
     text.push('\n');
-    let dir = path.parent().context("script path has no directory")?;
-    let mut temp = tempfile::NamedTempFile::new_in(dir)
-        .with_context(|| format!("creating a script in {}", dir.display()))?;
-    std::io::Write::write_all(&mut temp, text.as_bytes())
-        .with_context(|| format!("writing {}", path.display()))?;
-    temp.persist(path)
-        .with_context(|| format!("writing {}", path.display()))?;
+    write_atomically(path, &text)?;
     Ok(JobScript {
         path: path.to_path_buf(),
         array,
     })
 }
 
+/// Writes `text` to a temporary file next to `path`, then renames it.
+pub(crate) fn write_atomically(path: &Path, text: &str) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let mut temp = tempfile::NamedTempFile::new_in(dir).map_err(io("creating a file in", dir))?;
+    std::io::Write::write_all(&mut temp, text.as_bytes()).map_err(io("writing", path))?;
+    temp.persist(path)
+        .map_err(|e| io("writing", path)(e.error))?;
+    Ok(())
+}
+
 /// Write `submit.sh` (the `sbatch` calls, for a person to resubmit) next to the scripts: each
 /// job after the jobs at the indices in its list (`afterok`), which come before it.
-pub fn write_submit_script(
-    dir: &Path,
-    jobs: &[(JobScript, Vec<usize>)],
-) -> anyhow::Result<PathBuf> {
+pub fn write_submit_script(dir: &Path, jobs: &[(JobScript, Vec<usize>)]) -> Result<PathBuf> {
     let mut text = String::from(
         "#!/bin/bash\n# Submit the jobs again: each starts once the jobs it names have succeeded (afterok);\n# a failed job cancels the jobs after it (--kill-on-invalid-dep).\nset -euo pipefail\ncd \"$(dirname \"$0\")\"\n",
     );
@@ -184,8 +143,8 @@ pub fn write_submit_script(
         let name = script
             .path
             .file_name()
-            .expect("script name")
-            .to_string_lossy();
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
         let dependency = if after.is_empty() {
             String::new()
         } else {
@@ -197,27 +156,25 @@ pub fn write_submit_script(
         ));
     }
     let path = dir.join("submit.sh");
-    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+    write_atomically(&path, &text)?;
     Ok(path)
 }
 
-/// Submit one script after the jobs `after` (`afterok`; a failure among them cancels it), with
-/// `sbatch --wait` when `wait`. Returns the job id.
-pub fn submit(script: &JobScript, after: &[String], wait: bool) -> anyhow::Result<String> {
+/// Submit one script after the jobs `after` (`afterok`; a failure among them cancels it).
+/// Returns the job id.
+pub fn submit(script: &JobScript, after: &[String]) -> Result<String> {
     let mut cmd = Command::new("sbatch");
     cmd.arg("--parsable").arg("--kill-on-invalid-dep=yes");
     if !after.is_empty() {
         cmd.arg(format!("--dependency=afterok:{}", after.join(":")));
     }
-    if wait {
-        cmd.arg("--wait");
-    }
     cmd.arg(&script.path);
-    let out = cmd.output().with_context(|| {
-        "running `sbatch` (is Slurm installed and on PATH? scripts/slurm-local.sh starts a single-node cluster)"
+    let out = cmd.output().map_err(|source| ClusterError::Spawn {
+        program: "sbatch",
+        source,
     })?;
     let stdout = String::from_utf8_lossy(&out.stdout);
-    // `--parsable` prints `jobid[;cluster]`; with `--wait` sbatch prints the id, then waits.
+    // `--parsable` prints `jobid[;cluster]`.
     let id = stdout
         .lines()
         .next()
@@ -228,58 +185,40 @@ pub fn submit(script: &JobScript, after: &[String], wait: bool) -> anyhow::Resul
         .trim()
         .to_string();
     if !out.status.success() {
-        anyhow::bail!(
-            "sbatch {} failed ({}){}: {}",
-            script.path.display(),
-            out.status,
-            if id.is_empty() {
-                String::new()
-            } else {
-                format!(" for job {id}")
-            },
-            String::from_utf8_lossy(&out.stderr).trim()
-        );
+        return Err(ClusterError::Sbatch {
+            script: script.path.clone(),
+            status: out.status.to_string(),
+            job: (!id.is_empty()).then_some(id),
+            stderr: String::from_utf8_lossy(&out.stderr).trim().to_string(),
+        });
     }
-    anyhow::ensure!(
-        !id.is_empty(),
-        "sbatch {} printed no job id",
-        script.path.display()
-    );
+    if id.is_empty() {
+        return Err(ClusterError::NoJobId {
+            script: script.path.clone(),
+        });
+    }
     Ok(id)
 }
 
-/// Submit the scripts in order, each depending on the previous (`afterok`); the last one with
-/// `sbatch --wait` when `wait`. Returns the job ids.
-pub fn submit_chain(scripts: &[JobScript], wait: bool) -> anyhow::Result<Vec<String>> {
-    let mut ids: Vec<String> = Vec::new();
-    for (i, s) in scripts.iter().enumerate() {
-        let after: Vec<String> = ids.last().cloned().into_iter().collect();
-        let id = submit(s, &after, wait && i + 1 == scripts.len())?;
-        eprintln!(
-            "submitted {} as job {id}{}",
-            s.path.display(),
-            s.array.map_or(String::new(), |n| format!(" ({n} tasks)"))
-        );
-        ids.push(id);
-    }
-    Ok(ids)
-}
-
-/// Cancel jobs (`scancel`); what could not be cancelled is returned as the error.
-pub fn cancel(ids: &[String]) -> anyhow::Result<()> {
+/// Cancel jobs (`scancel`).
+pub fn cancel(ids: &[String]) -> Result<()> {
     if ids.is_empty() {
         return Ok(());
     }
     let out = Command::new("scancel")
         .args(ids)
         .output()
-        .context("running `scancel`")?;
-    anyhow::ensure!(
-        out.status.success(),
-        "scancel {} failed: {}",
-        ids.join(" "),
-        String::from_utf8_lossy(&out.stderr).trim()
-    );
+        .map_err(|source| ClusterError::Spawn {
+            program: "scancel",
+            source,
+        })?;
+    if !out.status.success() {
+        return Err(ClusterError::Command {
+            program: "scancel",
+            args: ids.join(" "),
+            stderr: String::from_utf8_lossy(&out.stderr).trim().to_string(),
+        });
+    }
     Ok(())
 }
 
@@ -326,16 +265,22 @@ impl QueuedTask {
 /// The tasks of the jobs `ids` that `squeue` still lists (every state: Slurm keeps an ended job
 /// for `MinJobAge` seconds, then forgets it, so an absent job has ended one way or the other).
 /// Lists every job and filters here: `squeue -j` refuses ids it has forgotten.
-pub fn queue(ids: &HashSet<String>) -> anyhow::Result<Vec<QueuedTask>> {
+pub fn queue(ids: &HashSet<String>) -> Result<Vec<QueuedTask>> {
+    let args = ["-h", "-r", "--states=all", "-o", "%F|%K|%T|%r"];
     let out = Command::new("squeue")
-        .args(["-h", "-r", "--states=all", "-o", "%F|%K|%T|%r"])
+        .args(args)
         .output()
-        .context("running `squeue`")?;
-    anyhow::ensure!(
-        out.status.success(),
-        "squeue failed: {}",
-        String::from_utf8_lossy(&out.stderr).trim()
-    );
+        .map_err(|source| ClusterError::Spawn {
+            program: "squeue",
+            source,
+        })?;
+    if !out.status.success() {
+        return Err(ClusterError::Command {
+            program: "squeue",
+            args: args.join(" "),
+            stderr: String::from_utf8_lossy(&out.stderr).trim().to_string(),
+        });
+    }
     Ok(parse_queue(&String::from_utf8_lossy(&out.stdout), ids))
 }
 
@@ -402,6 +347,36 @@ mod tests {
         assert!(
             text.contains("--dependency=afterok:$job0:$job1 c.sbatch"),
             "{text}"
+        );
+    }
+
+    #[test]
+    fn options_from_a_file_are_overridden_by_the_flags_and_bad_keys_are_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("sbatch.toml");
+        std::fs::write(
+            &path,
+            "time = \"01:00:00\"\nmem = \"4G\"\nextra = [\"--qos=x\"]\n",
+        )
+        .unwrap();
+        let options = SbatchOptions::from_file(&path)
+            .unwrap()
+            .overridden_by(SbatchOptions {
+                mem: Some("8G".into()),
+                ..SbatchOptions::default()
+            });
+        assert_eq!(options.time.as_deref(), Some("01:00:00"));
+        assert_eq!(options.mem.as_deref(), Some("8G"));
+        let directives = options.directives();
+        assert!(
+            directives.contains("#SBATCH --mem=8G\n#SBATCH --cpus-per-task=1\n#SBATCH --qos=x\n"),
+            "{directives}"
+        );
+        std::fs::write(&path, "memory = \"4G\"\n").unwrap();
+        let err = SbatchOptions::from_file(&path).unwrap_err().to_string();
+        assert!(
+            err.contains("sbatch.toml") && err.contains("memory") && err.contains("expected keys"),
+            "{err}"
         );
     }
 }
