@@ -120,17 +120,9 @@ pub fn write_script(
     })
 }
 
-/// Writes `text` to a temporary file next to `path`, then renames it.
+/// Writes `text` to a temporary file next to `path`, then renames it (`casx_mdp::atomic`).
 pub(crate) fn write_atomically(path: &Path, text: &str) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let mut temp = tempfile::NamedTempFile::new_in(dir).map_err(io("creating a file in", dir))?;
-    std::io::Write::write_all(&mut temp, text.as_bytes()).map_err(io("writing", path))?;
-    temp.persist(path)
-        .map_err(|e| io("writing", path)(e.error))?;
-    Ok(())
+    casx_mdp::atomic::write(path, text.as_bytes()).map_err(io("writing", path))
 }
 
 /// Write `submit.sh` (the `sbatch` calls, for a person to resubmit) next to the scripts: each
