@@ -27,6 +27,7 @@ pub mod operating_points;
 mod output;
 mod plan;
 pub mod settings;
+pub mod simulation;
 pub mod store;
 
 use std::path::{Path, PathBuf};

@@ -1,0 +1,405 @@
+//! One simulation run into files (what `casx simulate` and `casx merge` write): the
+//! per-encounter CSV, the summary JSON beside it with the run's figures, the ownship's advisory
+//! behaviour and its provenance, and the second-by-second trace of chosen encounters; and the
+//! setting of a loaded table's online settings by key for one run.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use casx_encounters::SetReader;
+use casx_sim::{
+    Dimension, Equipage, LogicSelection, LogicSet, RecordWriter, RunObserver, Shard, SimConfig,
+    SummaryAccumulator, TableLogic, simulate_stream,
+};
+
+use crate::error::{Result, SweepError};
+
+/// The summary JSON: the run's figures and what produced them.
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+pub struct SummaryFile {
+    /// The figures.
+    #[serde(flatten)]
+    pub summary: casx_sim::Summary,
+    /// The alerted encounters whose first alert is in the first 5 s of surveillance (`null`
+    /// when nothing alerted).
+    #[serde(default)]
+    pub alerts_at_start: Option<casx_metrics::AlertsAtStart>,
+    /// The ownship's advisory behaviour over its alerted encounters, for each dimension flown.
+    #[serde(default)]
+    pub advisory_behaviour: Vec<DimensionBehaviourSummary>,
+    /// What produced them.
+    pub run: RunInfo,
+}
+
+/// One dimension's advisory behaviour in a run's summary (`null` figures: the dimension never
+/// alerted).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DimensionBehaviourSummary {
+    /// The dimension (`speed`, `horizontal`, `vertical`).
+    pub dimension: String,
+    /// Every alerted encounter counted once: the figures the text summary prints.
+    pub per_encounter: Option<casx_metrics::AdvisoryBehaviour>,
+    /// Each alerted encounter counted with its importance weight.
+    pub by_weight: Option<casx_metrics::AdvisoryBehaviour>,
+}
+
+/// Provenance of a simulation summary.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RunInfo {
+    /// The encounter-set file.
+    pub encounters_file: String,
+    /// Encounters in the whole set.
+    pub set_encounters: u64,
+    /// The shard flown (`null` for the whole set or a merge).
+    pub shard: Option<String>,
+    /// The ownship's logics.
+    pub own: String,
+    /// The intruder's logics (`unequipped`).
+    pub intruder: String,
+    /// Master seed.
+    pub seed: u64,
+    /// Belief samples.
+    pub belief_samples: usize,
+    /// Altimetry mode.
+    pub altimetry: String,
+    /// Coordination on.
+    pub coordination: bool,
+    /// Reports before a track is established.
+    #[serde(default)]
+    pub track_initiation_reports: u32,
+    /// The pilot's response delays (`FIRST,SUBSEQUENT` or `markov`).
+    #[serde(default = "classic_pilot_delay")]
+    pub pilot_delay: String,
+    /// The online-setting overrides (`DIM.KEY=VALUE`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub online_overrides: Vec<String>,
+    /// The tables used, by dimension.
+    pub tables: Vec<String>,
+}
+
+fn classic_pilot_delay() -> String {
+    "5,3".to_owned()
+}
+
+/// Collects the alerted encounters' activity of the dimensions flown, one record at a time.
+pub struct BehaviourCollector {
+    dimensions: Vec<(Dimension, Vec<casx_metrics::DimensionActivity>)>,
+}
+
+impl BehaviourCollector {
+    /// A collector for the dimensions of `flown`.
+    pub fn new(flown: LogicSelection) -> Self {
+        Self {
+            dimensions: flown.dimensions().map(|d| (d, Vec::new())).collect(),
+        }
+    }
+
+    /// Adds one record.
+    pub fn add(&mut self, r: &casx_sim::EncounterRecord) {
+        for (d, alerted) in &mut self.dimensions {
+            let a = crate::dimension_activity(r, *d);
+            if a.first_alert_s.is_some() {
+                alerted.push(a);
+            }
+        }
+    }
+
+    /// The summaries, in dimension order.
+    ///
+    /// # Errors
+    /// A record the metrics refuse (a negative weight, inconsistent counts).
+    pub fn finish(&self) -> Result<Vec<DimensionBehaviourSummary>> {
+        use casx_metrics::{BehaviourWeighting, advisory_behaviour};
+        self.dimensions
+            .iter()
+            .map(|(d, alerted)| {
+                Ok(DimensionBehaviourSummary {
+                    dimension: d.name().to_owned(),
+                    per_encounter: advisory_behaviour(alerted, BehaviourWeighting::PerEncounter)?,
+                    by_weight: advisory_behaviour(alerted, BehaviourWeighting::ByWeight)?,
+                })
+            })
+            .collect()
+    }
+}
+
+/// Sets one online setting (`key` of the `[online]` section, `value` as written) of the loaded
+/// table of `dimension` for this run, through [`crate::apply_settings`] (the one way to set a
+/// logic's settings by key) on the table's configuration with the online settings in use. The
+/// table itself is not changed.
+pub fn set_online(
+    tables: &mut [Option<TableLogic>; 3],
+    dimension: Dimension,
+    key: &str,
+    value: &str,
+) -> Result<()> {
+    let Some(logic) = tables[dimension.slot()].take() else {
+        return Err(SweepError::Options(format!(
+            "no {} logic is flown in this run",
+            dimension.name()
+        )));
+    };
+    let inner = logic.into_inner();
+    let mut config = inner.config().clone();
+    *config.online_mut() = inner.online().clone();
+    let setting = (format!("online.{key}"), crate::SettingValue::parse(value));
+    let config = crate::apply_settings(&config, &[setting])?;
+    let inner = inner.with_online(config.online().clone())?;
+    tables[dimension.slot()] = Some(TableLogic::new(inner));
+    Ok(())
+}
+
+/// The file `<stem>.<suffix>` beside a simulation CSV.
+fn beside(csv: &Path, suffix: &str) -> PathBuf {
+    let stem = csv
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "simulation".into());
+    csv.with_file_name(format!("{stem}.{suffix}"))
+}
+
+/// The summary path beside a CSV: `dir/stem.summary.json`.
+pub fn summary_path(csv: &Path) -> PathBuf {
+    beside(csv, "summary.json")
+}
+
+/// The trace file of a simulation CSV: `<stem>.trace.csv` beside it.
+pub fn trace_path(csv: &Path) -> PathBuf {
+    beside(csv, "trace.csv")
+}
+
+/// Writes the summary JSON beside `csv` (atomically); returns its path.
+pub fn write_summary(csv: &Path, file: &SummaryFile) -> Result<PathBuf> {
+    let json = serde_json::to_string_pretty(file).map_err(|source| SweepError::Json {
+        context: "the simulation summary".into(),
+        source,
+    })?;
+    let path = summary_path(csv);
+    crate::store::write_atomic(&path, format!("{json}\n").as_bytes())?;
+    Ok(path)
+}
+
+/// One simulation run: a set (or a shard of it) flown with the ownship's and the intruder's
+/// logics, written to `out` with its summary beside it.
+pub struct Simulation<'a> {
+    /// The encounter set.
+    pub encounters: &'a Path,
+    /// The ownship's logics.
+    pub own: LogicSelection,
+    /// The intruder's logics.
+    pub intruder: LogicSelection,
+    /// The loaded tables (with any online overrides) by dimension slot.
+    pub tables: &'a [Option<TableLogic>; 3],
+    /// The shard flown (`None`: the whole set).
+    pub shard: Option<Shard>,
+    /// The simulation settings.
+    pub config: &'a SimConfig,
+    /// Master seed.
+    pub seed: u64,
+    /// Encounters (their indices) whose second-by-second flights go to `<stem>.trace.csv`.
+    pub trace: &'a [u64],
+    /// The per-encounter CSV to write.
+    pub out: &'a Path,
+    /// The pilot's delays as given (for the summary).
+    pub pilot_delay: &'a str,
+    /// The online overrides as given (for the summary).
+    pub online_overrides: &'a [String],
+}
+
+/// Flies `run`, writes its CSV (temporary name, renamed), its trace (when asked) and its
+/// summary JSON; returns the summary. The caller has checked that `trace`'s indices are in
+/// the set.
+pub fn simulate_to_files(run: &Simulation<'_>, observer: &dyn RunObserver) -> Result<SummaryFile> {
+    let reader = SetReader::open(run.encounters)?;
+    let set_count = reader.header().count;
+    let pick = |sel: LogicSelection| {
+        LogicSet::new(
+            sel.dimensions()
+                .filter_map(|d| run.tables[d.slot()].as_ref()),
+        )
+    };
+    let own_set = pick(run.own)?;
+    let int_set = pick(run.intruder)?;
+    let shard = run.shard.unwrap_or(Shard::WHOLE);
+    let range = shard.range(set_count);
+    let total = range.end - range.start;
+    let out_dir = casx_mdp::atomic::destination_dir(run.out);
+    let tmp = tempfile::NamedTempFile::new_in(out_dir)
+        .map_err(|e| SweepError::io("creating a file in", out_dir, e))?;
+    let file = tmp
+        .as_file()
+        .try_clone()
+        .map_err(|e| SweepError::io("writing", run.out, e))?;
+    let mut writer = RecordWriter::new(std::io::BufWriter::new(file))
+        .map_err(|e| SweepError::io("writing", run.out, e))?;
+    let mut acc = SummaryAccumulator::default();
+    let mut at_start = casx_metrics::AlertsAtStartCounter::default();
+    let mut behaviour = BehaviourCollector::new(run.own);
+    let encounters = reader
+        .skip(range.start as usize)
+        .take(total as usize)
+        .map(|r| r.map_err(SweepError::from));
+    let equipage = Equipage {
+        own: &own_set,
+        intruder: &int_set,
+    };
+    let flown = simulate_stream(
+        encounters,
+        range.start,
+        total,
+        equipage,
+        run.config,
+        run.seed,
+        4096,
+        observer,
+        |record| {
+            acc.add(record);
+            at_start.add(record.first_alert_s, record.weight);
+            behaviour.add(record);
+            writer
+                .write(record)
+                .map_err(|e| SweepError::io("writing", run.out, e))
+        },
+    )?;
+    if flown != total {
+        return Err(SweepError::Options(format!(
+            "the encounter set {} ended after {flown} of the {total} encounters of the shard",
+            run.encounters.display()
+        )));
+    }
+    writer
+        .finish()
+        .and_then(|mut w| w.flush())
+        .map_err(|e| SweepError::io("writing", run.out, e))?;
+    tmp.persist(run.out)
+        .map_err(|e| SweepError::io("renaming into", run.out, e.error))?;
+    if !run.trace.is_empty() {
+        let text = trace_csv(run.encounters, run.trace, equipage, run.config, run.seed)?;
+        crate::store::write_atomic(&trace_path(run.out), text.as_bytes())?;
+    }
+    let tables: Vec<String> = Dimension::ALL
+        .iter()
+        .filter_map(|d| {
+            run.tables[d.slot()]
+                .as_ref()
+                .map(|t| format!("{}: {}", d.name(), t.inner().config().name()))
+        })
+        .collect();
+    let file = SummaryFile {
+        summary: acc.finish(),
+        alerts_at_start: at_start.finish(),
+        advisory_behaviour: behaviour.finish()?,
+        run: RunInfo {
+            encounters_file: run.encounters.display().to_string(),
+            set_encounters: set_count,
+            shard: run.shard.map(|s| s.to_string()),
+            own: run.own.to_string(),
+            intruder: if run.intruder.any() {
+                run.intruder.to_string()
+            } else {
+                "unequipped".into()
+            },
+            seed: run.seed,
+            belief_samples: run.config.belief_samples,
+            altimetry: format!("{:?}", run.config.altimetry).to_lowercase(),
+            coordination: run.config.coordination,
+            track_initiation_reports: run.config.track_initiation_reports,
+            pilot_delay: run.pilot_delay.trim().to_owned(),
+            online_overrides: run.online_overrides.to_vec(),
+            tables,
+        },
+    };
+    write_summary(run.out, &file)?;
+    Ok(file)
+}
+
+/// The second-by-second flights of the encounters `indices` of the set (the same runs bit for
+/// bit as in the CSV) as CSV text: true states, the ownship's nominal path and the advisories
+/// in force.
+pub fn trace_csv(
+    set: &Path,
+    indices: &[u64],
+    equipage: Equipage<'_, &TableLogic>,
+    config: &SimConfig,
+    seed: u64,
+) -> Result<String> {
+    let reader = SetReader::open(set)?;
+    let mut text = String::from(
+        "index,t_s,own_x_ft,own_y_ft,own_h_ft,own_speed_fps,own_heading_deg,own_vertical_rate_fps,\
+int_x_ft,int_y_ft,int_h_ft,int_speed_fps,int_heading_deg,int_vertical_rate_fps,\
+own_nominal_x_ft,own_nominal_y_ft,own_nominal_h_ft,hsep_ft,vsep_ft,\
+own_speed_adv,own_horizontal_adv,own_vertical_adv,int_speed_adv,int_horizontal_adv,int_vertical_adv\n",
+    );
+    let last = indices.iter().copied().max().unwrap_or(0);
+    for (index, encounter) in reader.enumerate().take(last as usize + 1) {
+        let index = index as u64;
+        let encounter = encounter?;
+        if !indices.contains(&index) {
+            continue;
+        }
+        let mut steps = Vec::new();
+        casx_sim::simulate_encounter_traced(
+            &encounter,
+            index,
+            equipage,
+            config,
+            seed,
+            Some(&mut steps),
+        )?;
+        let adv = |a: &Option<String>| a.clone().unwrap_or_default();
+        for s in &steps {
+            let (o, i, n) = (&s.own, &s.intruder, &s.own_nominal);
+            text.push_str(&format!(
+                "{index},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+                s.t_s,
+                o.x_ft,
+                o.y_ft,
+                o.h_ft,
+                o.ground_speed_fps,
+                o.heading_rad.to_degrees(),
+                o.vertical_rate_fps,
+                i.x_ft,
+                i.y_ft,
+                i.h_ft,
+                i.ground_speed_fps,
+                i.heading_rad.to_degrees(),
+                i.vertical_rate_fps,
+                n.x_ft,
+                n.y_ft,
+                n.h_ft,
+                (i.x_ft - o.x_ft).hypot(i.y_ft - o.y_ft),
+                (i.h_ft - o.h_ft).abs(),
+                adv(&s.own_advisories[0]),
+                adv(&s.own_advisories[1]),
+                adv(&s.own_advisories[2]),
+                adv(&s.intruder_advisories[0]),
+                adv(&s.intruder_advisories[1]),
+                adv(&s.intruder_advisories[2]),
+            ));
+        }
+    }
+    Ok(text)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_files_beside_a_csv_take_its_stem() {
+        assert_eq!(
+            summary_path(Path::new("out/run.csv")),
+            Path::new("out/run.summary.json")
+        );
+        assert_eq!(trace_path(Path::new("run.csv")), Path::new("run.trace.csv"));
+    }
+
+    #[test]
+    fn an_online_setting_of_a_dimension_not_flown_is_refused() {
+        let mut tables: [Option<TableLogic>; 3] = [None, None, None];
+        let err = set_online(&mut tables, Dimension::ALL[1], "alert_threshold", "0.02")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(err, "no horizontal logic is flown in this run");
+    }
+}
