@@ -1,13 +1,12 @@
 //! `casx encounters`: generate, inspect and export encounter sets.
 
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use casx_encounters::{
-    EncounterCsvWriter, EncounterGenerator, GenerationObserver, MAX_SET_ENCOUNTERS, ModelLocator,
-    ModelSource, SetHeader, SetReader, SetSummary, SetWriter, TrackCsvWriter, check_disk_space,
-    estimate_set_file, generate_range, generator_for,
+    EncounterGenerator, GenerationObserver, MAX_SET_ENCOUNTERS, ModelLocator, ModelSource,
+    SetHeader, export_set, generator_for, set_info_text, summarize_set, write_set,
 };
 use clap::{Args, Subcommand};
 
@@ -154,9 +153,7 @@ pub(crate) fn check_output_path(path: &Path, flag: &str) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Encounters sampled to estimate a set's file size before generating it.
-const SIZE_SAMPLES: u64 = 32;
-
+/// `casx encounters generate`: the flags checked, then the set written (`write_set`).
 fn generate(args: GenerateArgs) -> anyhow::Result<()> {
     if args.n == 0 || args.n > MAX_SET_ENCOUNTERS {
         bail!(
@@ -188,9 +185,6 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
         );
     }
     let header = SetHeader::new(generator.describe(), args.seed, args.first, count);
-    let estimate = estimate_set_file(generator.as_ref(), &header, SIZE_SAMPLES)?;
-    check_disk_space(&args.out, &estimate)?;
-    let mut writer = SetWriter::create(&args.out, &header)?;
     let bar = progress::bar(count, "encounters");
     let observer = BarObserver(bar.clone());
     let mut pool = rayon::ThreadPoolBuilder::new();
@@ -198,18 +192,9 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
         pool = pool.num_threads(threads);
     }
     let pool = pool.build().context("starting the worker threads")?;
-    let stats = pool.install(|| {
-        generate_range(
-            generator.as_ref(),
-            args.seed,
-            args.first,
-            count,
-            &observer,
-            |e| writer.write(&e),
-        )
-    })?;
+    let (path, stats) =
+        pool.install(|| write_set(generator.as_ref(), &header, &args.out, &observer))?;
     bar.finish_and_clear();
-    let path = writer.finish()?;
     eprintln!(
         "wrote {count} {} encounters to {} (all-zero count columns met: {}, speeds held at the envelope: {}, candidates rejected: {})",
         header.model,
@@ -221,18 +206,8 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn summarize(path: &Path) -> anyhow::Result<(SetHeader, SetSummary)> {
-    let reader = SetReader::open(path)?;
-    let header = reader.header().clone();
-    let mut summary = SetSummary::default();
-    for e in reader {
-        summary.add(&e?);
-    }
-    Ok((header, summary.finish()))
-}
-
 fn info(args: InfoArgs) -> anyhow::Result<()> {
-    let (header, summary) = summarize(&args.file)?;
+    let (header, summary) = summarize_set(&args.file)?;
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     if args.json {
@@ -241,71 +216,8 @@ fn info(args: InfoArgs) -> anyhow::Result<()> {
         writeln!(out)?;
         return Ok(());
     }
-    writeln!(out, "file: {}", args.file.display())?;
-    writeln!(
-        out,
-        "model: {}  seed: {}  first index: {}",
-        header.model, header.seed, header.first_index
-    )?;
-    writeln!(out, "encounters: {}", summary.count)?;
-    let lead = match header.parameters.get("tca_s") {
-        Some(v) => format!("tca_s = {v} s"),
-        None => "no tca_s parameter (per encounter)".to_string(),
-    };
-    let extension = header
-        .parameters
-        .get("extension")
-        .map(|v| format!(", extension {}", v.as_str().unwrap_or("?")))
-        .unwrap_or_default();
-    let span = |lo: f64, hi: f64| {
-        if lo == hi {
-            format!("{lo} s")
-        } else {
-            format!("{lo}..{hi} s")
-        }
-    };
-    writeln!(
-        out,
-        "lead time: {lead}{extension}; TCA at {} after the start, tracks {} long",
-        span(summary.tca_s_min, summary.tca_s_max),
-        span(summary.duration_s_min, summary.duration_s_max)
-    )?;
-    writeln!(
-        out,
-        "weight sum: {}  (min {}, max {})",
-        summary.weight_sum, summary.weight_min, summary.weight_max
-    )?;
-    writeln!(
-        out,
-        "NMAC at TCA (hmd < 500 ft, vmd < 100 ft): {} encounters, weighted fraction {:.6}",
-        summary.nmac_at_tca, summary.nmac_at_tca_weighted_fraction
-    )?;
-    writeln!(out, "variables: {}", header.variable_names.join(", "))?;
-    for (name, h) in [
-        ("hmd (ft)", &summary.hmd_ft),
-        ("vmd (ft)", &summary.vmd_ft),
-        ("relative heading (deg)", &summary.rel_heading_deg),
-    ] {
-        writeln!(out, "{name}:")?;
-        for (k, (c, w)) in h.counts.iter().zip(&h.weights).enumerate() {
-            writeln!(
-                out,
-                "  [{:>9}, {:>9}): {c:>9}  weight {w:.6}",
-                h.edges[k],
-                h.edges[k + 1]
-            )?;
-        }
-    }
+    write!(out, "{}", set_info_text(&args.file, &header, &summary))?;
     Ok(())
-}
-
-fn create_output(path: &Path) -> anyhow::Result<tempfile::NamedTempFile> {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    tempfile::NamedTempFile::new_in(&dir)
-        .with_context(|| format!("creating a temporary file in {}", dir.display()))
 }
 
 fn export(args: ExportArgs) -> anyhow::Result<()> {
@@ -313,36 +225,6 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
     if let Some(path) = &args.tracks {
         check_output_path(path, "--tracks")?;
     }
-    let reader = SetReader::open(&args.file)?;
-    let names = reader.header().variable_names.clone();
-    let csv_temp = create_output(&args.csv)?;
-    let mut csv = EncounterCsvWriter::new(BufWriter::new(csv_temp), &names)?;
-    let mut tracks = match &args.tracks {
-        Some(path) => Some(TrackCsvWriter::new(BufWriter::new(create_output(path)?))?),
-        None => None,
-    };
-    for e in reader {
-        let e = e?;
-        csv.write(&e)?;
-        if let Some(t) = tracks.as_mut() {
-            t.write(&e)?;
-        }
-    }
-    let persist = |buf: BufWriter<tempfile::NamedTempFile>, path: &Path| -> anyhow::Result<()> {
-        let temp = buf.into_inner().map_err(|e| e.into_error())?;
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            temp.as_file()
-                .set_permissions(std::fs::Permissions::from_mode(0o644))?;
-        }
-        temp.persist(path)
-            .with_context(|| format!("writing {}", path.display()))?;
-        Ok(())
-    };
-    persist(csv.finish()?, &args.csv)?;
-    if let (Some(t), Some(path)) = (tracks, &args.tracks) {
-        persist(t.finish()?, path)?;
-    }
+    export_set(&args.file, &args.csv, args.tracks.as_deref())?;
     Ok(())
 }
