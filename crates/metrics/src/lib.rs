@@ -37,6 +37,7 @@ mod outcome;
 pub mod pilot_response;
 pub mod reference;
 pub mod report;
+pub mod response_tables;
 mod risk;
 mod seed;
 mod summary;
