@@ -11,11 +11,13 @@
 //!   [`altimetry`]: Laplace altimetry error and the exact P(NMAC);
 //! - [`stepping`]: one encounter driven a second at a time by a [`Disturbance`] per second
 //!   (the interface of adaptive stress testing); [`disturbance`]: those disturbances and their
-//!   likelihoods;
+//!   likelihoods; [`agent`]: the same flight with an external agent answering for one of the
+//!   ownship's logics (the Python package's Gymnasium environment);
 //! - [`runner`]: parallel runs over a set, sharding; [`outcome`]: the per-encounter CSV record
 //!   and the summary.
 #![forbid(unsafe_code)]
 
+pub mod agent;
 pub mod altimetry;
 pub mod bench;
 pub mod closed_loop;
@@ -33,6 +35,7 @@ pub mod surveillance;
 pub mod tables;
 pub mod tracker;
 
+pub use agent::{AgentLogic, AgentStep, AgentStepper, Decision};
 pub use closed_loop::{
     AlertStats, AltimetryMode, EncounterRun, Equipage, SimConfig, TraceStep, simulate_encounter,
     simulate_encounter_traced,

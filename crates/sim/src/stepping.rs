@@ -70,6 +70,36 @@ pub struct EncounterStepper<'a, L> {
     trace: Option<Vec<TraceStep>>,
 }
 
+/// A copy of the flight in its current state (its random streams included): stepping the copy
+/// flies what stepping the original would, so a caller can look one second ahead
+/// ([`crate::agent::AgentStepper`] does, to show an agent the state its next decision sees).
+impl<L> Clone for EncounterStepper<'_, L> {
+    fn clone(&self) -> Self {
+        Self {
+            encounter: self.encounter,
+            index: self.index,
+            config: self.config,
+            model: self.model,
+            own_perf: self.own_perf,
+            int_perf: self.int_perf,
+            nominal: self.nominal,
+            own_nominal: self.own_nominal.clone(),
+            intruder_nacp: self.intruder_nacp,
+            own_system: self.own_system.clone(),
+            int_system: self.int_system.clone(),
+            own: self.own,
+            intruder: self.intruder,
+            monitor: self.monitor.clone(),
+            leaders: self.leaders,
+            deviations: self.deviations,
+            second: self.second,
+            seconds: self.seconds,
+            log_likelihood: self.log_likelihood,
+            trace: self.trace.clone(),
+        }
+    }
+}
+
 impl<'a, L: AdvisoryLogic> EncounterStepper<'a, L> {
     /// The encounter at its start under master seed `seed` (the per-encounter draws: intruder
     /// NACp, altimetry biases, the pilots' non-response, from the encounter's streams as
