@@ -9,7 +9,9 @@ the casx ACAS X family logics, wrapping the Rust library crates directly.
   ``advisories``, ``values``, and ``data`` (a zero-copy read-only view of the values);
 - :func:`logic_config`, :func:`logic_presets`, :func:`solve`;
 - :mod:`casx.encounters`: ``generate``, ``read``;
-- :func:`simulate`; :func:`study`, :func:`load_study`.
+- :func:`simulate`; :func:`study`, :func:`load_study`;
+- :mod:`casx.gym` (needs ``casx[gym]``): ``EncounterEnv``, a Gymnasium environment in which
+  the agent is the ownship's collision avoidance system (imported on first use).
 
 Arrays are NumPy float64 in and out; the work runs without the GIL on rayon threads. Errors are
 ``ValueError`` for bad input and ``OSError`` for files, with the library's messages.
@@ -39,3 +41,12 @@ __all__ = [
     "study",
     "__version__",
 ]
+
+
+def __getattr__(name: str) -> object:
+    # casx.gym imports Gymnasium (an optional dependency): only when first used.
+    if name == "gym":
+        import importlib
+
+        return importlib.import_module(".gym", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -118,7 +118,7 @@ fn set_header_json(path: PathBuf) -> PyResult<String> {
 }
 
 /// Every encounter of a set file, in order.
-fn read_all(path: &Path) -> PyResult<(SetHeader, Vec<Encounter>)> {
+pub(crate) fn read_all(path: &Path) -> PyResult<(SetHeader, Vec<Encounter>)> {
     let reader = SetReader::open(path).map_err(errors::encounters)?;
     let header = reader.header().clone();
     let encounters = reader

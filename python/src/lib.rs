@@ -10,6 +10,7 @@
 mod columns;
 mod encounters;
 mod errors;
+mod gym;
 mod logic;
 mod progress;
 mod simulate;
@@ -50,5 +51,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     encounters::register(m)?;
     simulate::register(m)?;
     study::register(m)?;
+    gym::register(m)?;
     Ok(())
 }
