@@ -26,7 +26,9 @@ the intruder unequipped or flying its own logics):
 ``info`` carries ``t_s`` (the decision's time), ``nmac``, ``miss_distance`` (below 1 only inside
 the NMAC cylinder), ``min_hsep_ft``, ``min_vsep_ft``, ``log_likelihood`` (the flight's, under
 the disturbance models), ``logic_advisory`` (what the table itself answers at the new
-observation), ``index`` and ``sim_seed``; at the end ``hmd_ft``, ``vmd_ft`` and ``record`` (the
+observation), ``action_mask`` (int8, 1 for the advisories coordination allows there: all of
+them unless an equipped intruder leads with a sense; the closed loop's logic answers among
+them, an agent may answer outside them), ``index`` and ``sim_seed``; at the end ``hmd_ft``, ``vmd_ft`` and ``record`` (the
 encounter's row of ``casx simulate``). An agent answering ``logic_advisory`` flies
 ``casx.simulate(..., belief_samples=1, seed=sim_seed)``'s run of the encounter bit for bit.
 """
@@ -175,6 +177,8 @@ class EncounterEnv(gymnasium.Env):
         self._obs = self._no_threat()
         self._episode: Dict[str, Any] = {}
         self._ended = True
+        self._never_asked = False
+        self._last_reply: Dict[str, Any] = {}
 
     def __len__(self) -> int:
         return int(self._native.count)
@@ -190,6 +194,8 @@ class EncounterEnv(gymnasium.Env):
         for key in ("t_s", "nmac", "miss_distance", "min_hsep_ft", "min_vsep_ft", "log_likelihood", "logic_advisory"):
             if key in reply:
                 info[key] = reply[key]
+        if reply.get("action_mask") is not None:
+            info["action_mask"] = np.asarray(reply["action_mask"], dtype=np.int8)
         if "record" in reply:
             record = json.loads(reply["record"])
             info["record"] = record
@@ -216,7 +222,7 @@ class EncounterEnv(gymnasium.Env):
         reply = self._native.reset(int(index), int(sim_seed))
         self._episode = {"index": int(index), "sim_seed": int(sim_seed)}
         self._last_reply = reply
-        self._ended = reply["observation"] is None
+        self._ended = self._never_asked = reply["observation"] is None
         self._obs = self._no_threat() if self._ended else np.asarray(reply["observation"], dtype=np.float64)
         return self._obs.copy(), self._info(reply)
 
@@ -229,11 +235,10 @@ class EncounterEnv(gymnasium.Env):
         if not self.action_space.contains(a):
             raise ValueError(f"action {action!r} is not an advisory index 0..{self.action_space.n - 1}")
         if self._ended:
-            if self._last_reply.get("observation") is None and "record" in self._last_reply:
+            if self._never_asked:
                 # An encounter in which the logic is never asked: it ends at the first step.
-                info = self._info(self._last_reply)
-                self._last_reply = {}
-                return self._obs.copy(), 0.0, True, False, info
+                self._never_asked = False
+                return self._obs.copy(), 0.0, True, False, self._info(self._last_reply)
             raise RuntimeError("the episode has ended: call reset()")
         reply = self._native.step(a)
         self._last_reply = reply

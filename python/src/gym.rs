@@ -37,6 +37,8 @@ struct Reply {
     reward: f64,
     /// The advisory the table itself answers to the pending decision.
     logic_advisory: Option<usize>,
+    /// The advisories coordination allows at the pending decision.
+    action_mask: Option<Vec<bool>>,
     /// The time of the pending decision, else the end (s).
     t_s: f64,
     /// Seconds flown by this request.
@@ -199,6 +201,11 @@ impl World {
             observation: decision.map(|d| self.observation(d)),
             reward,
             logic_advisory: decision.map(|d| d.logic_choice),
+            action_mask: decision.map(|d| {
+                (0..self.agent.advisories().len())
+                    .map(|i| d.mask & (1u64 << i) != 0)
+                    .collect()
+            }),
             t_s: decision.map_or(stepper.stepper().seconds_flown() as f64, |d| d.t_s),
             seconds: flown.len(),
             last: flown.last().copied(),
@@ -310,6 +317,7 @@ fn reply_dict<'py>(py: Python<'py>, reply: Reply) -> PyResult<Bound<'py, PyDict>
     d.set_item("observation", reply.observation)?;
     d.set_item("reward", reply.reward)?;
     d.set_item("logic_advisory", reply.logic_advisory)?;
+    d.set_item("action_mask", reply.action_mask)?;
     d.set_item("t_s", reply.t_s)?;
     d.set_item("seconds", reply.seconds)?;
     d.set_item("log_likelihood", reply.log_likelihood)?;
