@@ -182,3 +182,39 @@ def test_the_example_flies_the_table_and_a_random_policy(table_paths, tmp_path):
     assert table_nmacs < coc_nmacs and table_nmacs < random_nmacs
     assert int(alerted[2]) == 0
     assert float(mean_reward[0]) > float(mean_reward[1])
+
+
+def test_an_encounter_without_a_decision_ends_at_the_first_step():
+    # 40,000 ft apart at closest approach: the vertical logic is never asked.
+    far = casx.encounters.generate("headon", 2, 0, hmd_ft=(40000, 50000))
+    env = casx.gym.EncounterEnv(encounters=far)
+    obs, info = env.reset(seed=0)
+    assert env.observation_space.contains(obs) and obs[env.columns.index("tau_s")] == env.no_threat_tau_s
+    assert info["logic_advisory"] is None and not info["record"]["alerted"]
+    obs, reward, terminated, truncated, info = env.step(0)
+    assert terminated and not truncated and reward == 0.0 and info["hmd_ft"] > 30000
+    with pytest.raises(RuntimeError, match="ended"):
+        env.step(0)
+
+
+def test_the_reward_is_the_mdps_at_the_decision(table_paths, headon):
+    # Known answer: COC after COC in a state that is no threat is read in the last layer
+    # (tau 20 s), where the vertical reward is the collision and COC-near terms plus the bonus.
+    env = casx.gym.EncounterEnv(table_paths["vertical-tiny"], headon)
+    c = casx.logic_config("vertical-tiny")["reward"]
+    tau = casx.Table(env.table_path).info["tau"][-1]
+    checked = 0
+    for index in range(len(headon)):
+        obs, info = env.reset(options={"index": index, "sim_seed": 4})
+        h, v_own, v_int, tau_s, prev = obs
+        if tau_s != env.no_threat_tau_s or prev != 0:
+            continue
+        expected = (
+            -c["collision_cost"] * math.exp(-abs(h) / c["collision_sep_scale_ft"]) * math.exp(-tau / c["collision_tau_scale_s"])
+            - c["coc_near_cost"] * math.exp(-abs(h + v_int * tau - v_own * tau) / c["coc_near_sep_scale_ft"]) * math.exp(-tau / c["coc_near_tau_scale_s"])
+            + c["coc_bonus"]
+        )
+        _, reward, _, _, _ = env.step(0)
+        assert reward == pytest.approx(expected, rel=1e-12, abs=1e-15), (index, obs)
+        checked += 1
+    assert checked >= 3, checked
