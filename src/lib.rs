@@ -10,5 +10,6 @@ pub use casx_logics as logics;
 pub use casx_mdp as mdp;
 pub use casx_metrics as metrics;
 pub use casx_sim as sim;
+pub use casx_stress as stress;
 pub use casx_study as study;
 pub use casx_sweep as sweep;

@@ -37,6 +37,8 @@ enum Command {
     Simulate(cmd::simulate::SimulateArgs),
     /// Fly one encounter with logics in the loop and draw it (SVG and an HTML page).
     Trace(cmd::trace::TraceArgs),
+    /// Search encounters for their most likely NMACs (adaptive stress testing).
+    Stress(cmd::stress::StressArgs),
     /// Merge the per-encounter CSV files of a sharded simulation.
     Merge(cmd::merge::MergeArgs),
     /// The probabilistic pilot-response system model (paper Table 4).
@@ -57,6 +59,7 @@ fn main() -> std::process::ExitCode {
         Command::Encounters(args) => cmd::encounters::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Trace(args) => cmd::trace::run(args),
+        Command::Stress(args) => cmd::stress::run(args),
         Command::Merge(args) => cmd::merge::run(args),
         Command::PilotResponse(args) => cmd::pilot_response::run(args),
         Command::Bench(args) => cmd::bench::run(args),

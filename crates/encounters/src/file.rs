@@ -12,6 +12,13 @@
 //! initial state (x, y, h, ground speed, heading, vertical rate: f64), number of commands (u32),
 //! number of runs (u32) and the runs of identical consecutive commands (u32 length, accel,
 //! vertical rate, turn rate: f64). Every value is stored exactly (no rounding).
+//!
+//! Version 2 (written only for a set that carries disturbances, [`SetWriter::create_carrying`];
+//! version 1 files are still read, and sets without disturbances are still written as version 1,
+//! byte for byte as before) appends to every payload a carried-disturbance block: a flag (u8: 0
+//! none, 1 present), then the master seed (u64), the three command-perturbation standard
+//! deviations (f64), the number of seconds (u32), the values per second (u32, 30) and the values
+//! (f64 each, second by second): a failure found by `casx stress`, replayed by `casx simulate`.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -27,8 +34,27 @@ use crate::generate::{EncounterGenerator, SetDescription};
 
 /// The file's first 8 bytes.
 pub const SET_MAGIC: [u8; 8] = *b"CASXENC\0";
-/// The format version this build writes and reads.
+/// The format version of a set without disturbances (this build writes it and reads it).
 pub const SET_FORMAT_VERSION: u32 = 1;
+/// The format version of a set that carries a disturbance sequence per encounter (read and
+/// written by this build; see the module docs).
+pub const SET_FORMAT_VERSION_CARRYING: u32 = 2;
+/// Values per second of a carried disturbance (the simulator's `StepDisturbance`, field order).
+pub const CARRIED_VALUES_PER_SECOND: usize = 30;
+
+/// A disturbance sequence carried with an encounter: what the simulator flew when a failure
+/// search found it, so that a replay flies the same seconds whatever the replay's own seed.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CarriedDisturbance {
+    /// The master seed of the per-encounter draws (intruder NACp, altimetry, pilots, beliefs).
+    pub seed: u64,
+    /// The command perturbations' standard deviations (acceleration ft/s^2, vertical rate ft/s,
+    /// turn rate rad/s) the values are scaled by.
+    pub command_sds: [f64; 3],
+    /// The standard-normal values of each second from the start, in the simulator's order;
+    /// seconds after the last are flown with every value 0.
+    pub seconds: Vec<[f64; CARRIED_VALUES_PER_SECOND]>,
+}
 /// Upper bound on a header or record length (guards against reading garbage lengths).
 const MAX_BLOCK_BYTES: u32 = 64 << 20;
 
@@ -161,6 +187,7 @@ pub struct SetWriter {
     written: u64,
     variables: usize,
     buffer: Vec<u8>,
+    carrying: bool,
 }
 
 impl std::fmt::Debug for SetWriter {
@@ -176,6 +203,16 @@ impl std::fmt::Debug for SetWriter {
 impl SetWriter {
     /// Starts writing a set with `header` to `path`.
     pub fn create(path: &Path, header: &SetHeader) -> Result<Self> {
+        Self::create_version(path, header, false)
+    }
+
+    /// Starts writing a set whose encounters may each carry a disturbance sequence (format
+    /// version 2; write them with [`SetWriter::write_carrying`]).
+    pub fn create_carrying(path: &Path, header: &SetHeader) -> Result<Self> {
+        Self::create_version(path, header, true)
+    }
+
+    fn create_version(path: &Path, header: &SetHeader, carrying: bool) -> Result<Self> {
         let dir = match path.parent() {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::from("."),
@@ -185,8 +222,12 @@ impl SetWriter {
         let json = serde_json::to_vec(header).expect("a header always serializes");
         let io = |e| EncounterError::io(path, e);
         out.write_all(&SET_MAGIC).map_err(io)?;
-        out.write_all(&SET_FORMAT_VERSION.to_le_bytes())
-            .map_err(io)?;
+        let version = if carrying {
+            SET_FORMAT_VERSION_CARRYING
+        } else {
+            SET_FORMAT_VERSION
+        };
+        out.write_all(&version.to_le_bytes()).map_err(io)?;
         out.write_all(&(json.len() as u32).to_le_bytes())
             .map_err(io)?;
         out.write_all(&json).map_err(io)?;
@@ -199,11 +240,40 @@ impl SetWriter {
             written: 0,
             variables: header.variable_names.len(),
             buffer: Vec::with_capacity(4096),
+            carrying,
         })
     }
 
-    /// Appends one encounter.
+    /// Appends one encounter (with no disturbance in a carrying set).
     pub fn write(&mut self, encounter: &Encounter) -> Result<()> {
+        self.write_carrying(encounter, None)
+    }
+
+    /// Appends one encounter and the disturbance sequence it carries.
+    ///
+    /// # Errors
+    /// [`EncounterError::InvalidParameter`] for a disturbance in a set created without
+    /// [`SetWriter::create_carrying`], or one with non-finite values.
+    pub fn write_carrying(
+        &mut self,
+        encounter: &Encounter,
+        disturbance: Option<&CarriedDisturbance>,
+    ) -> Result<()> {
+        if let Some(d) = disturbance {
+            let finite = d.command_sds.iter().all(|v| v.is_finite() && *v >= 0.0)
+                && d.seconds.iter().flatten().all(|v| v.is_finite());
+            if !self.carrying || !finite {
+                return Err(EncounterError::InvalidParameter {
+                    name: format!("encounter {} disturbance", encounter.id),
+                    value: if finite {
+                        "a disturbance".into()
+                    } else {
+                        "non-finite values".into()
+                    },
+                    expected: "finite values in a set created to carry disturbances".into(),
+                });
+            }
+        }
         if encounter.variables.len() != self.variables {
             return Err(EncounterError::InvalidParameter {
                 name: format!("encounter {} variables", encounter.id),
@@ -213,6 +283,9 @@ impl SetWriter {
         }
         self.buffer.clear();
         encode(encounter, &mut self.buffer);
+        if self.carrying {
+            encode_disturbance(disturbance, &mut self.buffer);
+        }
         let io = |e| EncounterError::io(&self.path, e);
         self.out
             .write_all(&(self.buffer.len() as u32).to_le_bytes())
@@ -322,6 +395,23 @@ fn encode(e: &Encounter, buf: &mut Vec<u8>) {
     }
 }
 
+fn encode_disturbance(d: Option<&CarriedDisturbance>, buf: &mut Vec<u8>) {
+    let Some(d) = d else {
+        buf.push(0);
+        return;
+    };
+    buf.push(1);
+    buf.extend_from_slice(&d.seed.to_le_bytes());
+    for &v in &d.command_sds {
+        put_f64(buf, v);
+    }
+    put_u32(buf, d.seconds.len() as u32);
+    put_u32(buf, CARRIED_VALUES_PER_SECOND as u32);
+    for &v in d.seconds.iter().flatten() {
+        put_f64(buf, v);
+    }
+}
+
 fn same_bits(a: &Command, b: &Command) -> bool {
     a.accel_fps2.to_bits() == b.accel_fps2.to_bits()
         && a.vertical_rate_fps.to_bits() == b.vertical_rate_fps.to_bits()
@@ -337,6 +427,7 @@ pub struct SetReader {
     read: u64,
     failed: bool,
     buffer: Vec<u8>,
+    carrying: bool,
 }
 
 impl std::fmt::Debug for SetReader {
@@ -370,6 +461,7 @@ impl SetReader {
             read: 0,
             failed: false,
             buffer: Vec::new(),
+            carrying: false,
         };
         let mut magic = [0u8; 8];
         let got = reader.read_up_to(&mut magic)?;
@@ -381,13 +473,14 @@ impl SetReader {
             });
         }
         let version = reader.read_u32("format version")?;
-        if version != SET_FORMAT_VERSION {
+        if version != SET_FORMAT_VERSION && version != SET_FORMAT_VERSION_CARRYING {
             return Err(EncounterError::UnsupportedVersion {
                 path: path.to_path_buf(),
                 found: version,
-                supported: SET_FORMAT_VERSION,
+                supported: SET_FORMAT_VERSION_CARRYING,
             });
         }
+        reader.carrying = version == SET_FORMAT_VERSION_CARRYING;
         let start = reader.offset;
         let len = reader.read_u32("header length")?;
         if len > MAX_BLOCK_BYTES {
@@ -416,6 +509,29 @@ impl SetReader {
     /// The file being read.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// Whether the set's encounters may carry disturbance sequences (format version 2).
+    pub fn carries_disturbances(&self) -> bool {
+        self.carrying
+    }
+
+    /// The encounters with the disturbance each carries (`None` in a version 1 set).
+    pub fn carrying(self) -> impl Iterator<Item = Result<(Encounter, Option<CarriedDisturbance>)>> {
+        let mut reader = self;
+        std::iter::from_fn(move || {
+            if reader.failed {
+                return None;
+            }
+            match reader.next_record() {
+                Ok(Some(pair)) => Some(Ok(pair)),
+                Ok(None) => None,
+                Err(e) => {
+                    reader.failed = true;
+                    Some(Err(e))
+                }
+            }
+        })
     }
 
     fn corrupt(&self, offset: u64, what: &str, detail: String) -> EncounterError {
@@ -459,7 +575,7 @@ impl SetReader {
         Ok(u32::from_le_bytes(b))
     }
 
-    fn next_record(&mut self) -> Result<Option<Encounter>> {
+    fn next_record(&mut self) -> Result<Option<(Encounter, Option<CarriedDisturbance>)>> {
         let start = self.offset;
         if self.read == self.header.count {
             let mut probe = [0u8; 1];
@@ -487,7 +603,8 @@ impl SetReader {
         if crc != crc32fast::hash(&buffer) {
             return Err(self.corrupt(start, &what, "CRC-32 mismatch".to_string()));
         }
-        let encounter = decode(&buffer).map_err(|detail| self.corrupt(start, &what, detail))?;
+        let (encounter, disturbance) =
+            decode(&buffer, self.carrying).map_err(|detail| self.corrupt(start, &what, detail))?;
         if encounter.variables.len() != self.header.variable_names.len() {
             return Err(self.corrupt(
                 start,
@@ -501,7 +618,7 @@ impl SetReader {
         }
         self.buffer = buffer;
         self.read += 1;
-        Ok(Some(encounter))
+        Ok(Some((encounter, disturbance)))
     }
 }
 
@@ -513,7 +630,7 @@ impl Iterator for SetReader {
             return None;
         }
         match self.next_record() {
-            Ok(Some(e)) => Some(Ok(e)),
+            Ok(Some((e, _))) => Some(Ok(e)),
             Ok(None) => None,
             Err(e) => {
                 self.failed = true;
@@ -546,7 +663,9 @@ impl Cursor<'_> {
     }
 }
 
-fn decode(bytes: &[u8]) -> std::result::Result<Encounter, String> {
+type Decoded = (Encounter, Option<CarriedDisturbance>);
+
+fn decode(bytes: &[u8], carrying: bool) -> std::result::Result<Decoded, String> {
     let mut c = Cursor { bytes, at: 0 };
     let id = u64::from_le_bytes(c.take::<8>()?);
     let weight = c.f64()?;
@@ -614,6 +733,11 @@ fn decode(bytes: &[u8]) -> std::result::Result<Encounter, String> {
             commands,
         });
     }
+    let disturbance = if carrying {
+        decode_disturbance(&mut c)?
+    } else {
+        None
+    };
     if c.at != bytes.len() {
         return Err(format!(
             "{} unread bytes at the end of the payload",
@@ -622,14 +746,55 @@ fn decode(bytes: &[u8]) -> std::result::Result<Encounter, String> {
     }
     let intruder = tracks.pop().expect("two tracks");
     let own = tracks.pop().expect("two tracks");
-    Ok(Encounter {
+    let encounter = Encounter {
         id,
         weight,
         own,
         intruder,
         nominal,
         variables,
-    })
+    };
+    Ok((encounter, disturbance))
+}
+
+fn decode_disturbance(
+    c: &mut Cursor<'_>,
+) -> std::result::Result<Option<CarriedDisturbance>, String> {
+    match c.take::<1>()?[0] {
+        0 => return Ok(None),
+        1 => {}
+        other => return Err(format!("disturbance flag {other} (expected 0 or 1)")),
+    }
+    let seed = u64::from_le_bytes(c.take::<8>()?);
+    let command_sds = [c.f64()?, c.f64()?, c.f64()?];
+    let n = c.u32()? as usize;
+    let per = c.u32()? as usize;
+    if per != CARRIED_VALUES_PER_SECOND {
+        return Err(format!(
+            "{per} disturbance values per second (expected {CARRIED_VALUES_PER_SECOND})"
+        ));
+    }
+    if n.saturating_mul(per * 8) > c.bytes.len() {
+        return Err(format!("{n} disturbance seconds do not fit in the payload"));
+    }
+    let mut seconds = Vec::with_capacity(n);
+    for _ in 0..n {
+        let mut values = [0.0; CARRIED_VALUES_PER_SECOND];
+        for v in values.iter_mut() {
+            *v = c.f64()?;
+        }
+        seconds.push(values);
+    }
+    if !command_sds.iter().all(|v| v.is_finite() && *v >= 0.0)
+        || !seconds.iter().flatten().all(|v| v.is_finite())
+    {
+        return Err("non-finite disturbance values".into());
+    }
+    Ok(Some(CarriedDisturbance {
+        seed,
+        command_sds,
+        seconds,
+    }))
 }
 
 #[cfg(test)]
@@ -715,6 +880,68 @@ mod tests {
     }
 
     #[test]
+    fn carried_disturbances_round_trip_and_version_one_is_unchanged() {
+        let dir = tempfile::tempdir().unwrap();
+        let plain = dir.path().join("plain.casxe");
+        write_set(&plain, 2);
+        let bytes = std::fs::read(&plain).unwrap();
+        // A set without disturbances is still version 1 and reads as before.
+        assert_eq!(bytes[8..12], SET_FORMAT_VERSION.to_le_bytes());
+        let reader = SetReader::open(&plain).unwrap();
+        assert!(!reader.carries_disturbances());
+        let pairs: Vec<_> = reader.carrying().collect::<Result<_>>().unwrap();
+        assert!(pairs.iter().all(|(_, d)| d.is_none()));
+
+        let carried = CarriedDisturbance {
+            seed: 17,
+            command_sds: [0.5, 5.0, 0.01],
+            seconds: (0..4)
+                .map(|k| std::array::from_fn(|i| (k * 30 + i) as f64 * -0.1 + 1e-17))
+                .collect(),
+        };
+        let path = dir.path().join("carrying.casxe");
+        let mut w = SetWriter::create_carrying(&path, &header(2)).unwrap();
+        w.write_carrying(&sample_encounter(0), Some(&carried))
+            .unwrap();
+        w.write(&sample_encounter(1)).unwrap();
+        w.finish().unwrap();
+        let reader = SetReader::open(&path).unwrap();
+        assert!(reader.carries_disturbances());
+        let pairs: Vec<_> = reader.carrying().collect::<Result<_>>().unwrap();
+        assert_eq!(pairs[0], (sample_encounter(0), Some(carried.clone())));
+        assert_eq!(pairs[1], (sample_encounter(1), None));
+        // The plain iterator still yields the encounters.
+        let back: Vec<Encounter> = SetReader::open(&path)
+            .unwrap()
+            .collect::<Result<_>>()
+            .unwrap();
+        assert_eq!(back, vec![sample_encounter(0), sample_encounter(1)]);
+
+        // A version 1 writer refuses a disturbance; a non-finite one is refused.
+        let mut w = SetWriter::create(&dir.path().join("x.casxe"), &header(1)).unwrap();
+        assert!(
+            w.write_carrying(&sample_encounter(0), Some(&carried))
+                .is_err()
+        );
+        let mut bad = carried.clone();
+        bad.seconds[1][3] = f64::NAN;
+        let mut w = SetWriter::create_carrying(&dir.path().join("y.casxe"), &header(1)).unwrap();
+        assert!(w.write_carrying(&sample_encounter(0), Some(&bad)).is_err());
+
+        // A flipped disturbance byte fails the record's checksum.
+        let mut bytes = std::fs::read(&path).unwrap();
+        let at = bytes.len() - 200;
+        bytes[at] ^= 1;
+        std::fs::write(&path, &bytes).unwrap();
+        let err = SetReader::open(&path)
+            .unwrap()
+            .carrying()
+            .find_map(|r| r.err())
+            .expect("corruption detected");
+        assert!(matches!(err, EncounterError::Corrupt { .. }), "{err}");
+    }
+
+    #[test]
     fn unfinished_writer_leaves_nothing_and_count_is_checked() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("s.casxe");
@@ -745,14 +972,14 @@ mod tests {
             Err(EncounterError::BadMagic { .. })
         ));
 
-        let mut v2 = good.clone();
-        v2[8] = 2;
-        std::fs::write(&bad, &v2).unwrap();
+        let mut v3 = good.clone();
+        v3[8] = 3;
+        std::fs::write(&bad, &v3).unwrap();
         assert!(matches!(
             SetReader::open(&bad),
             Err(EncounterError::UnsupportedVersion {
-                found: 2,
-                supported: 1,
+                found: 3,
+                supported: 2,
                 ..
             })
         ));

@@ -49,8 +49,9 @@ pub use export::{
     TrackCsvWriter,
 };
 pub use file::{
-    MAX_SET_ENCOUNTERS, SET_FORMAT_VERSION, SET_MAGIC, SetFileEstimate, SetHeader, SetReader,
-    SetWriter, available_disk_bytes, check_disk_space, estimate_set_file,
+    CARRIED_VALUES_PER_SECOND, CarriedDisturbance, MAX_SET_ENCOUNTERS, SET_FORMAT_VERSION,
+    SET_FORMAT_VERSION_CARRYING, SET_MAGIC, SetFileEstimate, SetHeader, SetReader, SetWriter,
+    available_disk_bytes, check_disk_space, estimate_set_file,
 };
 pub use generate::{
     EncounterGenerator, GenerationObserver, NoObserver, SetDescription, generate_range,

@@ -11,7 +11,8 @@
 //!   [`altimetry`]: Laplace altimetry error and the exact P(NMAC);
 //! - [`stepping`]: one encounter driven a second at a time by a [`Disturbance`] per second
 //!   (the interface of adaptive stress testing); [`disturbance`]: those disturbances and their
-//!   likelihoods;
+//!   likelihoods; [`replay`]: an encounter flown with the disturbance sequence its set file
+//!   carries (a failure found by `casx stress`);
 //! - [`runner`]: parallel runs over a set, sharding; [`outcome`]: the per-encounter CSV record
 //!   and the summary.
 #![forbid(unsafe_code)]
@@ -24,6 +25,7 @@ pub mod error;
 pub mod logic;
 pub mod outcome;
 pub mod relative;
+pub mod replay;
 pub mod rng;
 pub mod rule;
 pub mod runner;
@@ -47,6 +49,7 @@ pub use outcome::{
     Summary, SummaryAccumulator, read_records,
 };
 pub use relative::RelativeState;
+pub use replay::{simulate_batch_carried, simulate_carried, simulate_carried_traced};
 pub use runner::{NoObserver, RunObserver, Shard, simulate_batch, simulate_stream};
 pub use stepping::{EncounterStepper, StepOutcome};
 pub use tables::{TableLogic, load_tables};

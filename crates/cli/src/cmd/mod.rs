@@ -9,6 +9,7 @@ pub mod policy;
 pub mod simulate;
 pub mod solve;
 pub mod solve_sharded;
+pub mod stress;
 pub mod study;
 pub mod sweep;
 pub mod table;

@@ -517,15 +517,51 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     let mut behaviour = BehaviourCollector::new(own_sel);
     let bar = crate::progress::bar(total, "simulate");
     let observer = Bar(bar.clone());
-    let encounters = reader
-        .skip(range.start as usize)
-        .take(total as usize)
-        .map(|r| r.map_err(anyhow::Error::from));
+    let carrying = reader.carries_disturbances();
+    if carrying && !args.trace.is_empty() {
+        bail!(
+            "--trace: {} carries disturbance sequences (a `casx stress` failure set); trace its encounters with `casx stress`'s own trace files",
+            args.encounters.display()
+        );
+    }
     let equipage = Equipage {
         own: &own_set,
         intruder: &int_set,
     };
-    let work = || {
+    let mut sink = |record: &casx_sim::EncounterRecord| {
+        acc.add(record);
+        at_start.add(record.first_alert_s, record.weight);
+        behaviour.add(record);
+        writer
+            .write(record)
+            .with_context(|| format!("writing {}", args.out.display()))
+    };
+    let work = || -> anyhow::Result<u64> {
+        if carrying {
+            // A failure set: each encounter flies the disturbance it carries (its own seed and
+            // values), whatever --seed; the sets are small, so they are read whole.
+            let pairs = reader
+                .carrying()
+                .skip(range.start as usize)
+                .take(total as usize)
+                .collect::<Result<Vec<_>, _>>()?;
+            let runs = casx_sim::simulate_batch_carried(
+                &pairs,
+                range.start,
+                equipage,
+                &config,
+                args.seed,
+            )?;
+            for run in &runs {
+                sink(&run.record)?;
+            }
+            observer.progress(runs.len() as u64, total);
+            return Ok(runs.len() as u64);
+        }
+        let encounters = reader
+            .skip(range.start as usize)
+            .take(total as usize)
+            .map(|r| r.map_err(anyhow::Error::from));
         simulate_stream(
             encounters,
             range.start,
@@ -535,14 +571,7 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
             args.seed,
             4096,
             &observer,
-            |record| {
-                acc.add(record);
-                at_start.add(record.first_alert_s, record.weight);
-                behaviour.add(record);
-                writer
-                    .write(record)
-                    .with_context(|| format!("writing {}", args.out.display()))
-            },
+            &mut sink,
         )
     };
     let flown = match args.threads {

@@ -1,0 +1,123 @@
+//! Monte Carlo tree search with progressive widening over per-second disturbance seeds
+//! (RLESCAS, POMDPStressTesting's seed-action MCTS). A node is the sequence of seeds from the
+//! start (the simulator is deterministic given them, so it is a state); its children are seeds,
+//! at most `ceil(k n^alpha)` of them after `n` visits, a new one drawn from the iteration's
+//! stream when the bound allows. Each iteration descends by UCB, adds one child, rolls out with
+//! fresh seeds to the end (or the NMAC), and backs the whole flight's reward up the path. Each
+//! iteration is one simulation from the encounter's start (the stepper is not cloned: the prefix
+//! is replayed), so the budget counts simulations as Monte Carlo's does.
+
+use crate::flight::{FailureLog, Target};
+use crate::{Method, SearchSettings, StressError, stream_seed};
+use casx_sim::{AdvisoryLogic, Disturbance};
+use rand::{RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+struct Node {
+    visits: u64,
+    /// (seed, child node, visits through it, mean return through it)
+    children: Vec<Edge>,
+}
+
+struct Edge {
+    seed: u64,
+    node: usize,
+    visits: u64,
+    mean: f64,
+}
+
+pub(crate) fn run<L: AdvisoryLogic>(
+    target: &Target<'_, L>,
+    settings: &SearchSettings,
+    log: &mut FailureLog,
+) -> Result<u64, StressError> {
+    let s = settings.mcts;
+    let mut nodes = vec![Node {
+        visits: 0,
+        children: Vec::new(),
+    }];
+    // The spread of the returns seen (UCB's scale): Welford's running variance.
+    let (mut count, mut mean, mut m2) = (0u64, 0.0f64, 0.0f64);
+    let depth_limit = s.max_depth.min(target.seconds);
+    for i in 1..=settings.budget {
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(stream_seed(settings.seed, target.index, Method::Mcts, i));
+        let scale = if count > 1 {
+            (m2 / (count - 1) as f64).sqrt().max(1e-9)
+        } else {
+            1.0
+        };
+        // Selection and expansion: the path of (node, edge) pairs and the seeds along it.
+        let mut path: Vec<(usize, usize)> = Vec::new();
+        let mut seeds: Vec<u64> = Vec::new();
+        let mut at = 0usize;
+        while seeds.len() < depth_limit {
+            let node = &nodes[at];
+            let allowed =
+                (s.widening_k * ((node.visits + 1) as f64).powf(s.widening_alpha)).ceil() as usize;
+            if node.children.len() < allowed.max(1) {
+                let seed = rng.next_u64();
+                let child = nodes.len();
+                nodes.push(Node {
+                    visits: 0,
+                    children: Vec::new(),
+                });
+                let edges = &mut nodes[at].children;
+                edges.push(Edge {
+                    seed,
+                    node: child,
+                    visits: 0,
+                    mean: 0.0,
+                });
+                path.push((at, edges.len() - 1));
+                seeds.push(seed);
+                break;
+            }
+            let ln_n = (node.visits.max(1) as f64).ln();
+            let best = node
+                .children
+                .iter()
+                .enumerate()
+                .map(|(e, edge)| {
+                    let bonus = s.exploration * scale * (ln_n / edge.visits.max(1) as f64).sqrt();
+                    (e, edge.mean + bonus)
+                })
+                // The first of equal scores: a function of the tree only.
+                .fold(
+                    (0, f64::NEG_INFINITY),
+                    |acc, x| if x.1 > acc.1 { x } else { acc },
+                )
+                .0;
+            let edge = &node.children[best];
+            path.push((at, best));
+            seeds.push(edge.seed);
+            at = edge.node;
+        }
+        // Simulation: the tree's seeds, then the rollout's.
+        let flight = target.fly(|k| {
+            Disturbance::Seed(if k < seeds.len() {
+                seeds[k]
+            } else {
+                rng.next_u64()
+            })
+        })?;
+        let g = flight.reward;
+        // A flight that ended (NMAC) inside the tree's path backs up only the seconds it flew.
+        let flown = flight.values.len();
+        log.note(i, flight);
+        for (depth, &(node, edge)) in path.iter().enumerate() {
+            if depth >= flown {
+                break;
+            }
+            nodes[node].visits += 1;
+            let e = &mut nodes[node].children[edge];
+            e.visits += 1;
+            e.mean += (g - e.mean) / e.visits as f64;
+        }
+        count += 1;
+        let delta = g - mean;
+        mean += delta / count as f64;
+        m2 += delta * (g - mean);
+    }
+    Ok(settings.budget)
+}
