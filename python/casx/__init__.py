@@ -9,7 +9,8 @@ the casx ACAS X family logics, wrapping the Rust library crates directly.
   ``advisories``, ``values``, and ``data`` (a zero-copy read-only view of the values);
 - :func:`logic_config`, :func:`logic_presets`, :func:`solve`;
 - :mod:`casx.encounters`: ``generate``, ``read``;
-- :func:`simulate`; :func:`study`, :func:`load_study`;
+- :func:`simulate`; :func:`stress` (the most likely failures, adaptive stress testing);
+  :func:`study`, :func:`load_study`;
 - :mod:`casx.gym` (needs ``casx[gym]``): ``EncounterEnv``, a Gymnasium environment in which
   the agent is the ownship's collision avoidance system (imported on first use).
 
@@ -23,6 +24,7 @@ from . import _native
 from . import encounters
 from ._logic import logic_config, logic_presets, solve
 from ._simulate import simulate
+from ._stress import stress
 from ._study import StudyResults, load_study, study
 from ._table import Table
 
@@ -37,6 +39,7 @@ __all__ = [
     "logic_config",
     "logic_presets",
     "simulate",
+    "stress",
     "solve",
     "study",
     "__version__",

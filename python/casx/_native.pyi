@@ -123,3 +123,19 @@ class AgentEnv:
     def reset(self, index: int, seed: int) -> Dict[str, Any]: ...
     def step(self, advisory: int) -> Dict[str, Any]: ...
     def close(self) -> None: ...
+
+def stress(
+    encounters: _Path,
+    indices: Sequence[int],
+    own: str,
+    intruder: str,
+    tables_dir: _Path,
+    budget: int,
+    methods: Sequence[str],
+    seed: int = 0,
+    keep: int = 10,
+    threads: Optional[int] = None,
+    belief_samples: int = 5,
+    altimetry: str = "analytic",
+    progress: _Progress = None,
+) -> Tuple[Dict[str, Any], Dict[str, Any]]: ...

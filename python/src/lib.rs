@@ -14,6 +14,7 @@ mod gym;
 mod logic;
 mod progress;
 mod simulate;
+mod stress;
 mod study;
 mod table;
 
@@ -52,5 +53,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     simulate::register(m)?;
     study::register(m)?;
     gym::register(m)?;
+    stress::register(m)?;
     Ok(())
 }
