@@ -1,5 +1,6 @@
-//! The cross-entropy method over the disturbance distributions: each used value of each second
-//! is drawn from its own Gaussian `N(mean, sd)` (initially the nominal `N(0, 1)`); each iteration
+//! The cross-entropy method over the disturbance distributions: each used value of each block of
+//! `block_s` seconds is drawn from its own Gaussian `N(mean, sd)` (initially the nominal
+//! `N(0, 1)`), the same for every second of the block; each iteration
 //! flies a population, keeps the elite fraction by reward and refits every mean and sd to the
 //! elites (smoothed, the sd floored). The flights are driven by explicit values, so each
 //! failure's log-likelihood is still measured under the nominal `N(0, 1)` model.
@@ -17,7 +18,10 @@ pub(crate) fn run<L: AdvisoryLogic>(
     log: &mut FailureLog,
 ) -> Result<u64, StressError> {
     let c = settings.ce;
-    let n = target.seconds;
+    let start = target.window_start;
+    let seconds = target.seconds - start;
+    let block = c.block_s;
+    let n = seconds.div_ceil(block);
     let mut means = vec![[0.0f64; 30]; n];
     let mut sds = vec![[1.0f64; 30]; n];
     let mut spent = 0u64;
@@ -32,20 +36,29 @@ pub(crate) fn run<L: AdvisoryLogic>(
                 Method::CrossEntropy,
                 spent,
             ));
-            let sample: Vec<[f64; 30]> = (0..n)
+            let mut held = [0.0; 30];
+            let sample: Vec<[f64; 30]> = (0..seconds)
                 .map(|k| {
-                    std::array::from_fn(|v| {
-                        if target.used[v] {
-                            let z: f64 = StandardNormal.sample(&mut rng);
-                            means[k][v] + sds[k][v] * z
-                        } else {
-                            0.0
-                        }
-                    })
+                    if !c.hold || k % block == 0 {
+                        held = std::array::from_fn(|v| {
+                            if target.used[v] {
+                                let z: f64 = StandardNormal.sample(&mut rng);
+                                means[k / block][v] + sds[k / block][v] * z
+                            } else {
+                                0.0
+                            }
+                        });
+                    }
+                    held
                 })
                 .collect();
-            let flight =
-                target.fly(|k| Disturbance::Explicit(StepDisturbance::from_values(&sample[k])))?;
+            let flight = target.fly(|k| {
+                Disturbance::Explicit(if k < start {
+                    StepDisturbance::ZERO
+                } else {
+                    StepDisturbance::from_values(&sample[k - start])
+                })
+            })?;
             scored.push((flight.reward, spent, sample));
             log.note(spent, flight);
         }
@@ -54,11 +67,24 @@ pub(crate) fn run<L: AdvisoryLogic>(
         let elites = ((c.elite_fraction * population as f64).ceil() as usize)
             .clamp(2.min(scored.len()), scored.len());
         let elite = &scored[..elites];
-        let m = elite.len() as f64;
-        for k in 0..n {
+        for b in 0..n {
+            let span = b * block..((b + 1) * block).min(seconds);
+            // Held values: one draw per block (its first second) is the sample.
+            let span = if c.hold {
+                span.start..span.start + 1
+            } else {
+                span
+            };
+            let m = (elite.len() * span.len()) as f64;
             for v in (0..30).filter(|&v| target.used[v]) {
-                let mu = elite.iter().map(|e| e.2[k][v]).sum::<f64>() / m;
-                let var = elite.iter().map(|e| (e.2[k][v] - mu).powi(2)).sum::<f64>() / m;
+                let values = || {
+                    elite
+                        .iter()
+                        .flat_map(|e| e.2[span.clone()].iter().map(|s| s[v]))
+                };
+                let mu = values().sum::<f64>() / m;
+                let var = values().map(|x| (x - mu).powi(2)).sum::<f64>() / m;
+                let k = b;
                 means[k][v] = c.smoothing * mu + (1.0 - c.smoothing) * means[k][v];
                 let sd = c.smoothing * var.sqrt() + (1.0 - c.smoothing) * sds[k][v];
                 sds[k][v] = sd.max(c.min_sd);

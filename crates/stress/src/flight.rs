@@ -25,8 +25,8 @@ pub struct Reward {
 impl Default for Reward {
     fn default() -> Self {
         Self {
-            nmac_bonus: 100.0,
-            miss_penalty: 100.0,
+            nmac_bonus: 1e4,
+            miss_penalty: 1e4,
         }
     }
 }
@@ -49,6 +49,9 @@ pub struct Target<'a, L> {
     pub seconds: usize,
     /// Values a second uses (the others are zeroed by the simulator).
     pub used: [bool; 30],
+    /// The first second searched by MCTS and the cross-entropy method (see
+    /// [`crate::SearchSettings::window_lead_s`]).
+    pub window_start: usize,
 }
 
 /// An encounter's refusal when a likelihood cannot be computed for it: the command
@@ -90,6 +93,7 @@ impl<'a, L: AdvisoryLogic> Target<'a, L> {
             reward: settings.reward,
             seconds: 0,
             used: [false; 30],
+            window_start: 0,
         };
         let mut stepper = target.reset()?;
         target.seconds = stepper.seconds_total();
@@ -105,6 +109,16 @@ impl<'a, L: AdvisoryLogic> Target<'a, L> {
         let kept = stepper.step(&Disturbance::Explicit(ones))?.disturbance;
         for (u, v) in target.used.iter_mut().zip(kept.values()) {
             *u = v != 0.0;
+        }
+        if let Some(lead) = settings.window_lead_s {
+            // The nominal flight with the logics (casx simulate's): where the logic first acts.
+            let mut stepper = target.reset()?;
+            while !stepper.is_done() {
+                stepper.step(&Disturbance::Nominal)?;
+            }
+            if let Some(t) = stepper.finish().record.first_alert_s {
+                target.window_start = ((t - lead).max(0.0) as usize).min(target.seconds - 1);
+            }
         }
         Ok(target)
     }
@@ -157,6 +171,7 @@ impl<'a, L: AdvisoryLogic> Target<'a, L> {
             reward: log_likelihood - expected + terminal,
             nmac_s,
             values,
+            miss_distance,
         })
     }
 
@@ -211,6 +226,8 @@ pub(crate) struct Flight {
     pub nmac_s: Option<f64>,
     /// The values of each second flown.
     pub values: Vec<StepDisturbance>,
+    /// The smallest miss distance (0 for an NMAC).
+    pub miss_distance: f64,
 }
 
 struct Replayed {
@@ -224,11 +241,14 @@ struct Replayed {
 #[derive(Default)]
 pub(crate) struct FailureLog {
     found: Vec<(u64, Flight)>,
+    min_miss_distance: Option<f64>,
 }
 
 impl FailureLog {
     /// Note simulation `iteration` (1-based) if it failed.
     pub fn note(&mut self, iteration: u64, flight: Flight) {
+        let d = self.min_miss_distance.get_or_insert(flight.miss_distance);
+        *d = d.min(flight.miss_distance);
         if flight.nmac_s.is_some() {
             self.found.push((iteration, flight));
         }
@@ -243,6 +263,7 @@ impl FailureLog {
         simulations: u64,
         keep: usize,
     ) -> Result<MethodResult, StressError> {
+        let min_miss_distance = self.min_miss_distance;
         let mut found = self.found;
         let first_failure_index = found.iter().map(|(i, _)| *i).min();
         // Most likely first; ties by iteration, so the order is a function of the search only.
@@ -279,6 +300,7 @@ impl FailureLog {
             failure_rate: failures as f64 / simulations.max(1) as f64,
             first_failure_index,
             best_log_likelihood,
+            min_miss_distance: min_miss_distance.unwrap_or(f64::INFINITY),
             found: out,
         })
     }

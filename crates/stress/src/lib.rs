@@ -104,7 +104,12 @@ pub struct MctsSettings {
     pub widening_k: f64,
     /// Progressive widening exponent.
     pub widening_alpha: f64,
-    /// The deepest second the tree holds (deeper seconds are rollouts).
+    /// Seconds one tree action covers: an action is a seed (1: RLESCAS's seed per second).
+    pub block_s: usize,
+    /// Whether a block holds its seed's values for all its seconds (a sustained disturbance)
+    /// or second `k` of it flies its own seed `splitmix64(seed ^ k)` (white, as Monte Carlo).
+    pub hold: bool,
+    /// The deepest level (in actions) the tree holds (deeper blocks are rollouts).
     pub max_depth: usize,
 }
 
@@ -114,6 +119,8 @@ impl Default for MctsSettings {
             exploration: 1.0,
             widening_k: 1.0,
             widening_alpha: 0.5,
+            block_s: 2,
+            hold: false,
             max_depth: usize::MAX,
         }
     }
@@ -130,6 +137,11 @@ pub struct CeSettings {
     pub smoothing: f64,
     /// The smallest standard deviation a value's distribution may shrink to.
     pub min_sd: f64,
+    /// Seconds that share one distribution per value (the mean shift is piecewise constant).
+    pub block_s: usize,
+    /// Whether a block's value is drawn once and held for its seconds (a sustained
+    /// disturbance) or drawn every second.
+    pub hold: bool,
 }
 
 impl Default for CeSettings {
@@ -139,6 +151,8 @@ impl Default for CeSettings {
             elite_fraction: 0.1,
             smoothing: 0.7,
             min_sd: 0.05,
+            block_s: 2,
+            hold: false,
         }
     }
 }
@@ -158,6 +172,11 @@ pub struct SearchSettings {
     /// How many of each method's most likely failures per encounter keep their disturbance
     /// sequence (every failure keeps its likelihood, miss distances and advisories).
     pub keep_sequences: usize,
+    /// Where the searched window begins, in seconds before the first alert of the encounter's
+    /// nominal flight with the logics (`None`: the whole encounter). MCTS and the cross-entropy
+    /// method fly the seconds before it at the models' mode (every value 0, the most likely
+    /// disturbance); Monte Carlo always draws every second.
+    pub window_lead_s: Option<f64>,
     /// MCTS settings.
     pub mcts: MctsSettings,
     /// Cross-entropy settings.
@@ -172,6 +191,7 @@ impl Default for SearchSettings {
             model: DisturbanceModel::default(),
             reward: Reward::default(),
             keep_sequences: 10,
+            window_lead_s: Some(30.0),
             mcts: MctsSettings::default(),
             ce: CeSettings::default(),
         }
@@ -205,7 +225,8 @@ impl SearchSettings {
             && weight_ok(m.widening_k)
             && m.widening_k > 0.0
             && (0.0..=1.0).contains(&m.widening_alpha)
-            && m.max_depth > 0;
+            && m.max_depth > 0
+            && m.block_s > 0;
         if !mcts_ok {
             return bad(
                 "mcts",
@@ -213,8 +234,14 @@ impl SearchSettings {
                 "exploration >= 0, widening k > 0, alpha in [0, 1], depth >= 1",
             );
         }
+        if let Some(lead) = self.window_lead_s
+            && !(lead.is_finite() && lead >= 0.0)
+        {
+            return bad("window_lead_s", lead.to_string(), "a finite lead >= 0 s");
+        }
         let c = &self.ce;
         if c.population < 2
+            || c.block_s == 0
             || !(c.elite_fraction > 0.0 && c.elite_fraction <= 1.0)
             || !(c.smoothing > 0.0 && c.smoothing <= 1.0)
             || !(c.min_sd.is_finite() && c.min_sd >= 0.0)
@@ -286,6 +313,9 @@ pub struct MethodResult {
     pub first_failure_index: Option<u64>,
     /// The highest log-likelihood of a failure, if any.
     pub best_log_likelihood: Option<f64>,
+    /// The smallest miss distance of any simulation (NMAC-cylinder units, 0 for an NMAC): how
+    /// close a search came when it found nothing.
+    pub min_miss_distance: f64,
     /// Every failure, the most likely first.
     pub found: Vec<Failure>,
 }

@@ -1,6 +1,7 @@
-//! Monte Carlo tree search with progressive widening over per-second disturbance seeds
-//! (RLESCAS, POMDPStressTesting's seed-action MCTS). A node is the sequence of seeds from the
-//! start (the simulator is deterministic given them, so it is a state); its children are seeds,
+//! Monte Carlo tree search with progressive widening over disturbance seeds (RLESCAS,
+//! POMDPStressTesting's seed-action MCTS), one seed per block of `block_s` seconds (second `k`
+//! flies `Seed(splitmix64(seed ^ k))`). A node is the sequence of seeds from the start (the
+//! simulator is deterministic given them, so it is a state); its children are seeds,
 //! at most `ceil(k n^alpha)` of them after `n` visits, a new one drawn from the iteration's
 //! stream when the bound allows. Each iteration descends by UCB, adds one child, rolls out with
 //! fresh seeds to the end (or the NMAC), and backs the whole flight's reward up the path. Each
@@ -9,7 +10,8 @@
 
 use crate::flight::{FailureLog, Target};
 use crate::{Method, SearchSettings, StressError, stream_seed};
-use casx_sim::{AdvisoryLogic, Disturbance};
+use casx_sim::rng::splitmix64;
+use casx_sim::{AdvisoryLogic, Disturbance, StepDisturbance};
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -38,7 +40,11 @@ pub(crate) fn run<L: AdvisoryLogic>(
     }];
     // The spread of the returns seen (UCB's scale): Welford's running variance.
     let (mut count, mut mean, mut m2) = (0u64, 0.0f64, 0.0f64);
-    let depth_limit = s.max_depth.min(target.seconds);
+    let start = target.window_start;
+    let depth_limit = s
+        .max_depth
+        .min((target.seconds - start).div_ceil(s.block_s));
+    let (block, hold) = (s.block_s, s.hold);
     for i in 1..=settings.budget {
         let mut rng =
             ChaCha8Rng::seed_from_u64(stream_seed(settings.seed, target.index, Method::Mcts, i));
@@ -94,16 +100,30 @@ pub(crate) fn run<L: AdvisoryLogic>(
             at = edge.node;
         }
         // Simulation: the tree's seeds, then the rollout's.
+        let mut rollout_seed = 0;
         let flight = target.fly(|k| {
-            Disturbance::Seed(if k < seeds.len() {
-                seeds[k]
+            if k < start {
+                return Disturbance::Explicit(StepDisturbance::ZERO);
+            }
+            let k = k - start;
+            let b = k / block;
+            let action = if b < seeds.len() {
+                seeds[b]
             } else {
-                rng.next_u64()
+                if k % block == 0 || rollout_seed == 0 {
+                    rollout_seed = rng.next_u64();
+                }
+                rollout_seed
+            };
+            Disturbance::Seed(if hold {
+                action
+            } else {
+                splitmix64(action ^ k as u64)
             })
         })?;
         let g = flight.reward;
-        // A flight that ended (NMAC) inside the tree's path backs up only the seconds it flew.
-        let flown = flight.values.len();
+        // A flight that ended (NMAC) inside the tree's path backs up only the blocks it flew.
+        let flown = flight.values.len().saturating_sub(start).div_ceil(block);
         log.note(i, flight);
         for (depth, &(node, edge)) in path.iter().enumerate() {
             if depth >= flown {

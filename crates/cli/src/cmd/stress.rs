@@ -51,6 +51,10 @@ pub struct StressArgs {
     /// (and go into failures.casxe).
     #[arg(long, value_name = "K", default_value_t = 10)]
     pub keep: usize,
+    /// The search settings as JSON (`casx_stress::SearchSettings`: reward, mcts, ce, model;
+    /// `budget`, `seed` and `keep_sequences` come from the flags); default: the documented ones.
+    #[arg(long, value_name = "FILE.json")]
+    pub settings: Option<PathBuf>,
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -123,10 +127,42 @@ fn encounter_path(dir: &Path, index: u64) -> PathBuf {
     dir.join("encounters").join(format!("{index}.json"))
 }
 
+/// Every float of `value` as its bit pattern (`"f64:<hex>"`): serde_json's parser does not
+/// round-trip every float exactly, and a reused result must be the bits that were computed.
+fn floats_to_bits(value: &mut serde_json::Value) {
+    use serde_json::Value;
+    match value {
+        Value::Number(n) if n.is_f64() => {
+            let bits = n.as_f64().expect("an f64").to_bits();
+            *value = Value::String(format!("f64:{bits:016x}"));
+        }
+        Value::Array(items) => items.iter_mut().for_each(floats_to_bits),
+        Value::Object(map) => map.values_mut().for_each(floats_to_bits),
+        _ => {}
+    }
+}
+
+/// The inverse of [`floats_to_bits`] (`None` for a malformed pattern).
+fn bits_to_floats(value: &mut serde_json::Value) -> Option<()> {
+    use serde_json::Value;
+    match value {
+        Value::String(s) if s.starts_with("f64:") => {
+            let bits = u64::from_str_radix(&s[4..], 16).ok()?;
+            *value = Value::Number(serde_json::Number::from_f64(f64::from_bits(bits))?);
+        }
+        Value::Array(items) => items.iter_mut().try_for_each(bits_to_floats)?,
+        Value::Object(map) => map.values_mut().try_for_each(bits_to_floats)?,
+        _ => {}
+    }
+    Some(())
+}
+
 /// A finished encounter's file, if it parses and was computed for this run.
 fn reuse(dir: &Path, index: u64, fingerprint: &str, methods: &[Method]) -> Option<EncounterResult> {
     let bytes = std::fs::read(encounter_path(dir, index)).ok()?;
-    let file: EncounterFile = serde_json::from_slice(&bytes).ok()?;
+    let mut value: serde_json::Value = serde_json::from_slice(&bytes).ok()?;
+    bits_to_floats(&mut value)?;
+    let file: EncounterFile = serde_json::from_value(value).ok()?;
     let ok = file.fingerprint == fingerprint
         && file.result.index == index
         && file
@@ -151,7 +187,11 @@ impl StressObserver for Writer<'_> {
             fingerprint: self.fingerprint.to_string(),
             result: result.clone(),
         };
-        let written = serde_json::to_vec(&file)
+        let written = serde_json::to_value(&file)
+            .and_then(|mut value| {
+                floats_to_bits(&mut value);
+                serde_json::to_vec(&value)
+            })
             .map_err(anyhow::Error::from)
             .and_then(|json| write_atomically(&encounter_path(self.dir, result.index), &json));
         if let Err(e) = written {
@@ -171,6 +211,7 @@ struct SummaryRow {
     failure_rate: f64,
     first_failure_index: Option<u64>,
     best_log_likelihood: Option<f64>,
+    min_miss_distance: f64,
 }
 
 #[derive(serde::Serialize)]
@@ -213,11 +254,24 @@ pub fn run(args: StressArgs) -> anyhow::Result<()> {
     if args.keep == 0 {
         bail!("--keep must be at least 1 (the most likely failure is traced and exported)");
     }
+    let base = match &args.settings {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("reading --settings {}", path.display()))?;
+            serde_json::from_str::<SearchSettings>(&text).with_context(|| {
+                format!(
+                    "--settings {}: expected casx_stress::SearchSettings as JSON",
+                    path.display()
+                )
+            })?
+        }
+        None => SearchSettings::default(),
+    };
     let settings = SearchSettings {
         budget: args.budget,
         seed: args.seed,
         keep_sequences: args.keep,
-        ..SearchSettings::default()
+        ..base
     };
     settings.validate().context("--budget")?;
     let config = flight_config(
@@ -451,6 +505,7 @@ fn write_outputs(
                 failure_rate: m.failure_rate,
                 first_failure_index: m.first_failure_index,
                 best_log_likelihood: m.best_log_likelihood,
+                min_miss_distance: m.min_miss_distance,
             })
         })
         .collect();
