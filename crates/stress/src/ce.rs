@@ -39,7 +39,7 @@ pub(crate) fn run<L: AdvisoryLogic>(
             let mut held = [0.0; 30];
             let sample: Vec<[f64; 30]> = (0..seconds)
                 .map(|k| {
-                    if !c.hold || k % block == 0 {
+                    if !c.hold || k.is_multiple_of(block) {
                         held = std::array::from_fn(|v| {
                             if target.used[v] {
                                 let z: f64 = StandardNormal.sample(&mut rng);

@@ -110,7 +110,7 @@ pub(crate) fn run<L: AdvisoryLogic>(
             let action = if b < seeds.len() {
                 seeds[b]
             } else {
-                if k % block == 0 || rollout_seed == 0 {
+                if k.is_multiple_of(block) || rollout_seed == 0 {
                     rollout_seed = rng.next_u64();
                 }
                 rollout_seed
