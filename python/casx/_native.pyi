@@ -134,6 +134,7 @@ def stress(
     methods: Sequence[str],
     seed: int = 0,
     keep: int = 10,
+    settings_json: Optional[str] = None,
     threads: Optional[int] = None,
     belief_samples: int = 5,
     altimetry: str = "analytic",

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Any, Iterable, List, Optional, Sequence, Union
+import json
+from typing import Any, Iterable, List, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
@@ -57,6 +58,7 @@ def stress(
     method: Union[str, Sequence[str]] = ("mcts", "ce", "mc"),
     seed: int = 0,
     keep: int = 10,
+    settings: Optional[Mapping[str, Any]] = None,
     threads: Optional[int] = None,
     belief_samples: int = 5,
     altimetry: str = "analytic",
@@ -79,7 +81,10 @@ def stress(
     sequence. ``seed``: the master seed (the simulator's per-encounter draws as
     ``casx simulate --seed``, and the searches' streams): the same failures at any thread
     count. ``keep``: how many of each method's most likely failures per encounter keep their
-    disturbances. ``progress``: ``progress(done, total)`` per encounter, or a tqdm bar.
+    disturbances (at least 1). ``settings``: the searches' settings as ``casx stress
+    --settings`` reads them (a dict of ``casx_stress::SearchSettings``: ``reward``, ``mcts``,
+    ``ce``, ``model``, ``window_lead_s``; its budget, seed and kept sequences are the arguments').
+    ``progress``: ``progress(done, total)`` per encounter, or a tqdm bar.
     ``as_frame=False`` returns ``(failures, summary)`` as dicts of arrays and lists."""
     path = encounters.path if isinstance(encounters, EncounterSet) else fspath(encounters, "encounters")
     if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)):
@@ -98,6 +103,7 @@ def stress(
         methods,
         int(seed),
         int(keep),
+        None if settings is None else json.dumps(dict(settings)),
         threads,
         int(belief_samples),
         altimetry,

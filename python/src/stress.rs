@@ -42,7 +42,7 @@ fn advisories_text(f: &casx_stress::Failure) -> String {
 /// Search encounters `indices` of the set file `encounters`; returns (failures, summary) as
 /// dicts of columns.
 #[pyfunction]
-#[pyo3(signature = (encounters, indices, own, intruder, tables_dir, budget, methods, seed = 0, keep = 10, threads = None, belief_samples = 5, altimetry = "analytic", progress = None))]
+#[pyo3(signature = (encounters, indices, own, intruder, tables_dir, budget, methods, seed = 0, keep = 10, settings_json = None, threads = None, belief_samples = 5, altimetry = "analytic", progress = None))]
 #[allow(clippy::too_many_arguments)]
 fn stress<'py>(
     py: Python<'py>,
@@ -55,6 +55,7 @@ fn stress<'py>(
     methods: Vec<String>,
     seed: u64,
     keep: usize,
+    settings_json: Option<&str>,
     threads: Option<usize>,
     belief_samples: usize,
     altimetry: &str,
@@ -82,11 +83,26 @@ fn stress<'py>(
             parsed.push(method);
         }
     }
+    if keep == 0 {
+        return Err(errors::value_error(
+            "keep must be at least 1 (the most likely failures keep their disturbances)",
+        ));
+    }
+    // As `casx stress --settings`: the searches' settings from JSON, the budget, seed and kept
+    // sequences from the arguments.
+    let base = match settings_json {
+        Some(text) => serde_json::from_str::<SearchSettings>(text).map_err(|e| {
+            errors::value_error(format!(
+                "settings: expected casx_stress::SearchSettings (reward, mcts, ce, model, window_lead_s): {e}"
+            ))
+        })?,
+        None => SearchSettings::default(),
+    };
     let settings = SearchSettings {
         budget,
         seed,
         keep_sequences: keep,
-        ..SearchSettings::default()
+        ..base
     };
     settings.validate().map_err(stress_error)?;
     let config = SimConfig {
@@ -190,7 +206,7 @@ fn stress<'py>(
     let summary = PyDict::new(py);
     let (mut encounter, mut id, mut method, mut simulations, mut count) =
         (vec![], vec![], vec![], vec![], vec![]);
-    let (mut rate, mut first, mut best) = (vec![], vec![], vec![]);
+    let (mut rate, mut first, mut best, mut miss) = (vec![], vec![], vec![], vec![]);
     for r in &results {
         for m in &r.methods {
             encounter.push(r.index as i64);
@@ -201,6 +217,7 @@ fn stress<'py>(
             rate.push(m.failure_rate);
             first.push(m.first_failure_index.map_or(f64::NAN, |i| i as f64));
             best.push(m.best_log_likelihood.unwrap_or(f64::NAN));
+            miss.push(m.min_miss_distance);
         }
     }
     summary.set_item("encounter", encounter.into_pyarray(py))?;
@@ -211,6 +228,7 @@ fn stress<'py>(
     summary.set_item("failure_rate", rate.into_pyarray(py))?;
     summary.set_item("first_failure_index", first.into_pyarray(py))?;
     summary.set_item("best_log_likelihood", best.into_pyarray(py))?;
+    summary.set_item("min_miss_distance", miss.into_pyarray(py))?;
     Ok((failures, summary))
 }
 

@@ -60,3 +60,28 @@ def test_bad_input_is_refused_by_name(close_calls, tables_dir):
         casx.stress(close_calls, "V", tables=tables_dir, index="3..1", budget=10)
     with pytest.raises(ValueError, match="own"):
         casx.stress(close_calls, "none", tables=tables_dir, budget=10)
+    with pytest.raises(ValueError, match="keep"):
+        casx.stress(close_calls, "V", tables=tables_dir, budget=10, keep=0)
+    with pytest.raises(ValueError, match="settings"):
+        casx.stress(close_calls, "V", tables=tables_dir, budget=10, settings={"mcts": 3})
+
+
+def test_settings_are_casx_stress_settings(close_calls, tables_dir, tmp_path):
+    # A whole-encounter window and blocks of one second (RLESCAS's seed per second).
+    settings = {
+        "budget": 1, "seed": 0, "keep_sequences": 1,
+        "model": {"accel_sd_fps2": 0.5, "vertical_rate_sd_fps": 5.0, "turn_rate_sd_radps": 0.008726646259971648},
+        "reward": {"nmac_bonus": 100.0, "miss_penalty": 100.0},
+        "window_lead_s": None,
+        "mcts": {"exploration": 1.0, "widening_k": 1.0, "widening_alpha": 0.5, "block_s": 1, "hold": False, "max_depth": 1000},
+        "ce": {"population": 20, "elite_fraction": 0.1, "smoothing": 0.7, "min_sd": 0.05, "block_s": 1, "hold": False},
+    }
+    failures = casx.stress(close_calls, "V", tables=tables_dir, index=1, budget=40, seed=5, settings=settings)
+    path = tmp_path / "settings.json"
+    path.write_text(json.dumps(settings))
+    out = tmp_path / "out"
+    run_cli("stress", "--encounters", close_calls.path, "--index", "1", "--own", "V", "--tables", tables_dir,
+            "--budget", "40", "--seed", "5", "--settings", path, "--out", out)
+    pd.testing.assert_frame_equal(failures, read_csv(out / "failures.csv"), check_dtype=False, check_exact=True)
+    default = casx.stress(close_calls, "V", tables=tables_dir, index=1, budget=40, seed=5)
+    assert not failures.attrs["summary"].equals(default.attrs["summary"])
