@@ -93,3 +93,50 @@ def study(
     pilot_delay: str = "5,3",
     tiny: bool = False,
 ) -> Tuple[float, str]: ...
+
+class AgentEnv:
+    """The flight engine of ``casx.gym.EncounterEnv`` (an agent answers for the table's logic)."""
+
+    def __init__(
+        self,
+        table: _Path,
+        encounters: _Path,
+        intruder: str = "unequipped",
+        intruder_tables: Optional[_Path] = None,
+        altimetry: str = "analytic",
+        coordination: bool = True,
+    ) -> None: ...
+    @property
+    def count(self) -> int: ...
+    @property
+    def low(self) -> List[float]: ...
+    @property
+    def high(self) -> List[float]: ...
+    @property
+    def no_threat_tau_s(self) -> float: ...
+    @property
+    def advisories(self) -> List[str]: ...
+    @property
+    def columns(self) -> List[str]: ...
+    @property
+    def dimension(self) -> str: ...
+    def reset(self, index: int, seed: int) -> Dict[str, Any]: ...
+    def step(self, advisory: int) -> Dict[str, Any]: ...
+    def close(self) -> None: ...
+
+def stress(
+    encounters: _Path,
+    indices: Sequence[int],
+    own: str,
+    intruder: str,
+    tables_dir: _Path,
+    budget: int,
+    methods: Sequence[str],
+    seed: int = 0,
+    keep: int = 10,
+    settings_json: Optional[str] = None,
+    threads: Optional[int] = None,
+    belief_samples: int = 5,
+    altimetry: str = "analytic",
+    progress: _Progress = None,
+) -> Tuple[Dict[str, Any], Dict[str, Any]]: ...

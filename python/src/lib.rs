@@ -10,9 +10,11 @@
 mod columns;
 mod encounters;
 mod errors;
+mod gym;
 mod logic;
 mod progress;
 mod simulate;
+mod stress;
 mod study;
 mod table;
 
@@ -50,5 +52,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     encounters::register(m)?;
     simulate::register(m)?;
     study::register(m)?;
+    gym::register(m)?;
+    stress::register(m)?;
     Ok(())
 }

@@ -338,8 +338,8 @@ mod tests {
         std::fs::write(
             prepared.layout.run(&RunKey {
                 set: "opsuit".into(),
-                equipage: "eu",
-                logics: "none",
+                equipage: "eu".into(),
+                logics: "none".into(),
             }),
             b"flown elsewhere",
         )

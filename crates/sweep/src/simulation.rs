@@ -235,32 +235,55 @@ pub fn simulate_to_files(run: &Simulation<'_>, observer: &dyn RunObserver) -> Re
     let mut acc = SummaryAccumulator::default();
     let mut at_start = casx_metrics::AlertsAtStartCounter::default();
     let mut behaviour = BehaviourCollector::new(run.own);
-    let encounters = reader
-        .skip(range.start as usize)
-        .take(total as usize)
-        .map(|r| r.map_err(SweepError::from));
     let equipage = Equipage {
         own: &own_set,
         intruder: &int_set,
     };
-    let flown = simulate_stream(
-        encounters,
-        range.start,
-        total,
-        equipage,
-        run.config,
-        run.seed,
-        4096,
-        observer,
-        |record| {
-            acc.add(record);
-            at_start.add(record.first_alert_s, record.weight);
-            behaviour.add(record);
-            writer
-                .write(record)
-                .map_err(|e| SweepError::io("writing", run.out, e))
-        },
-    )?;
+    let mut sink = |record: &casx_sim::EncounterRecord| {
+        acc.add(record);
+        at_start.add(record.first_alert_s, record.weight);
+        behaviour.add(record);
+        writer
+            .write(record)
+            .map_err(|e| SweepError::io("writing", run.out, e))
+    };
+    let flown = if reader.carries_disturbances() {
+        // A failure set (`casx stress`): each encounter flies the disturbance it carries (its
+        // own seed and values), whatever the run's seed; such sets are small, so read whole.
+        let pairs = reader
+            .carrying()
+            .skip(range.start as usize)
+            .take(total as usize)
+            .collect::<std::result::Result<Vec<_>, _>>()?;
+        let runs = casx_sim::simulate_batch_carried(
+            &pairs,
+            range.start,
+            equipage,
+            run.config,
+            run.seed,
+        )?;
+        for flown in &runs {
+            sink(&flown.record)?;
+        }
+        observer.progress(runs.len() as u64, total);
+        runs.len() as u64
+    } else {
+        let encounters = reader
+            .skip(range.start as usize)
+            .take(total as usize)
+            .map(|r| r.map_err(SweepError::from));
+        simulate_stream(
+            encounters,
+            range.start,
+            total,
+            equipage,
+            run.config,
+            run.seed,
+            4096,
+            observer,
+            &mut sink,
+        )?
+    };
     if flown != total {
         return Err(SweepError::Options(format!(
             "the encounter set {} ended after {flown} of the {total} encounters of the shard",

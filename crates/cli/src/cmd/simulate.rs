@@ -250,6 +250,12 @@ pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     let reader = SetReader::open(&args.encounters)
         .with_context(|| format!("opening encounter set {}", args.encounters.display()))?;
     let set_count = reader.header().count;
+    if reader.carries_disturbances() && !args.trace.is_empty() {
+        bail!(
+            "--trace: {} carries disturbance sequences (a `casx stress` failure set); trace its encounters with `casx stress`'s own trace files",
+            args.encounters.display()
+        );
+    }
     if let Some(&bad) = args.trace.iter().find(|&&i| i >= set_count) {
         bail!(
             "--trace: encounter index {bad} is not in {} (it has {set_count} encounters, indices 0..{set_count})",
