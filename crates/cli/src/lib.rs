@@ -4,6 +4,7 @@
 #![forbid(unsafe_code)]
 
 pub mod cmd;
+pub mod output;
 pub mod progress;
 pub mod slurm;
 pub mod study_slurm;

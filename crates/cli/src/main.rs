@@ -61,19 +61,25 @@ fn main() -> std::process::ExitCode {
         Command::PilotResponse(args) => cmd::pilot_response::run(args),
         Command::Bench(args) => cmd::bench::run(args),
     };
+    // What is still buffered goes out now, so a closed stdout is seen here and not lost at exit.
+    let result = result.and_then(|()| {
+        use std::io::Write as _;
+        std::io::stdout().flush().map_err(anyhow::Error::from)
+    });
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(err) => {
             if is_broken_pipe(&err) {
-                return std::process::ExitCode::SUCCESS;
+                // What a shell reports for a command ended by SIGPIPE (128 + 13), quietly.
+                return std::process::ExitCode::from(141);
             }
-            eprintln!("error: {err:#}");
+            casx_cli::output::note_line(&format!("error: {err:#}"));
             std::process::ExitCode::from(2)
         }
     }
 }
 
-/// A closed stdout (`casx ... | head`) is not an error.
+/// A closed stdout (`casx ... | head`) ends the command quietly, not with an error message.
 fn is_broken_pipe(err: &anyhow::Error) -> bool {
     err.chain().any(|cause| {
         cause

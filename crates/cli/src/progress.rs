@@ -94,7 +94,7 @@ impl TermLike for PlainLines {
             .last_printed
             .is_none_or(|t| t.elapsed() >= PLAIN_LINE_INTERVAL);
         if !line.is_empty() && due {
-            eprintln!("{line}");
+            crate::output::note_line(line);
             state.last_printed = Some(Instant::now());
         }
         Ok(())
@@ -127,7 +127,10 @@ impl StepLines {
     }
     fn line(&self, what: &str) {
         self.finish_bar();
-        eprintln!("[{:>6.1}s] {what}", self.start.elapsed().as_secs_f64());
+        crate::output::note_line(&format!(
+            "[{:>6.1}s] {what}",
+            self.start.elapsed().as_secs_f64()
+        ));
     }
 }
 

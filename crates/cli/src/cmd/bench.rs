@@ -33,7 +33,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         let config = super::sweep::load_logic(&args.logic)?;
         let started = std::time::Instant::now();
         let summary = casx_logics::sharded::export_structure(&config, dir)?;
-        println!(
+        crate::outln!(
             "exported {}: {} states x {} actions, {} successor entries per action, {} reward layers, {:.2} GB in {:.1} s -> {}",
             config.name(),
             summary.n_states,
@@ -43,7 +43,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             summary.bytes as f64 * 1e-9,
             started.elapsed().as_secs_f64(),
             dir.display()
-        );
+        )?;
         return Ok(());
     }
     let report = casx_mdp::bench::run(args.quick)?;
@@ -108,25 +108,28 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             "clock": clock,
             "quick": args.quick,
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        crate::outln!("{}", serde_json::to_string_pretty(&out)?)?;
         return Ok(());
     }
-    println!(
+    crate::outln!(
         "multilinear interpolation, 15 cut points per axis, f32 values, random points, 1 thread"
-    );
-    println!("(median ns per lookup, {clock} clock; wall clock in parentheses)");
+    )?;
+    crate::outln!("(median ns per lookup, {clock} clock; wall clock in parentheses)")?;
     for f in [&report.interp_3d, &report.interp_5d, &report.interp_6d] {
-        println!(
+        crate::outln!(
             "  {}-D {:>9.1} ns  ({:.1} ns wall)",
-            f.dims, f.median_ns, f.median_wall_ns
-        );
+            f.dims,
+            f.median_ns,
+            f.median_wall_ns
+        )?;
     }
-    println!(
+    crate::outln!(
         "  6-D batch {:>5.1} ns  ({:.1} ns wall)",
-        report.interp_6d_batch.median_ns, report.interp_6d_batch.median_wall_ns
-    );
+        report.interp_6d_batch.median_ns,
+        report.interp_6d_batch.median_wall_ns
+    )?;
     let floor = &report.memory_floor_6d;
-    println!(
+    crate::outln!(
         "  6-D on a 5^6 grid that fits in cache {:.1} ns; memory floor of a 15^6 lookup {:.1} ns \
          ({:.2} random cache lines x {:.1} ns; {:.1} ns on huge pages)",
         report.interp_6d_in_cache.median_ns,
@@ -134,29 +137,33 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         floor.lines_per_lookup,
         floor.median_ns_per_line,
         report.memory_floor_6d_huge_pages.floor_ns
-    );
-    println!(
+    )?;
+    crate::outln!(
         "backup: 5-D grid of {} states, {} actions, {} successors, {:.1} corners per row after merging",
-        b.states, b.actions, b.successors, b.entries_per_row
-    );
-    println!(
+        b.states,
+        b.actions,
+        b.successors,
+        b.entries_per_row
+    )?;
+    crate::outln!(
         "  {:.3e} successor-corner updates per second per core ({:.1} ns per state and layer)",
-        b.median_updates_per_s, b.median_ns_per_state
-    );
-    println!(
+        b.median_updates_per_s,
+        b.median_ns_per_state
+    )?;
+    crate::outln!(
         "streaming backup ({streaming_logic}, {} states, 1 thread, {clock} clock): {:.3e} updates/s per core, in-memory backup of the same rows {:.3e} ({:.1}%)",
         sample.states,
         streaming_rate,
         in_memory_rate,
         100.0 * streaming_rate / in_memory_rate
-    );
-    println!(
+    )?;
+    crate::outln!(
         "  with a rows cache: {:.3e} updates/s per core reading the rows back ({:.1}% of in-memory), {:.3e} over a whole solve with the first step's build ({:.1}%); {:.0} bytes of cache per state",
         cached_rate,
         100.0 * cached_rate / in_memory_rate,
         amortised_rate,
         100.0 * amortised_rate / in_memory_rate,
         sample.rows_cache_bytes_per_state
-    );
+    )?;
     Ok(())
 }

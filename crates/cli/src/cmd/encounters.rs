@@ -104,7 +104,7 @@ impl GenerationObserver for BarObserver {
 
 pub(crate) fn report_source(source: &ModelSource) {
     if let ModelSource::Downloaded { path, url } = source {
-        eprintln!(
+        crate::note!(
             "downloaded {url}, verified its SHA-256 and stored it at {}",
             path.display()
         );
@@ -210,7 +210,7 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
     })?;
     bar.finish_and_clear();
     let path = writer.finish()?;
-    eprintln!(
+    crate::note!(
         "wrote {count} {} encounters to {} (all-zero count columns met: {}, speeds held at the envelope: {}, candidates rejected: {})",
         header.model,
         path.display(),

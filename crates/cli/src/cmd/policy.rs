@@ -154,6 +154,6 @@ pub fn run(args: PolicyArgs) -> anyhow::Result<()> {
     tmp.write_all(&bytes)?;
     tmp.persist(&args.out)
         .with_context(|| format!("writing {}", args.out.display()))?;
-    eprintln!("{} rows -> {}", rows.len(), args.out.display());
+    crate::note!("{} rows -> {}", rows.len(), args.out.display());
     Ok(())
 }

@@ -370,11 +370,11 @@ own_speed_adv,own_horizontal_adv,own_vertical_adv,int_speed_adv,int_horizontal_a
     }
     let path = trace_path(&args.out);
     write_atomically(&path, text.as_bytes())?;
-    println!(
+    crate::outln!(
         "wrote the trace of {} encounters to {}",
         args.trace.len(),
         path.display()
-    );
+    )?;
     Ok(())
 }
 
@@ -394,20 +394,21 @@ pub fn report_summary(csv: &Path, file: &SummaryFile) -> anyhow::Result<()> {
     let json = serde_json::to_string_pretty(file)?;
     let path = summary_path(csv);
     write_atomically(&path, format!("{json}\n").as_bytes())?;
-    println!("encounters       {}", s.encounters);
-    println!(
+    crate::outln!("encounters       {}", s.encounters)?;
+    crate::outln!(
         "P(NMAC) weighted {:.6e} (no CAS {:.6e})",
-        s.p_nmac_weighted, s.p_nmac_nominal_weighted
-    );
+        s.p_nmac_weighted,
+        s.p_nmac_nominal_weighted
+    )?;
     match s.risk_ratio {
-        Some(r) => println!("risk ratio       {r:.4}"),
-        None => println!("risk ratio       n/a (no nominal risk)"),
+        Some(r) => crate::outln!("risk ratio       {r:.4}")?,
+        None => crate::outln!("risk ratio       n/a (no nominal risk)")?,
     }
-    println!("alert rate       {:.4}", s.alert_rate);
+    crate::outln!("alert rate       {:.4}", s.alert_rate)?;
     match &file.alerts_at_start {
         Some(a) => {
             let over = a.exceeds(casx_metrics::ALERTS_AT_START_LIMIT);
-            println!(
+            crate::outln!(
                 "alerts at start  {:.4} of {} alerted encounters (weighted {:.4}) first alert within {} s of the first report{}",
                 a.fraction,
                 a.alerted,
@@ -418,18 +419,19 @@ pub fn report_summary(csv: &Path, file: &SummaryFile) -> anyhow::Result<()> {
                 } else {
                     ""
                 }
-            );
+            )?;
         }
-        None => println!("alerts at start  n/a (no alerts)"),
+        None => crate::outln!("alerts at start  n/a (no alerts)")?,
     }
-    println!(
+    crate::outln!(
         "NMACs            {} (no CAS {})",
-        s.nmac_count, s.nmac_nominal_count
-    );
+        s.nmac_count,
+        s.nmac_nominal_count
+    )?;
     for d in &file.advisory_behaviour {
         let name = format!("{} advisories", d.dimension);
         match &d.per_encounter {
-            Some(b) => println!(
+            Some(b) => crate::outln!(
                 "{name:<16} {} alerted encounters: changes median {} mean {:.2}; strengthened {:.1}%, reversed {:.1}%, alerted again after COC {:.1}%, changed within {} s of the first alert {:.1}%; alert {:.1} s with an advisory (first alert to last clear {:.1} s)",
                 b.alerted,
                 b.changes_median,
@@ -441,11 +443,11 @@ pub fn report_summary(csv: &Path, file: &SummaryFile) -> anyhow::Result<()> {
                 100.0 * b.changed_early,
                 b.alert_s_mean,
                 b.alert_span_s_mean,
-            ),
-            None => println!("{name:<16} n/a (no alerts)"),
+            )?,
+            None => crate::outln!("{name:<16} n/a (no alerts)")?,
         }
     }
-    println!("wrote {} and {}", csv.display(), path.display());
+    crate::outln!("wrote {} and {}", csv.display(), path.display())?;
     Ok(())
 }
 

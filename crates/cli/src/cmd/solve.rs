@@ -172,7 +172,7 @@ pub fn run(args: SolveArgs) -> anyhow::Result<()> {
     let solve = config.solve();
     let (warm, layers) = (solve.warm_start_iterations, solve.tau_layers);
     let estimate = pool.install(|| casx_logics::estimate_memory(&config))?;
-    eprintln!(
+    crate::note!(
         "{}: memory estimate {:.2} GiB ({}); limit {:.2} GiB",
         config.name(),
         gib(estimate.total_bytes()),
@@ -203,7 +203,7 @@ pub fn run(args: SolveArgs) -> anyhow::Result<()> {
     let wall = start.elapsed().as_secs_f64();
     let peak = proc_kb("/proc/self/status", "VmHWM:")
         .map_or("unknown".to_string(), |b| format!("{:.2} GiB", gib(b)));
-    println!(
+    crate::outln!(
         "solved {}: {} states x {} actions x {} layers (+{} warm-up), {:.2} s wall, {:.3e} successor-corner updates/s, {} threads, peak memory {} -> {}",
         config.name(),
         solution.table.n_states(),
@@ -215,6 +215,6 @@ pub fn run(args: SolveArgs) -> anyhow::Result<()> {
         solution.stats.threads,
         peak,
         out.display()
-    );
+    )?;
     Ok(())
 }

@@ -68,13 +68,13 @@ pub fn run(args: &SolveArgs, config: &LogicConfig) -> anyhow::Result<()> {
         let out = args.out.as_deref().expect("clap requires --out");
         let started = Instant::now();
         casx_logics::sharded::assemble(config, work, out)?;
-        println!(
+        crate::outln!(
             "assembled {} from {} in {:.2} s -> {}",
             config.name(),
             work.display(),
             started.elapsed().as_secs_f64(),
             out.display()
-        );
+        )?;
         if args.clean {
             clean(config, work, true)?;
         }
@@ -116,7 +116,7 @@ pub fn run(args: &SolveArgs, config: &LogicConfig) -> anyhow::Result<()> {
 
 fn clean(config: &LogicConfig, work: &Path, assembled: bool) -> anyhow::Result<()> {
     let report = casx_logics::sharded::clean(config, work, assembled)?;
-    println!(
+    crate::outln!(
         "cleaned {}: removed {} {} ({:.2} GiB)",
         work.display(),
         report.removed.len(),
@@ -126,7 +126,7 @@ fn clean(config: &LogicConfig, work: &Path, assembled: bool) -> anyhow::Result<(
             "values files of steps the next step has read"
         },
         gib(report.freed_bytes)
-    );
+    )?;
     Ok(())
 }
 
@@ -183,7 +183,7 @@ fn worker(
     };
     let peak = proc_kb("/proc/self/status", "VmHWM:")
         .map_or("unknown".to_string(), |b| format!("{:.2} GiB", gib(b)));
-    println!(
+    crate::outln!(
         "{} step {step} shard {}/{}: states {}..{}, {} in {:.2} s ({:.3e} successor-corner updates/s; previous step checked in {:.2} s), peak memory {peak}{rows}",
         config.name(),
         shard.index,
@@ -198,7 +198,7 @@ fn worker(
         report.elapsed.as_secs_f64(),
         report.updates as f64 / report.elapsed.as_secs_f64().max(1e-9),
         report.input_elapsed.as_secs_f64(),
-    );
+    )?;
     Ok(())
 }
 
@@ -235,13 +235,13 @@ fn local(
     }
     bar.finish_and_clear();
     casx_logics::sharded::assemble(config, work, out)?;
-    println!(
+    crate::outln!(
         "solved {} sharded: {steps} steps x {shards} shards in {:.2} s, {} threads -> {}",
         config.name(),
         started.elapsed().as_secs_f64(),
         rayon::current_num_threads(),
         out.display()
-    );
+    )?;
     Ok(())
 }
 
@@ -305,7 +305,7 @@ fn plan(args: &SolveArgs, config: &LogicConfig, threads: usize) -> anyhow::Resul
         hms(wall),
         gib(8 * sample.n_states as u64)
     ));
-    print!("{text}");
+    crate::out!("{text}")?;
     if let Some(work) = &args.work {
         std::fs::create_dir_all(work).with_context(|| format!("creating {}", work.display()))?;
         let path = work.join("plan.txt");
@@ -417,7 +417,7 @@ fn submit(
         .map(|(i, s)| (s.clone(), i.checked_sub(1).into_iter().collect()))
         .collect();
     let submit_sh = slurm::write_submit_script(&scripts_dir, &chain)?;
-    eprintln!(
+    crate::note!(
         "{} job scripts in {} (resubmit with {})",
         scripts.len(),
         scripts_dir.display(),
@@ -439,20 +439,20 @@ fn submit(
                 ))
             );
         }
-        println!(
+        crate::outln!(
             "solved {} on Slurm: {steps} job arrays x {shards} tasks + assembly in {:.1} s -> {}",
             config.name(),
             started.elapsed().as_secs_f64(),
             out.display()
-        );
+        )?;
     } else {
-        println!(
+        crate::outln!(
             "submitted {} jobs for {}; the table will be {} (assembly job {})",
             ids.len(),
             config.name(),
             out.display(),
             ids.last().expect("jobs")
-        );
+        )?;
     }
     Ok(())
 }

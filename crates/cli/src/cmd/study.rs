@@ -167,7 +167,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
             match outcome {
                 Some(outcome) => outcome,
                 None => {
-                    println!("study step {text} done");
+                    crate::outln!("study step {text} done")?;
                     return Ok(());
                 }
             }
@@ -177,14 +177,14 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         }
     };
     observer.finish_bar();
-    println!(
+    crate::outln!(
         "study done in {:.0} s: {}",
         outcome.wall_s,
         outcome.report.display()
-    );
+    )?;
     for row in outcome.rows.iter().filter(|r| r.logics != "none") {
         if row.set == "llcem" || row.set == "hovering" {
-            println!(
+            crate::outln!(
                 "  {:<9} {} {:<6} risk ratio {}  alert rate {:.3}",
                 row.set,
                 row.equipage,
@@ -192,7 +192,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
                 row.risk_ratio
                     .map_or("-".to_string(), |v| format!("{v:.4}")),
                 row.alert_rate
-            );
+            )?;
         }
     }
     Ok(())
@@ -224,11 +224,11 @@ fn slurm(
             earlier.scripts_dir.join("jobs.txt").display()
         ));
         crate::study_slurm::wait(&earlier, observer)?;
-        println!(
+        crate::outln!(
             "study done on Slurm (followed the earlier submission for {:.0} s): {}",
             observer.start.elapsed().as_secs_f64(),
             options.out.join("report.html").display()
-        );
+        )?;
         return Ok(());
     }
     let submission = crate::study_slurm::submit(options, &backend, observer)?;
@@ -247,26 +247,26 @@ fn slurm(
         submission.scripts_dir.join("jobs.txt").display()
     ));
     if !wait {
-        println!(
+        crate::outln!(
             "submitted the study to Slurm: {} jobs, the last ({}, the assembly) writes {}",
             submission.jobs.len(),
             submission.assemble().id,
             out.join("report.html").display(),
-        );
+        )?;
         let jobs_txt = submission.scripts_dir.join("jobs.txt");
-        println!(
+        crate::outln!(
             "follow them with: squeue -j $(cut -d' ' -f1 {} | paste -sd, -)",
             jobs_txt.display()
-        );
-        println!("logs: {}", submission.scripts_dir.join("logs").display());
+        )?;
+        crate::outln!("logs: {}", submission.scripts_dir.join("logs").display())?;
         return Ok(());
     }
     crate::study_slurm::wait(&submission, observer)?;
-    println!(
+    crate::outln!(
         "study done on Slurm in {:.0} s: {}",
         observer.start.elapsed().as_secs_f64(),
         out.join("report.html").display()
-    );
+    )?;
     Ok(())
 }
 

@@ -130,15 +130,15 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
     ));
     let outcome = pool.install(|| casx_sweep::run_sweep(&options, &observer))?;
     observer.finish_bar();
-    println!(
+    crate::outln!(
         "sweep done in {:.0} s ({} tables solved, {} flights made, the rest reused): {}",
         observer.start.elapsed().as_secs_f64(),
         outcome.tables_solved,
         outcome.flights_made,
         outcome.files.html.display()
-    );
+    )?;
     for r in &outcome.results {
-        println!(
+        crate::outln!(
             "  {} {} {:<40} risk ratio {}  alert rate {:.4}{}",
             r.point.id,
             r.equipage,
@@ -148,7 +148,7 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
                 .map_or("-".to_string(), |v| format!("{v:.4}")),
             r.opsuit.alert_rate,
             if r.non_dominated { "  *" } else { "" }
-        );
+        )?;
     }
     Ok(())
 }

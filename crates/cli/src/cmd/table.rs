@@ -93,60 +93,64 @@ fn info(args: InfoArgs) -> anyhow::Result<()> {
             "logic_hash": format!("{:#018x}", table.logic_hash()),
             "metadata": table.metadata(),
         });
-        println!("{}", serde_json::to_string_pretty(&out)?);
+        crate::outln!("{}", serde_json::to_string_pretty(&out)?)?;
         return Ok(());
     }
-    println!(
+    crate::outln!(
         "file:       {} ({} bytes, casx Q table v{}, f32)",
         args.file.display(),
         file_bytes,
         casx_mdp::table::FORMAT_VERSION
-    );
-    println!("axes:       {} (first varies fastest)", grid.dims());
+    )?;
+    crate::outln!("axes:       {} (first varies fastest)", grid.dims())?;
     for axis in grid.axes() {
         match axis.cuts() {
-            Some(cuts) => println!(
+            Some(cuts) => crate::outln!(
                 "  {:<12} continuous {:>5} points  [{} .. {}]",
                 axis.name(),
                 axis.len(),
                 cuts[0],
                 cuts[cuts.len() - 1]
-            ),
-            None => println!("  {:<12} discrete   {:>5} values", axis.name(), axis.len()),
+            )?,
+            None => crate::outln!("  {:<12} discrete   {:>5} values", axis.name(), axis.len())?,
         }
     }
-    println!("states:     {} per layer", table.n_states());
-    println!(
+    crate::outln!("states:     {} per layer", table.n_states())?;
+    crate::outln!(
         "actions:    {} ({})",
         table.n_actions(),
         table.action_names().join(", ")
-    );
+    )?;
     let tau = table.tau_values();
-    println!(
+    crate::outln!(
         "tau:        {} layers [{} .. {}]",
         tau.len(),
         tau[0],
         tau[tau.len() - 1]
-    );
-    println!(
+    )?;
+    crate::outln!(
         "values:     {} (min {}, max {}, mean {}, NaN {})",
-        stats.count, stats.min, stats.max, stats.mean, stats.nan_count
-    );
-    println!("logic hash: {:#018x}", table.logic_hash());
+        stats.count,
+        stats.min,
+        stats.max,
+        stats.mean,
+        stats.nan_count
+    )?;
+    crate::outln!("logic hash: {:#018x}", table.logic_hash())?;
     let metadata = table.metadata();
     if metadata.is_empty() {
-        println!("metadata:   (none)");
+        crate::outln!("metadata:   (none)")?;
     } else {
-        println!(
+        crate::outln!(
             "metadata:   {} bytes, {} lines",
             metadata.len(),
             metadata.lines().count()
-        );
+        )?;
         for line in metadata.lines().take(8) {
-            println!("  | {line}");
+            crate::outln!("  | {line}")?;
         }
         if metadata.lines().count() > 8 {
-            println!("  | ... (`casx table info --json` prints all of it)");
+            crate::outln!("  | ... (`casx table info --json` prints all of it)")?;
         }
     }
     Ok(())
@@ -169,7 +173,7 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
             args.npy.display()
         )
     })?;
-    eprintln!(
+    crate::note!(
         "wrote {} ({} values)",
         args.npy.display(),
         table.values().len()
