@@ -26,6 +26,7 @@ pub mod operating;
 mod profile;
 mod report;
 mod results;
+mod resume;
 pub mod shards;
 
 pub use error::{Result, StudyError};
@@ -626,18 +627,10 @@ fn ensure_run(
 ) -> crate::Result<Vec<EncounterRecord>> {
     let path = prepared.layout.run(key);
     let what = format!("run {} {} {}", key.set, key.equipage, key.logics);
-    if path.exists() {
-        match casx_sim::read_records(&path) {
-            // A run file of an older casx lacks the per-dimension advisory columns: the local
-            // run flies it again (a Slurm step refuses it, naming the file).
-            Err(casx_sim::SimError::OldRecordLayout { .. }) if missing == Missing::Make => {
-                observer.step(&format!("{what}: {} has the older layout", path.display()));
-            }
-            records => {
-                observer.reused(&what);
-                return Ok(records?);
-            }
-        }
+    if path.exists()
+        && let Some(records) = resume::reusable_run(&path, &what, missing, observer)?
+    {
+        return Ok(records);
     }
     require(&path, missing, "run")?;
     observer.step(&format!(
@@ -946,6 +939,10 @@ fn merge_shards(
         })
         .collect();
     observer.step(&format!("merging {} shards of {}", shards, key.stem()));
+    // A merge cannot fly a shard again: a shard not written whole is refused by name.
+    for file in &files {
+        casx_sweep::sealed::require(file)?;
+    }
     let (text, rows) = shards::join_shard_files(&files)?;
     let count = SetReader::open(&set_path)?.header().count;
     crate::error::ensure!(
@@ -955,6 +952,7 @@ fn merge_shards(
         set_path.display()
     );
     write_atomic(&path, text.as_bytes())?;
+    casx_sweep::sealed::seal(&path)?;
     let dir = prepared.shards_dir(key);
     std::fs::remove_dir_all(&dir).with_context(|| format!("removing {}", dir.display()))?;
     Ok(())

@@ -26,6 +26,7 @@ mod error;
 pub mod operating_points;
 mod output;
 mod plan;
+pub mod sealed;
 pub mod settings;
 pub mod store;
 

@@ -280,7 +280,8 @@ pub fn fly<L: AdvisoryLogic>(
     Ok(records)
 }
 
-/// Writes records as a simulation CSV (temporary name, then rename).
+/// Writes records as a simulation CSV (temporary name, then rename), then its seal
+/// ([`crate::sealed`]).
 pub fn write_records(path: &Path, records: &[EncounterRecord]) -> Result<()> {
     let dir = path
         .parent()
@@ -302,10 +303,10 @@ pub fn write_records(path: &Path, records: &[EncounterRecord]) -> Result<()> {
         .map_err(|e| SweepError::io("writing", path, e.into_error()))?;
     temp.persist(path)
         .map_err(|e| SweepError::io("renaming the finished", path, e.error))?;
-    Ok(())
+    crate::sealed::seal(path)
 }
 
-/// Flies (or reuses) one flight into `path`: the whole set at `set_path` in `equipage`. Returns
+/// Flies (or reuses, when its seal checks) one flight into `path`: the whole set at `set_path` in `equipage`. Returns
 /// its records and whether it was flown now (`false`: read back from `path`). `what` names it
 /// for the observer.
 pub fn ensure_flight<L: AdvisoryLogic>(
@@ -318,8 +319,16 @@ pub fn ensure_flight<L: AdvisoryLogic>(
     what: &str,
 ) -> Result<(Vec<EncounterRecord>, bool)> {
     if path.exists() {
-        observer.reused(what);
-        return Ok((read_records(path)?, false));
+        match crate::sealed::check(path) {
+            Ok(()) => {
+                observer.reused(what);
+                return Ok((read_records(path)?, false));
+            }
+            Err(reason) => observer.step(&format!(
+                "{what}: {} {reason}: flying it again",
+                path.display()
+            )),
+        }
     }
     observer.step(&format!("flying {what}"));
     let records = fly(set_path, None, equipage, config, seed, observer)?;
