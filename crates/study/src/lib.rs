@@ -217,8 +217,9 @@ impl StudyPlan {
             );
         }
         for (name, _, n) in &sets {
-            if *n == 0 {
-                bail!("--n-{name} must be at least 1");
+            let max = casx_encounters::MAX_SET_ENCOUNTERS;
+            if *n == 0 || *n > max {
+                bail!("--n-{name} must be 1 to {max}, got {n}");
             }
         }
         Ok(Self {

@@ -272,8 +272,14 @@ pub fn run_sweep(options: &SweepOptions, observer: &dyn StepObserver) -> Result<
     check_manifest(&plan_path, &plan)?;
     store::remove_stale_temporaries(&dirs)?;
 
-    // Tables first, each distinct solve configuration once, in plan order.
+    // Tables first, each distinct solve configuration once, in plan order; every table still
+    // to solve is checked against the machine's memory before the first solve.
     let tables_dir = root.join("tables");
+    for config in &configs {
+        if !store::table_path(&tables_dir, &table_label(&plan.logic), config).exists() {
+            store::check_table_memory(&table_label(&plan.logic), config)?;
+        }
+    }
     let mut table_paths: Vec<PathBuf> = Vec::new();
     let mut tables_solved = 0;
     for config in &configs {

@@ -33,11 +33,11 @@ impl Sample {
             other => other
                 .strip_prefix("lhs:")
                 .and_then(|n| n.parse::<usize>().ok())
-                .filter(|n| *n >= 1)
+                .filter(|n| (1..=MAX_POINTS).contains(n))
                 .map(Sample::Lhs)
                 .ok_or_else(|| {
                     SweepError::Options(format!(
-                        "--sample {other}: expected grid or lhs:N with N >= 1"
+                        "--sample {other}: expected grid or lhs:N with N from 1 to {MAX_POINTS}"
                     ))
                 }),
         }
@@ -114,7 +114,7 @@ impl SetSizes {
         for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
             let err = || {
                 SweepError::Options(format!(
-                    "--sets {text}: `{part}` is not llcem:N or opsuit:N with N >= 1"
+                    "--sets {text}: `{part}` is not llcem:N or opsuit:N with N from 1 to {MAX_SET_ENCOUNTERS}"
                 ))
             };
             let (name, n) = part.split_once(':').ok_or_else(err)?;
@@ -122,7 +122,7 @@ impl SetSizes {
                 .trim()
                 .parse::<u64>()
                 .ok()
-                .filter(|n| *n >= 1)
+                .filter(|n| (1..=MAX_SET_ENCOUNTERS).contains(n))
                 .ok_or_else(err)?;
             match name.trim() {
                 "llcem" => sizes.llcem = n,
@@ -233,6 +233,13 @@ pub(crate) fn is_classic_pilot(delay: &DelayModel) -> bool {
 /// Format version of `sweep.json`.
 pub const PLAN_VERSION: u32 = 1;
 
+/// The most points a sweep may plan (a grid's product or `lhs:N`), checked before the plan is
+/// allocated: each point flies every set in every equipage case, so 10,000 points of the quick
+/// sets are already days of flights on one machine; a larger study is several sweeps.
+pub const MAX_POINTS: usize = 10_000;
+
+use casx_encounters::MAX_SET_ENCOUNTERS;
+
 /// Tag of the Latin hypercube's random stream.
 const LHS_STREAM: u64 = 0x4c48_5300;
 
@@ -286,6 +293,18 @@ fn sample_points(options: &SweepOptions) -> Result<Vec<Settings>> {
                     }
                 };
                 axes.push((vary.key.clone(), values));
+            }
+            // The grid's size before it is made: a product of counts can overflow.
+            let size = axes
+                .iter()
+                .try_fold(1usize, |size, (_, values)| size.checked_mul(values.len()))
+                .filter(|size| *size <= MAX_POINTS);
+            if size.is_none() {
+                let counts: Vec<String> = axes.iter().map(|(_, v)| v.len().to_string()).collect();
+                return Err(SweepError::Options(format!(
+                    "the grid has {} points, more than {MAX_POINTS}: vary fewer values (or sample them with --sample lhs:N)",
+                    counts.join(" x ")
+                )));
             }
             let mut points: Vec<Settings> = vec![Vec::new()];
             for (key, values) in &axes {
@@ -352,6 +371,20 @@ fn sample_points(options: &SweepOptions) -> Result<Vec<Settings>> {
     }
 }
 
+/// A point's settings as a hashable key equal exactly when the settings are `==` (a float by
+/// its bits, with -0 as 0).
+fn exact_key(settings: &Settings) -> Vec<(&str, u8, u64, &str)> {
+    settings
+        .iter()
+        .map(|(key, value)| match value {
+            SettingValue::Bool(b) => (key.as_str(), 0, u64::from(*b), ""),
+            SettingValue::Integer(i) => (key.as_str(), 1, *i as u64, ""),
+            SettingValue::Float(f) => (key.as_str(), 2, (f + 0.0).to_bits(), ""),
+            SettingValue::Text(t) => (key.as_str(), 3, 0, t.as_str()),
+        })
+        .collect()
+}
+
 impl SweepPlan {
     /// Resolves and checks the options; returns the plan and each point's configuration. Every
     /// `--vary` value is applied on its own first (an error names the key and the value), then
@@ -388,14 +421,15 @@ impl SweepPlan {
                 apply_settings(&options.base, &[(vary.key.clone(), value)])?;
             }
         }
-        let mut settings = sample_points(options)?;
+        let settings = sample_points(options)?;
         // A Latin hypercube over lists, or integer rounding, can repeat a point: fly it once.
-        let mut unique: Vec<Settings> = Vec::new();
-        for s in settings.drain(..) {
-            if !unique.contains(&s) {
-                unique.push(s);
-            }
-        }
+        // A hash set on exact keys keeps planning linear in the number of points.
+        let mut seen = std::collections::HashSet::new();
+        let unique: Vec<Settings> = settings
+            .iter()
+            .filter(|s| seen.insert(exact_key(s)))
+            .cloned()
+            .collect();
         let width = (unique.len().max(2) - 1).to_string().len().max(2);
         let mut points = Vec::new();
         let mut configs = Vec::new();
@@ -591,5 +625,43 @@ mod tests {
             }
         );
         assert!(EquipageChoice::parse("ue").is_err());
+    }
+
+    /// Issue 23: sizes are refused before the plan is allocated, naming the option and the bound.
+    #[test]
+    fn sizes_beyond_the_bounds_are_refused_before_any_allocation() {
+        let err = Vary::parse("reward.alert_cost=1e-4..1e-3:1000000000").unwrap_err();
+        assert!(err.to_string().contains("from 2 to 10000"), "{err}");
+        let err = Vary::parse("reward.alert_cost=1e-4..1e-3:4:log:log").unwrap_err();
+        assert!(err.to_string().contains(":log twice"), "{err}");
+        let err = Sample::parse("lhs:1000000000").unwrap_err();
+        assert!(err.to_string().contains("from 1 to 10000"), "{err}");
+        let err = SetSizes::parse("llcem:18446744073709551615").unwrap_err();
+        assert!(err.to_string().contains("from 1 to 1000000000"), "{err}");
+        let err = SweepPlan::new(&options(
+            &[
+                "reward.alert_cost=1e-4..1e-2:100",
+                "online.alert_threshold=0..0.1:101",
+            ],
+            Sample::Grid,
+        ))
+        .unwrap_err();
+        assert!(err.to_string().contains("100 x 101 points"), "{err}");
+    }
+
+    /// Duplicates are removed on exact values (first kept, plan order unchanged).
+    #[test]
+    fn repeated_points_are_flown_once_in_plan_order() {
+        let (plan, _) = SweepPlan::new(&options(
+            &["online.alert_threshold=0.02,0,0.02,0.01,0"],
+            Sample::Grid,
+        ))
+        .unwrap();
+        let values: Vec<String> = plan
+            .points
+            .iter()
+            .map(|p| p.settings[0].1.to_string())
+            .collect();
+        assert_eq!(values, ["0.02", "0", "0.01"]);
     }
 }

@@ -392,11 +392,15 @@ impl Vary {
             let mut log = false;
             for part in parts {
                 match part.trim() {
+                    "log" if log => {
+                        return Err(err("the range says :log twice".into()));
+                    }
                     "log" => log = true,
                     count => {
-                        let count = count.parse::<usize>().ok().filter(|c| *c >= 2).ok_or_else(|| {
+                        let max = crate::plan::MAX_POINTS;
+                        let count = count.parse::<usize>().ok().filter(|c| (2..=max).contains(c)).ok_or_else(|| {
                             err(format!(
-                                "`{count}` is not a number of values >= 2 (expected LO..HI:N or LO..HI:N:log)"
+                                "`{count}` is not a number of values from 2 to {max} (expected LO..HI:N or LO..HI:N:log)"
                             ))
                         })?;
                         if n.replace(count).is_some() {
@@ -488,7 +492,7 @@ mod tests {
             ("reward.alert_cost=", "no values"),
             ("reward.alert_cost=2..1:3", "must be below"),
             ("reward.alert_cost=0..1:3:log", "positive low end"),
-            ("reward.alert_cost=0..1:1", ">= 2"),
+            ("reward.alert_cost=0..1:1", "from 2 to 10000"),
             ("reward.alert_cost=0..x:3", "high end `x`"),
             ("reward..alert_cost=1", "is not a key name"),
         ] {

@@ -109,6 +109,42 @@ impl casx_mdp::solver::SolveObserver for SolveProgress<'_> {
     }
 }
 
+/// The memory a solve may use: what the machine has available now (`MemAvailable` in
+/// `/proc/meminfo`), as `casx solve` does; the solver's default limit where it cannot be read.
+pub fn available_memory_bytes() -> u64 {
+    std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|text| {
+            let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+            let kb: u64 = line["MemAvailable:".len()..]
+                .trim()
+                .trim_end_matches("kB")
+                .trim()
+                .parse()
+                .ok()?;
+            kb.checked_mul(1024)
+        })
+        .unwrap_or(casx_mdp::solver::SolveOptions::DEFAULT_MAX_MEMORY_BYTES)
+}
+
+/// Refuses, before any work, a table whose solve needs more memory than the machine has
+/// available, naming the table and what it would need.
+pub fn check_table_memory(label: &str, config: &LogicConfig) -> Result<()> {
+    let estimate = casx_logics::estimate_memory(config)?;
+    let available = available_memory_bytes();
+    let gib = |b: u64| b as f64 / (1u64 << 30) as f64;
+    if estimate.total_bytes() > available {
+        return Err(SweepError::Options(format!(
+            "the table {label} ({:016x}) needs about {:.2} GiB to solve ({}), but {:.2} GiB are available; use fewer tau layers or a coarser grid, or solve it sharded with `casx solve --work DIR --shards N`",
+            config.config_hash(),
+            gib(estimate.total_bytes()),
+            estimate.breakdown(),
+            gib(available)
+        )));
+    }
+    Ok(())
+}
+
 /// The file a configuration's table has in `dir`: `<label>-<config hash>.casxq`.
 pub fn table_path(dir: &Path, label: &str, config: &LogicConfig) -> PathBuf {
     dir.join(format!("{label}-{:016x}.casxq", config.config_hash()))
@@ -143,11 +179,7 @@ pub fn ensure_table(
         done: 0,
         total: (config.solve().warm_start_iterations + config.solve().tau_layers) as u64,
     };
-    let solution = casx_logics::solve(
-        config,
-        casx_mdp::solver::SolveOptions::DEFAULT_MAX_MEMORY_BYTES,
-        &mut progress,
-    )?;
+    let solution = casx_logics::solve(config, available_memory_bytes(), &mut progress)?;
     solution.table.write(&path)?;
     Ok(path)
 }
@@ -221,8 +253,12 @@ pub fn ensure_set(
             ),
         });
     }
-    observer.step(&format!("generating {n} {name} encounters ({model})"));
     let header = SetHeader::new(description, seed, 0, n);
+    // The count's bound and the disk it needs, before any work (a full disk would stop the
+    // write part-way).
+    let estimate = casx_encounters::estimate_set_file(generator.as_ref(), &header, 64)?;
+    casx_encounters::check_disk_space(path, &estimate)?;
+    observer.step(&format!("generating {n} {name} encounters ({model})"));
     let mut writer = SetWriter::create(path, &header)?;
     generate_range(
         generator.as_ref(),
