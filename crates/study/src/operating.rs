@@ -132,9 +132,16 @@ pub fn choose(
                 .collect::<crate::Result<_>>()?
         }
     };
+    let from_files = matches!(choice, OperatingPointChoice::Files(_));
     let mut chosen: Vec<ChosenPoint> = Vec::new();
     for (source, text) in sources {
         let points = OperatingPoints::parse(&text, &source)?;
+        // A user's file must be a sweep of the preset the study flies for its kind.
+        if from_files
+            && let Some(preset) = presets.iter().find(|p| p.starts_with(points.kind.as_str()))
+        {
+            points.check_applies_to(preset, &source)?;
+        }
         if points.pilot_delay != pilot {
             bail!(
                 "--operating-point: {source} was swept with pilot delay {}, and the study flies {pilot}: sweep with `--pilot-delay {pilot}` or study with `--pilot-delay {}`",

@@ -30,6 +30,40 @@ pub struct OperatingPoint {
     pub llcem_ci: Option<(f64, f64)>,
 }
 
+/// One point's values beyond the grammar: each setting key once, risk ratios and their
+/// intervals finite and non-negative, an interval's low end not above its high end.
+fn check_values(i: usize, p: &OperatingPoint) -> std::result::Result<(), String> {
+    for (k, (key, _)) in p.settings.iter().enumerate() {
+        if p.settings[..k].iter().any(|(other, _)| other == key) {
+            return Err(format!(
+                "points[{i}].settings sets `{key}` twice (expected each key once)"
+            ));
+        }
+    }
+    let ratio = |what: &str, v: f64| {
+        if v.is_finite() && v >= 0.0 {
+            Ok(())
+        } else {
+            Err(format!(
+                "points[{i}].{what} = {v} (expected a finite risk ratio >= 0)"
+            ))
+        }
+    };
+    if let Some(r) = p.llcem_risk_ratio {
+        ratio("llcem_risk_ratio", r)?;
+    }
+    if let Some((lo, hi)) = p.llcem_ci {
+        ratio("llcem_ci[0]", lo)?;
+        ratio("llcem_ci[1]", hi)?;
+        if lo > hi {
+            return Err(format!(
+                "points[{i}].llcem_ci = [{lo}, {hi}] (expected the low end first)"
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// A sweep's operating points (`operating_points.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -86,6 +120,18 @@ impl OperatingPoints {
                 "no equipped-unequipped points (sweep with --equipage eu or both)".into(),
             ));
         }
+        // The file's logic, when a preset, must be of the kind it claims (a horizontal sweep
+        // relabelled speed would set the speed logic's keys from the horizontal trade-off).
+        if let Ok(preset) = casx_logics::presets::preset_config(&points.logic)
+            && preset.kind().as_str() != points.kind
+        {
+            return Err(err(format!(
+                "kind `{}`, but its logic `{}` is a {} preset",
+                points.kind,
+                points.logic,
+                preset.kind()
+            )));
+        }
         for (i, p) in points.points.iter().enumerate() {
             if !(0.0..=1.0).contains(&p.opsuit_alert_rate) {
                 return Err(err(format!(
@@ -93,8 +139,31 @@ impl OperatingPoints {
                     p.opsuit_alert_rate
                 )));
             }
+            check_values(i, p).map_err(err)?;
+            if points.points[..i].iter().any(|q| q.id == p.id) {
+                return Err(err(format!(
+                    "points[{i}].id `{}` is used twice (expected one id per point)",
+                    p.id
+                )));
+            }
         }
         Ok(points)
+    }
+
+    /// Refuses the file for the study's `preset` unless the sweep varied that very preset: a
+    /// point is a trade-off of one grid and one set of settings (a full-grid sweep's point does
+    /// not hold for the tiny preset).
+    pub fn check_applies_to(&self, preset: &str, source_name: &str) -> Result<()> {
+        if self.logic != preset {
+            return Err(SweepError::OperatingPoints {
+                source_name: source_name.to_string(),
+                reason: format!(
+                    "is a sweep of `{}`, and the study flies `{preset}`: sweep `{preset}` (`casx sweep --logic {preset} ...`) and pass its operating_points.json",
+                    self.logic
+                ),
+            });
+        }
+        Ok(())
     }
 
     /// The logic kind.
@@ -272,5 +341,68 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("cannot set the horizontal logic"), "{err}");
+    }
+
+    /// Issue 23: values, not only grammar. Each case is refused naming the file and the field.
+    #[test]
+    fn relabelled_duplicated_and_negative_values_are_refused() {
+        let (_, text) = PAPER
+            .into_iter()
+            .find(|(name, _)| *name == "horizontal")
+            .unwrap();
+        let refused = |value: &serde_json::Value, expected: &str| {
+            let err = OperatingPoints::parse(&value.to_string(), "h.json")
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains("operating points h.json"), "{err}");
+            assert!(err.contains(expected), "{expected}: {err}");
+        };
+        let clean: serde_json::Value = serde_json::from_str(text).unwrap();
+        let mut v = clean.clone();
+        v["kind"] = "speed".into();
+        refused(
+            &v,
+            "kind `speed`, but its logic `horizontal` is a horizontal preset",
+        );
+        let mut v = clean.clone();
+        v["points"][0]["llcem_risk_ratio"] = (-0.5).into();
+        refused(&v, "points[0].llcem_risk_ratio = -0.5");
+        let mut v = clean.clone();
+        v["points"][1]["llcem_ci"] = serde_json::json!([0.3, 0.1]);
+        refused(&v, "points[1].llcem_ci = [0.3, 0.1]");
+        let mut v = clean.clone();
+        let first = v["points"][0]["settings"][0].clone();
+        v["points"][0]["settings"]
+            .as_array_mut()
+            .unwrap()
+            .push(first);
+        refused(&v, "sets `online.alert_threshold` twice");
+        let mut v = clean.clone();
+        v["points"][1]["id"] = v["points"][0]["id"].clone();
+        refused(&v, "points[1].id `p00` is used twice");
+        // A key written twice in the JSON itself.
+        let twice = text.replacen(
+            "\"kind\": \"horizontal\",",
+            "\"kind\": \"horizontal\", \"kind\": \"speed\",",
+            1,
+        );
+        assert_ne!(twice, text);
+        let err = OperatingPoints::parse(&twice, "h.json")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("duplicate field `kind`"), "{err}");
+        // A sweep of one preset is not applied to another (the full grid to the tiny one).
+        let points = OperatingPoints::parse(text, "h.json").unwrap();
+        points.check_applies_to("horizontal", "h.json").unwrap();
+        let err = points
+            .check_applies_to("horizontal-tiny", "h.json")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains(
+                "h.json: is a sweep of `horizontal`, and the study flies `horizontal-tiny`"
+            ),
+            "{err}"
+        );
     }
 }
