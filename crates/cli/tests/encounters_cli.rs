@@ -491,10 +491,13 @@ fn outputs_that_are_not_regular_files_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::create_dir(dir.path().join("sub")).unwrap();
     for (out_path, expected) in [
-        ("sub", "--out sub: exists and is not a regular file"),
+        (
+            "sub",
+            "--out sub is a directory (expected a new path or a regular file",
+        ),
         (
             "/dev/null",
-            "--out /dev/null: exists and is not a regular file",
+            "--out /dev/null is a device (expected a new path",
         ),
         ("missing/set.casxe", "the directory missing does not exist"),
     ] {
@@ -538,7 +541,7 @@ fn outputs_that_are_not_regular_files_are_refused() {
     assert_eq!(out.status.code(), Some(2));
     assert!(
         String::from_utf8_lossy(&out.stderr)
-            .contains("--csv sub: exists and is not a regular file")
+            .contains("--csv sub is a directory (expected a new path")
     );
     assert_eq!(entries(dir.path()), vec!["s.casxe", "sub"]);
 }

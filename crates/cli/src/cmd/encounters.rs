@@ -134,24 +134,7 @@ fn build_generator(args: &GenerateArgs) -> anyhow::Result<Box<dyn EncounterGener
 /// FIFO: the rename that completes the write would replace it), and one whose directory does
 /// not exist.
 pub(crate) fn check_output_path(path: &Path, flag: &str) -> anyhow::Result<()> {
-    if let Ok(meta) = std::fs::symlink_metadata(path)
-        && !meta.file_type().is_file()
-    {
-        bail!(
-            "{flag} {}: exists and is not a regular file (expected a new path or a file to replace)",
-            path.display()
-        );
-    }
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
-        && !dir.is_dir()
-    {
-        bail!(
-            "{flag} {}: the directory {} does not exist",
-            path.display(),
-            dir.display()
-        );
-    }
-    Ok(())
+    casx_mdp::atomic::check_destination(path).map_err(|e| anyhow::anyhow!("{flag} {e}"))
 }
 
 /// Encounters sampled to estimate a set's file size before generating it.

@@ -23,6 +23,7 @@ pub struct MergeArgs {
 
 /// Run `casx merge`.
 pub fn run(args: MergeArgs) -> anyhow::Result<()> {
+    crate::cmd::encounters::check_output_path(&args.out, "--out")?;
     let files = read_shards(&args.shards)?;
     let (merged, next) = join(&files)?;
     // The shards' summaries (when present) say how large the set is and how it was flown.

@@ -68,6 +68,7 @@ fn parse_row(
 
 /// Run `casx policy`.
 pub fn run(args: PolicyArgs) -> anyhow::Result<()> {
+    crate::cmd::encounters::check_output_path(&args.out, "--out")?;
     let logic = OnlineLogic::open(&args.table)?;
     let cols = policy_columns(logic.dimension());
     let mut reader = csv::ReaderBuilder::new()

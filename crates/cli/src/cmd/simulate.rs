@@ -454,6 +454,7 @@ pub fn report_summary(csv: &Path, file: &SummaryFile) -> anyhow::Result<()> {
 /// Run `casx simulate`.
 pub fn run(args: SimulateArgs) -> anyhow::Result<()> {
     // Everything is checked before any encounter is flown.
+    crate::cmd::encounters::check_output_path(&args.out, "--out")?;
     let own_sel: LogicSelection = args.own.parse().context("--own")?;
     let int_sel = parse_intruder(&args.intruder)?;
     let shard: Shard = match &args.shard {

@@ -152,6 +152,7 @@ pub fn run(args: SolveArgs) -> anyhow::Result<()> {
         "--backend slurm runs a sharded solve: give --work DIR and --shards N"
     );
     let out = args.out.clone().expect("clap requires --out");
+    crate::cmd::encounters::check_output_path(&out, "--out")?;
     let max_memory_bytes = match args.max_memory {
         Some(g) if g.is_finite() && g > 0.0 => (g * (1u64 << 30) as f64) as u64,
         Some(g) => anyhow::bail!("--max-memory must be a positive number of GiB, got {g}"),

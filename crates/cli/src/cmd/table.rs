@@ -165,6 +165,7 @@ fn finite_or_null(v: f64) -> serde_json::Value {
 }
 
 fn export(args: ExportArgs) -> anyhow::Result<()> {
+    crate::cmd::encounters::check_output_path(&args.npy, "--npy")?;
     let table = open(&args.file, None)?;
     table.export_npy(&args.npy).with_context(|| {
         format!(

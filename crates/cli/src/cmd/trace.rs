@@ -104,6 +104,8 @@ pub fn run(args: TraceArgs) -> anyhow::Result<()> {
         );
     }
     let html_path = args.out.with_extension("html");
+    crate::cmd::encounters::check_output_path(&args.out, "--out")?;
+    crate::cmd::encounters::check_output_path(&html_path, "--out (its page)")?;
     let out_dir = parent_dir(&args.out);
     if !out_dir.is_dir() {
         bail!("output directory {} does not exist", out_dir.display());

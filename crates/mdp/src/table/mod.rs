@@ -500,6 +500,7 @@ pub fn write_parts(path: &Path, header: &TableHeader, parts: &[&[f32]]) -> Resul
         out.flush().map_err(io)?;
     }
     temp.as_file().sync_all().map_err(io)?;
+    crate::atomic::check_destination(path).map_err(io)?;
     temp.persist(path).map_err(|e| io(e.error))?;
     Ok(())
 }

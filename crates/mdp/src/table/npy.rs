@@ -85,6 +85,7 @@ pub(crate) fn write_array<T: NpyScalar>(
         }
         out.flush().map_err(&io)?;
     }
+    crate::atomic::check_destination(path).map_err(&io)?;
     temp.persist(path).map_err(|e| io(e.error))?;
     Ok(())
 }
@@ -120,6 +121,7 @@ pub(crate) fn write_f32(path: &Path, shape: &[usize], values: &[f32]) -> Result<
         result.map_err(&io)?;
         out.flush().map_err(&io)?;
     }
+    crate::atomic::check_destination(path).map_err(&io)?;
     temp.persist(path).map_err(|e| io(e.error))?;
     Ok(())
 }
