@@ -45,7 +45,8 @@ pub use error::{Result, SweepError};
 pub use operating_points::{OperatingPoint, OperatingPoints};
 pub use output::paper_point;
 pub use plan::{
-    EquipageChoice, PLAN_VERSION, PlanPoint, PlanSet, Sample, SetSizes, SweepOptions, SweepPlan,
+    EquipageChoice, MAX_POINTS, PLAN_VERSION, PlanPoint, PlanSet, Sample, SetSizes, SweepOptions,
+    SweepPlan,
 };
 pub use settings::{SettingValue, Settings, Vary, VaryValues, apply_settings};
 pub use store::{Quiet, StepObserver};

@@ -56,3 +56,4 @@ pub fn encounter_model_dir() -> Option<PathBuf> {
 }
 
 pub mod chromium;
+pub mod fuzz;
