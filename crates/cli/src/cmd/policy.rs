@@ -66,39 +66,40 @@ fn parse_row(
     PolicyQuery::new(logic.dimension(), &numbers[..cols.len() - 1], prev)
 }
 
-/// Run `casx policy`.
-pub fn run(args: PolicyArgs) -> anyhow::Result<()> {
-    crate::cmd::encounters::check_output_path(&args.out, "--out")?;
-    let logic = OnlineLogic::open(&args.table)?;
+/// Reads a states CSV for `logic` (`name` names it in errors): its header and every row as a
+/// checked query; a missing column or any invalid row is an error listing the rows (up to
+/// [`MAX_REPORTED`]) with their line numbers, and nothing is returned.
+pub fn read_states(
+    logic: &OnlineLogic,
+    input: impl std::io::Read,
+    name: &str,
+) -> anyhow::Result<(csv::StringRecord, Vec<(csv::StringRecord, PolicyQuery)>)> {
     let cols = policy_columns(logic.dimension());
     let mut reader = csv::ReaderBuilder::new()
         .trim(csv::Trim::Headers)
-        .from_path(&args.states)
-        .with_context(|| format!("reading {}", args.states.display()))?;
+        .from_reader(input);
     let headers = reader
         .headers()
-        .with_context(|| format!("reading the header of {}", args.states.display()))?
+        .with_context(|| format!("reading the header of {name}"))?
         .clone();
     let mut idx = Vec::with_capacity(cols.len());
-    for name in cols {
-        let i = headers.iter().position(|h| h == *name).with_context(|| {
+    for column in cols {
+        let i = headers.iter().position(|h| h == *column).with_context(|| {
             format!(
-                "{}: missing column `{name}`; a {:?} table needs the columns {}",
-                args.states.display(),
+                "{name}: missing column `{column}`; a {:?} table needs the columns {}",
                 logic.dimension(),
                 cols.join(",")
             )
         })?;
         idx.push(i);
     }
-    let n_actions = logic.n_actions();
     let mut errors = Vec::new();
     let mut rows = Vec::new();
     for result in reader.records() {
         match result {
             Ok(record) => {
                 let line = record.position().map_or(0, |p| p.line());
-                match parse_row(&logic, &idx, &record) {
+                match parse_row(logic, &idx, &record) {
                     Ok(parsed) => rows.push((record, parsed)),
                     Err(e) => errors.push(format!("line {line}: {e}")),
                 }
@@ -118,8 +119,7 @@ pub fn run(args: PolicyArgs) -> anyhow::Result<()> {
             .join("\n  ");
         let more = errors.len().saturating_sub(MAX_REPORTED);
         anyhow::bail!(
-            "{}: {} invalid row(s), nothing written:\n  {shown}{}",
-            args.states.display(),
+            "{name}: {} invalid row(s), nothing written:\n  {shown}{}",
             errors.len(),
             if more > 0 {
                 format!("\n  ... and {more} more")
@@ -128,6 +128,17 @@ pub fn run(args: PolicyArgs) -> anyhow::Result<()> {
             }
         );
     }
+    Ok((headers, rows))
+}
+
+/// Run `casx policy`.
+pub fn run(args: PolicyArgs) -> anyhow::Result<()> {
+    crate::cmd::encounters::check_output_path(&args.out, "--out")?;
+    let logic = OnlineLogic::open(&args.table)?;
+    let file = std::fs::File::open(&args.states)
+        .with_context(|| format!("reading {}", args.states.display()))?;
+    let (headers, rows) = read_states(&logic, file, &args.states.display().to_string())?;
+    let n_actions = logic.n_actions();
     let mut out_header = headers.clone();
     out_header.push_field("advisory");
     for a in logic.advisories() {
