@@ -2,7 +2,8 @@
 # Runs every parser's fuzz targets (issue 23) with CASES generated inputs each (default 100000),
 # one after another on one test thread: the .casxe and .daa readers, the .casxq table reader,
 # the logic TOML parser, the --pilot-delay grammar, the --vary/--sets/--sample grammar, the
-# operating-points JSON, study.json and the states CSV of casx policy. The normal test run does 2,000 each. Then the resume
+# operating-points JSON, study.json and the states CSV of casx policy. The normal test run
+# does 2,000 each. Then the resume
 # property of the real binary (a damaged output of a tiny study is redone or refused) with
 # RESUME_CASES cases (default 64; 8 in the normal test run; each is a tiny study rerun).
 #

@@ -1,10 +1,11 @@
 //! Writes to stdout and stderr that never panic (issue 23): `println!` and `eprintln!` panic on a
 //! closed pipe (`casx ... | head -1`).
 //!
-//! - [`outln!`] and [`out!`] write to stdout and return the `io::Result`: the command's result,
-//!   so a closed stdout ends the command, which `main` turns into a quiet exit 141.
-//! - [`note!`] writes a line to stderr and drops it when stderr is closed: notes and progress are
-//!   not the command's result, so the work goes on.
+//! - [`outln!`](crate::outln) and [`out!`](crate::out) write to stdout and return the
+//!   `io::Result`: the command's result, so a closed stdout ends the command, which `main` turns
+//!   into a quiet exit 141.
+//! - [`note!`](crate::note) writes a line to stderr and drops it when stderr is closed: notes and
+//!   progress are not the command's result, so the work goes on.
 
 /// `writeln!` to stdout; returns `std::io::Result<()>`.
 #[macro_export]

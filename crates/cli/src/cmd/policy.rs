@@ -68,7 +68,7 @@ fn parse_row(
 
 /// Reads a states CSV for `logic` (`name` names it in errors): its header and every row as a
 /// checked query; a missing column or any invalid row is an error listing the rows (up to
-/// [`MAX_REPORTED`]) with their line numbers, and nothing is returned.
+/// 20) with their line numbers, and nothing is returned.
 pub fn read_states(
     logic: &OnlineLogic,
     input: impl std::io::Read,
