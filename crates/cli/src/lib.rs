@@ -4,5 +4,6 @@
 #![forbid(unsafe_code)]
 
 pub mod cmd;
+pub mod output;
 pub mod progress;
 pub mod worker;

@@ -609,11 +609,13 @@ impl StudySpec {
                     )));
                 }
             }
-            if *s.count.get_ref() == 0 {
+            let max = casx_encounters::MAX_SET_ENCOUNTERS;
+            let count = *s.count.get_ref();
+            if count == 0 || count > max {
                 return Err(fail(src.at(
                     &s.count,
                     &key("count"),
-                    "0 (expected at least 1 encounter)",
+                    &format!("{count} (expected 1 to {max} encounters)"),
                 )));
             }
             let mut roles = Vec::new();

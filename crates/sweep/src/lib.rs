@@ -26,6 +26,7 @@ mod error;
 pub mod operating_points;
 mod output;
 mod plan;
+pub mod sealed;
 pub mod settings;
 pub mod simulation;
 pub mod store;
@@ -45,7 +46,8 @@ pub use error::{Result, SweepError};
 pub use operating_points::{OperatingPoint, OperatingPoints};
 pub use output::paper_point;
 pub use plan::{
-    EquipageChoice, PLAN_VERSION, PlanPoint, PlanSet, Sample, SetSizes, SweepOptions, SweepPlan,
+    EquipageChoice, MAX_POINTS, PLAN_VERSION, PlanPoint, PlanSet, Sample, SetSizes, SweepOptions,
+    SweepPlan,
 };
 pub use settings::{SettingValue, Settings, Vary, VaryValues, apply_settings};
 pub use store::{Quiet, StepObserver};
@@ -272,8 +274,14 @@ pub fn run_sweep(options: &SweepOptions, observer: &dyn StepObserver) -> Result<
     check_manifest(&plan_path, &plan)?;
     store::remove_stale_temporaries(&dirs)?;
 
-    // Tables first, each distinct solve configuration once, in plan order.
+    // Tables first, each distinct solve configuration once, in plan order; every table still
+    // to solve is checked against the machine's memory before the first solve.
     let tables_dir = root.join("tables");
+    for config in &configs {
+        if !store::table_path(&tables_dir, &table_label(&plan.logic), config).exists() {
+            store::check_table_memory(&table_label(&plan.logic), config)?;
+        }
+    }
     let mut table_paths: Vec<PathBuf> = Vec::new();
     let mut tables_solved = 0;
     for config in &configs {

@@ -103,7 +103,7 @@ impl GenerationObserver for BarObserver {
 
 pub(crate) fn report_source(source: &ModelSource) {
     if let ModelSource::Downloaded { path, url } = source {
-        eprintln!(
+        crate::note!(
             "downloaded {url}, verified its SHA-256 and stored it at {}",
             path.display()
         );
@@ -133,24 +133,7 @@ fn build_generator(args: &GenerateArgs) -> anyhow::Result<Box<dyn EncounterGener
 /// FIFO: the rename that completes the write would replace it), and one whose directory does
 /// not exist.
 pub(crate) fn check_output_path(path: &Path, flag: &str) -> anyhow::Result<()> {
-    if let Ok(meta) = std::fs::symlink_metadata(path)
-        && !meta.file_type().is_file()
-    {
-        bail!(
-            "{flag} {}: exists and is not a regular file (expected a new path or a file to replace)",
-            path.display()
-        );
-    }
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty())
-        && !dir.is_dir()
-    {
-        bail!(
-            "{flag} {}: the directory {} does not exist",
-            path.display(),
-            dir.display()
-        );
-    }
-    Ok(())
+    casx_mdp::atomic::check_destination(path).map_err(|e| anyhow::anyhow!("{flag} {e}"))
 }
 
 /// `casx encounters generate`: the flags checked, then the set written (`write_set`).
@@ -195,7 +178,7 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
     let (path, stats) =
         pool.install(|| write_set(generator.as_ref(), &header, &args.out, &observer))?;
     bar.finish_and_clear();
-    eprintln!(
+    crate::note!(
         "wrote {count} {} encounters to {} (all-zero count columns met: {}, speeds held at the envelope: {}, candidates rejected: {})",
         header.model,
         path.display(),

@@ -152,6 +152,7 @@ pub fn run(args: SolveArgs) -> anyhow::Result<()> {
         "--backend slurm runs a sharded solve: give --work DIR and --shards N"
     );
     let out = args.out.clone().expect("clap requires --out");
+    crate::cmd::encounters::check_output_path(&out, "--out")?;
     let max_memory_bytes = match args.max_memory {
         Some(g) if g.is_finite() && g > 0.0 => (g * (1u64 << 30) as f64) as u64,
         Some(g) => anyhow::bail!("--max-memory must be a positive number of GiB, got {g}"),
@@ -172,7 +173,7 @@ pub fn run(args: SolveArgs) -> anyhow::Result<()> {
     let solve = config.solve();
     let (warm, layers) = (solve.warm_start_iterations, solve.tau_layers);
     let estimate = pool.install(|| casx_logics::estimate_memory(&config))?;
-    eprintln!(
+    crate::note!(
         "{}: memory estimate {:.2} GiB ({}); limit {:.2} GiB",
         config.name(),
         gib(estimate.total_bytes()),
@@ -203,7 +204,7 @@ pub fn run(args: SolveArgs) -> anyhow::Result<()> {
     let wall = start.elapsed().as_secs_f64();
     let peak = proc_kb("/proc/self/status", "VmHWM:")
         .map_or("unknown".to_string(), |b| format!("{:.2} GiB", gib(b)));
-    println!(
+    crate::outln!(
         "solved {}: {} states x {} actions x {} layers (+{} warm-up), {:.2} s wall, {:.3e} successor-corner updates/s, {} threads, peak memory {} -> {}",
         config.name(),
         solution.table.n_states(),
@@ -215,6 +216,6 @@ pub fn run(args: SolveArgs) -> anyhow::Result<()> {
         solution.stats.threads,
         peak,
         out.display()
-    );
+    )?;
     Ok(())
 }

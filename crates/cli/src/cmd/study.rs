@@ -181,7 +181,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         action: SpecAction::Show { name },
     }) = &args.command
     {
-        print!("{}", casx_study::spec::builtin_text(name)?);
+        crate::out!("{}", casx_study::spec::builtin_text(name)?)?;
         return Ok(());
     }
     let options = args.options()?;
@@ -232,7 +232,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
             match outcome {
                 Some(outcome) => outcome,
                 None => {
-                    println!("study step {text} done");
+                    crate::outln!("study step {text} done")?;
                     return Ok(());
                 }
             }
@@ -242,15 +242,15 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         }
     };
     observer.finish_bar();
-    println!(
+    crate::outln!(
         "study done in {:.0} s: {}",
         outcome.wall_s,
         outcome.report.display()
-    );
+    )?;
     for row in outcome.rows.iter().filter(|r| r.logics != "none") {
         // The sets with a nominal risk (the paper's LLCEM and hovering sets).
         if row.risk_ratio.is_some() {
-            println!(
+            crate::outln!(
                 "  {:<9} {} {:<6} risk ratio {}  alert rate {:.3}",
                 row.set,
                 row.equipage,
@@ -258,7 +258,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
                 row.risk_ratio
                     .map_or("-".to_string(), |v| format!("{v:.4}")),
                 row.alert_rate
-            );
+            )?;
         }
     }
     Ok(())
@@ -284,11 +284,11 @@ fn slurm(
             earlier.jobs_txt().display()
         ));
         casx_cluster::slurm::wait(&earlier, observer)?;
-        println!(
+        crate::outln!(
             "study done on Slurm (followed the earlier submission for {:.0} s): {}",
             observer.start.elapsed().as_secs_f64(),
             options.out.join("report.html").display()
-        );
+        )?;
         return Ok(());
     }
     let options = casx_cluster::study::absolute_options(options)?;
@@ -312,25 +312,25 @@ fn slurm(
     ));
     let report = options.out.join("report.html");
     if !wait {
-        println!(
+        crate::outln!(
             "submitted the study to Slurm: {} jobs, the last ({}, the assembly) writes {}",
             submission.jobs.len(),
             submission.last().id,
             report.display(),
-        );
-        println!(
+        )?;
+        crate::outln!(
             "follow them with: squeue -j $(cut -d' ' -f1 {} | paste -sd, -)",
             submission.jobs_txt().display()
-        );
-        println!("logs: {}", submission.logs().display());
+        )?;
+        crate::outln!("logs: {}", submission.logs().display())?;
         return Ok(());
     }
     casx_cluster::slurm::wait(&submission, observer)?;
-    println!(
+    crate::outln!(
         "study done on Slurm in {:.0} s: {}",
         observer.start.elapsed().as_secs_f64(),
         report.display()
-    );
+    )?;
     Ok(())
 }
 
