@@ -74,7 +74,7 @@ impl<'a, L: AdvisoryLogic> Target<'a, L> {
     /// The encounter under `settings` (its master seed, model and reward).
     ///
     /// # Errors
-    /// [`StressError::Unsearchable`] (see [`check_searchable`]), a simulator error.
+    /// [`StressError::Unsearchable`] for a track without per-second commands, a simulator error.
     pub fn new(
         encounter: &'a Encounter,
         index: u64,

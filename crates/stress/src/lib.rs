@@ -11,6 +11,11 @@
 //! - [`Method::MonteCarlo`]: direct Monte Carlo, each simulation a fresh seed sequence (the
 //!   baseline).
 //!
+//! MCTS and the cross-entropy method search the seconds from [`SearchSettings::window_lead_s`]
+//! before the first alert of the encounter's nominal flight, the earlier seconds flown at the
+//! models' mode (every value 0); the reward is [`Reward`]'s (AST's). The choices and their
+//! measurements: `docs/decisions/stress.md`.
+//!
 //! The entry points: [`search_encounter`] (one encounter, one method) and [`search`] (encounters
 //! in parallel with rayon, every method on each). Each [`MethodResult`] holds POMDPStressTesting's
 //! metrics (failures, failure rate, index of the first failure, best log-likelihood), the
@@ -111,6 +116,10 @@ pub struct MctsSettings {
     pub hold: bool,
     /// The deepest level (in actions) the tree holds (deeper blocks are rollouts).
     pub max_depth: usize,
+    /// Whether the seconds before the searched window are the tree's first action (one seed,
+    /// white noise from it) rather than flown at the mode (every value 0).
+    #[serde(default)]
+    pub prefix_action: bool,
 }
 
 impl Default for MctsSettings {
@@ -122,6 +131,7 @@ impl Default for MctsSettings {
             block_s: 2,
             hold: false,
             max_depth: usize::MAX,
+            prefix_action: false,
         }
     }
 }
@@ -191,7 +201,7 @@ impl Default for SearchSettings {
             model: DisturbanceModel::default(),
             reward: Reward::default(),
             keep_sequences: 10,
-            window_lead_s: Some(30.0),
+            window_lead_s: Some(20.0),
             mcts: MctsSettings::default(),
             ce: CeSettings::default(),
         }

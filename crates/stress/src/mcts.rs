@@ -41,9 +41,11 @@ pub(crate) fn run<L: AdvisoryLogic>(
     // The spread of the returns seen (UCB's scale): Welford's running variance.
     let (mut count, mut mean, mut m2) = (0u64, 0.0f64, 0.0f64);
     let start = target.window_start;
+    // With a prefix action, level 0 of the tree is the seconds before the window.
+    let prefix = usize::from(s.prefix_action && start > 0);
     let depth_limit = s
         .max_depth
-        .min((target.seconds - start).div_ceil(s.block_s));
+        .min((target.seconds - start).div_ceil(s.block_s) + prefix);
     let (block, hold) = (s.block_s, s.hold);
     for i in 1..=settings.budget {
         let mut rng =
@@ -103,10 +105,22 @@ pub(crate) fn run<L: AdvisoryLogic>(
         let mut rollout_seed = 0;
         let flight = target.fly(|k| {
             if k < start {
-                return Disturbance::Explicit(StepDisturbance::ZERO);
+                if prefix == 0 {
+                    return Disturbance::Explicit(StepDisturbance::ZERO);
+                }
+                let action = match seeds.first() {
+                    Some(&seed) => seed,
+                    None => {
+                        if rollout_seed == 0 {
+                            rollout_seed = rng.next_u64();
+                        }
+                        rollout_seed
+                    }
+                };
+                return Disturbance::Seed(splitmix64(action ^ k as u64));
             }
             let k = k - start;
-            let b = k / block;
+            let b = k / block + prefix;
             let action = if b < seeds.len() {
                 seeds[b]
             } else {
@@ -123,7 +137,7 @@ pub(crate) fn run<L: AdvisoryLogic>(
         })?;
         let g = flight.reward;
         // A flight that ended (NMAC) inside the tree's path backs up only the blocks it flew.
-        let flown = flight.values.len().saturating_sub(start).div_ceil(block);
+        let flown = flight.values.len().saturating_sub(start).div_ceil(block) + prefix;
         log.note(i, flight);
         for (depth, &(node, edge)) in path.iter().enumerate() {
             if depth >= flown {
