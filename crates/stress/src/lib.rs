@@ -116,8 +116,9 @@ pub struct MctsSettings {
     pub hold: bool,
     /// The deepest level (in actions) the tree holds (deeper blocks are rollouts).
     pub max_depth: usize,
-    /// Whether the seconds before the searched window are the tree's first action (one seed,
-    /// white noise from it) rather than flown at the mode (every value 0).
+    /// Whether the seconds before the searched window are the tree's first action (its first
+    /// child flies them at the mode, every value 0; the others white noise from their seed)
+    /// rather than always at the mode.
     #[serde(default)]
     pub prefix_action: bool,
 }

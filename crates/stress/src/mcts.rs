@@ -103,9 +103,11 @@ pub(crate) fn run<L: AdvisoryLogic>(
         }
         // Simulation: the tree's seeds, then the rollout's.
         let mut rollout_seed = 0;
+        // The root's first child is the prefix at the mode; the others are seeded prefixes.
+        let mode_prefix = prefix == 0 || path.first().map(|p| p.1) == Some(0);
         let flight = target.fly(|k| {
             if k < start {
-                if prefix == 0 {
+                if mode_prefix {
                     return Disturbance::Explicit(StepDisturbance::ZERO);
                 }
                 let action = match seeds.first() {
