@@ -143,6 +143,16 @@ pub fn simulate_batch_carried<L: AdvisoryLogic>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn any_values_round_trip(values in proptest::array::uniform30(-1e6f64..1e6)) {
+            let d = StepDisturbance::from_values(&values);
+            prop_assert_eq!(d.to_values(), values);
+            prop_assert_eq!(d.values().collect::<Vec<_>>(), values.to_vec());
+        }
+    }
 
     #[test]
     fn values_round_trip_in_field_order() {
