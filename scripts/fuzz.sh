@@ -23,6 +23,7 @@ targets=(
     "casx-dynamics fuzz_pilot_delay"
     "casx-sweep fuzz_sweep_inputs"
     "casx-study fuzz_study_json"
+    "casx-study fuzz_study_spec"
     "casx-cli fuzz_states_csv"
 )
 for target in "${targets[@]}"; do

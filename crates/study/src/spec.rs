@@ -615,7 +615,7 @@ impl StudySpec {
                 return Err(fail(src.at(
                     &s.count,
                     &key("count"),
-                    &format!("{count} (expected 1 to {max} encounters)"),
+                    format!("{count} (expected 1 to {max} encounters)"),
                 )));
             }
             let mut roles = Vec::new();

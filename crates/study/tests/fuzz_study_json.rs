@@ -22,12 +22,13 @@ fn plans() -> &'static [String] {
                     n_llcem: None,
                     n_opsuit: None,
                     n_hovering: None,
-                    seed: 1,
+                    seed: Some(1),
                     threads: None,
                     model_dir: None,
                     operating_point: OperatingPointChoice::Default,
                     pilot_delay: casx_dynamics::DelayModel::CLASSIC,
                     logics: LogicFamily::Paper,
+                    spec: None,
                 };
                 serde_json::to_string_pretty(&StudyPlan::new(&options).unwrap()).unwrap()
             })

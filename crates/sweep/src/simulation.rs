@@ -255,13 +255,8 @@ pub fn simulate_to_files(run: &Simulation<'_>, observer: &dyn RunObserver) -> Re
             .skip(range.start as usize)
             .take(total as usize)
             .collect::<std::result::Result<Vec<_>, _>>()?;
-        let runs = casx_sim::simulate_batch_carried(
-            &pairs,
-            range.start,
-            equipage,
-            run.config,
-            run.seed,
-        )?;
+        let runs =
+            casx_sim::simulate_batch_carried(&pairs, range.start, equipage, run.config, run.seed)?;
         for flown in &runs {
             sink(&flown.record)?;
         }
