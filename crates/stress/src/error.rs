@@ -31,6 +31,45 @@ pub enum StressError {
         /// The simulation that found it.
         iteration: u64,
     },
+    /// An encounter selection is not `I`, `I..J` (I < J) or a comma list of them.
+    #[error(
+        "index selection `{text}`: expected I, I..J (I < J) or a comma list of them, with non-negative integers"
+    )]
+    BadSelection {
+        /// The selection as given.
+        text: String,
+    },
+    /// An encounter selection names an index past the set's end.
+    #[error(
+        "index selection {text}: {index} is not in the set (it has {count} encounters, indices 0..{count})"
+    )]
+    IndexOutOfRange {
+        /// The selection as given.
+        text: String,
+        /// The first index past the end.
+        index: u64,
+        /// The set's encounter count.
+        count: u64,
+    },
+    /// An output file could not be written.
+    #[error("writing {}: {source}", path.display())]
+    Write {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A result could not be rendered as JSON.
+    #[error("rendering {what} as JSON: {source}")]
+    Json {
+        /// What was rendered.
+        what: &'static str,
+        /// Why.
+        source: serde_json::Error,
+    },
+    /// The failure set could not be written.
+    #[error(transparent)]
+    Set(#[from] casx_encounters::EncounterError),
     /// The simulator failed.
     #[error(transparent)]
     Sim(#[from] casx_sim::SimError),

@@ -32,6 +32,8 @@ pub mod error;
 mod flight;
 mod mc;
 mod mcts;
+pub mod output;
+pub mod resume;
 
 pub use error::StressError;
 pub use flight::{Reward, Target};

@@ -5,12 +5,13 @@
 //! run's fingerprint); a rerun reuses those that parse and match, and redoes the others.
 
 use anyhow::{Context, bail};
-use casx_encounters::{Encounter, SetHeader, SetReader, SetWriter};
+use casx_encounters::{Encounter, SetReader};
 use casx_metrics::report::encounter_page;
 use casx_sim::{Equipage, LogicSelection, LogicSet, SimConfig, TableLogic, load_tables};
-use casx_stress::{EncounterResult, Method, SearchSettings, StressObserver};
+use casx_stress::output::{MostLikely, RunDescription, trace_most_likely, write_failures};
+use casx_stress::resume::{reuse, run_fingerprint, select_indices, write_encounter};
+use casx_stress::{EncounterResult, Method, SearchSettings, StressError, StressObserver};
 use clap::Args;
-use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -69,40 +70,18 @@ pub struct StressArgs {
     pub pilot_delay: String,
 }
 
-/// The indices `--index` names: a comma list of `I` and `I..J` (from I to J - 1), sorted.
+/// The indices `--index` names ([`casx_stress::resume::select_indices`]), its errors naming the
+/// flag and the set file.
 fn parse_indices(text: &str, count: u64, file: &Path) -> anyhow::Result<Vec<u64>> {
-    let bad = || {
-        anyhow::anyhow!(
+    select_indices(text, count).map_err(|e| match e {
+        StressError::IndexOutOfRange { index, count, .. } => anyhow::anyhow!(
+            "--index {text}: {index} is not in {} (it has {count} encounters, indices 0..{count})",
+            file.display()
+        ),
+        _ => anyhow::anyhow!(
             "--index `{text}`: expected I, I..J (I < J) or a comma list of them, with non-negative integers"
-        )
-    };
-    let mut out = Vec::new();
-    for part in text.split(',') {
-        let (start, end) = match part.split_once("..") {
-            Some((a, b)) => (
-                a.trim().parse::<u64>().map_err(|_| bad())?,
-                b.trim().parse::<u64>().map_err(|_| bad())?,
-            ),
-            None => {
-                let i = part.trim().parse::<u64>().map_err(|_| bad())?;
-                (i, i.saturating_add(1))
-            }
-        };
-        if start >= end {
-            return Err(bad());
-        }
-        if end > count {
-            bail!(
-                "--index {text}: {} is not in {} (it has {count} encounters, indices 0..{count})",
-                end - 1,
-                file.display()
-            );
-        }
-        out.extend(start..end);
-    }
-    out.sort_unstable();
-    out.dedup();
-    Ok(out)
+        ),
+    })
 }
 
 fn parse_methods(text: &str) -> anyhow::Result<Vec<Method>> {
@@ -116,64 +95,6 @@ fn parse_methods(text: &str) -> anyhow::Result<Vec<Method>> {
     Ok(out)
 }
 
-/// One encounter's results on disk, with what they were computed from.
-#[derive(serde::Serialize, serde::Deserialize)]
-struct EncounterFile {
-    fingerprint: String,
-    result: EncounterResult,
-}
-
-fn encounter_path(dir: &Path, index: u64) -> PathBuf {
-    dir.join("encounters").join(format!("{index}.json"))
-}
-
-/// Every float of `value` as its bit pattern (`"f64:<hex>"`): serde_json's parser does not
-/// round-trip every float exactly, and a reused result must be the bits that were computed.
-fn floats_to_bits(value: &mut serde_json::Value) {
-    use serde_json::Value;
-    match value {
-        Value::Number(n) if n.is_f64() => {
-            let bits = n.as_f64().expect("an f64").to_bits();
-            *value = Value::String(format!("f64:{bits:016x}"));
-        }
-        Value::Array(items) => items.iter_mut().for_each(floats_to_bits),
-        Value::Object(map) => map.values_mut().for_each(floats_to_bits),
-        _ => {}
-    }
-}
-
-/// The inverse of [`floats_to_bits`] (`None` for a malformed pattern).
-fn bits_to_floats(value: &mut serde_json::Value) -> Option<()> {
-    use serde_json::Value;
-    match value {
-        Value::String(s) if s.starts_with("f64:") => {
-            let bits = u64::from_str_radix(&s[4..], 16).ok()?;
-            *value = Value::Number(serde_json::Number::from_f64(f64::from_bits(bits))?);
-        }
-        Value::Array(items) => items.iter_mut().try_for_each(bits_to_floats)?,
-        Value::Object(map) => map.values_mut().try_for_each(bits_to_floats)?,
-        _ => {}
-    }
-    Some(())
-}
-
-/// A finished encounter's file, if it parses and was computed for this run.
-fn reuse(dir: &Path, index: u64, fingerprint: &str, methods: &[Method]) -> Option<EncounterResult> {
-    let bytes = std::fs::read(encounter_path(dir, index)).ok()?;
-    let mut value: serde_json::Value = serde_json::from_slice(&bytes).ok()?;
-    bits_to_floats(&mut value)?;
-    let file: EncounterFile = serde_json::from_value(value).ok()?;
-    let ok = file.fingerprint == fingerprint
-        && file.result.index == index
-        && file
-            .result
-            .methods
-            .iter()
-            .map(|m| m.method)
-            .eq(methods.iter().copied());
-    ok.then_some(file.result)
-}
-
 struct Writer<'a> {
     dir: &'a Path,
     fingerprint: &'a str,
@@ -183,57 +104,11 @@ struct Writer<'a> {
 
 impl StressObserver for Writer<'_> {
     fn encounter_done(&self, result: &EncounterResult, _done: u64, _total: u64) {
-        let file = EncounterFile {
-            fingerprint: self.fingerprint.to_string(),
-            result: result.clone(),
-        };
-        let written = serde_json::to_value(&file)
-            .and_then(|mut value| {
-                floats_to_bits(&mut value);
-                serde_json::to_vec(&value)
-            })
-            .map_err(anyhow::Error::from)
-            .and_then(|json| write_atomically(&encounter_path(self.dir, result.index), &json));
-        if let Err(e) = written {
-            self.failed.lock().expect("lock").get_or_insert(e);
+        if let Err(e) = write_encounter(self.dir, self.fingerprint, result) {
+            self.failed.lock().expect("lock").get_or_insert(e.into());
         }
         self.bar.inc(1);
     }
-}
-
-#[derive(serde::Serialize)]
-struct SummaryRow {
-    encounter: u64,
-    id: u64,
-    method: Method,
-    simulations: u64,
-    failures: u64,
-    failure_rate: f64,
-    first_failure_index: Option<u64>,
-    best_log_likelihood: Option<f64>,
-    min_miss_distance: f64,
-}
-
-#[derive(serde::Serialize)]
-struct MethodTotals {
-    method: Method,
-    encounters: usize,
-    encounters_with_failures: usize,
-    failures: u64,
-    simulations: u64,
-}
-
-#[derive(serde::Serialize)]
-struct Summary {
-    encounters_file: String,
-    index: String,
-    own: String,
-    intruder: String,
-    seed: u64,
-    budget: u64,
-    settings: SearchSettings,
-    totals: Vec<MethodTotals>,
-    results: Vec<SummaryRow>,
 }
 
 /// Run `casx stress`.
@@ -329,16 +204,15 @@ pub fn run(args: StressArgs) -> anyhow::Result<()> {
                 .map(|t| format!("{}: {}", d.name(), t.inner().config().name()))
         })
         .collect();
-    let fingerprint = serde_json::to_string(&(
+    let fingerprint = run_fingerprint(
         &header,
-        own_sel.to_string(),
-        int_sel.to_string(),
+        own_sel,
+        int_sel,
         &table_names,
-        format!("{config:?}"),
+        &config,
         &settings,
-        methods.iter().map(|m| m.name()).collect::<Vec<_>>(),
-        env!("CARGO_PKG_VERSION"),
-    ))?;
+        &methods,
+    )?;
 
     let mut results: Vec<Option<EncounterResult>> = encounters
         .iter()
@@ -384,17 +258,17 @@ pub fn run(args: StressArgs) -> anyhow::Result<()> {
         .map(|r| r.expect("every encounter"))
         .collect();
 
-    write_outputs(
-        &args,
-        &header,
-        &encounters,
-        &results,
-        equipage,
-        &config,
-        &settings,
-        own_sel,
-        int_sel,
-    )?;
+    let run = RunDescription {
+        encounters_file: &args.encounters,
+        index: &args.index,
+        own: own_sel,
+        intruder: int_sel,
+    };
+    let most_likely = write_failures(&args.out, &header, &encounters, &results, &settings, &run)?;
+    // The most likely failure: its trace and page (none when nothing failed).
+    if let Some(most_likely) = most_likely {
+        draw_most_likely(&args, &most_likely, equipage, &config, &settings, run)?;
+    }
     let mut out = std::io::stdout().lock();
     for m in &methods {
         let rows = results
@@ -425,197 +299,37 @@ pub fn run(args: StressArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn advisories_text(f: &casx_stress::Failure) -> String {
-    f.advisories
-        .iter()
-        .map(|a| format!("{}:{}:{}", a.t_s, a.dimension, a.advisory))
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
-#[allow(clippy::too_many_arguments)]
-fn write_outputs(
+/// The most likely failure's trace CSV ([`casx_stress::output::trace_most_likely`]) and its
+/// figure and page (`most_likely.svg`, `most_likely.html`, drawn by the study's trace figure).
+fn draw_most_likely(
     args: &StressArgs,
-    header: &SetHeader,
-    encounters: &[(u64, Encounter)],
-    results: &[EncounterResult],
+    most_likely: &MostLikely<'_>,
     equipage: Equipage<'_, &TableLogic>,
     config: &SimConfig,
     settings: &SearchSettings,
-    own_sel: LogicSelection,
-    int_sel: LogicSelection,
+    run: RunDescription<'_>,
 ) -> anyhow::Result<()> {
-    // failures.csv and failures.casxe: every failure; the kept ones into the set, in order.
-    let mut csv = String::from(
-        "encounter,id,method,rank,iteration,log_likelihood,nmac_s,hmd_ft,vmd_ft,replay_index,advisories\n",
+    let (flown, steps) = trace_most_likely(&args.out, most_likely, equipage, config)?;
+    let set_name = args.encounters.file_name().map_or_else(
+        || args.encounters.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
     );
-    let mut exported: Vec<(&Encounter, casx_encounters::CarriedDisturbance)> = Vec::new();
-    let mut best: Option<(f64, usize)> = None;
-    for (r, (_, encounter)) in results.iter().zip(encounters) {
-        for m in &r.methods {
-            for (rank, f) in m.found.iter().enumerate() {
-                let replay = f.carried(settings.seed, &settings.model).map(|c| {
-                    exported.push((encounter, c));
-                    exported.len() - 1
-                });
-                if let Some(at) = replay
-                    && best.is_none_or(|(ll, _)| f.log_likelihood > ll)
-                {
-                    best = Some((f.log_likelihood, at));
-                }
-                writeln!(
-                    csv,
-                    "{},{},{},{},{},{},{},{},{},{},{}",
-                    r.index,
-                    r.id,
-                    m.method,
-                    rank + 1,
-                    f.iteration,
-                    f.log_likelihood,
-                    f.nmac_s,
-                    f.hmd_ft,
-                    f.vmd_ft,
-                    replay.map_or(String::new(), |i| i.to_string()),
-                    advisories_text(f)
-                )?;
-            }
-        }
-    }
-    write_atomically(&args.out.join("failures.csv"), csv.as_bytes())?;
-    let set_path = args.out.join("failures.casxe");
-    let mut set_header = header.clone();
-    set_header.first_index = 0;
-    set_header.count = exported.len() as u64;
-    set_header.generator = concat!("casx stress ", env!("CARGO_PKG_VERSION")).to_string();
-    let mut set = SetWriter::create_carrying(&set_path, &set_header)?;
-    for (e, c) in &exported {
-        set.write_carrying(e, Some(c))?;
-    }
-    set.finish()?;
-
-    let rows: Vec<SummaryRow> = results
-        .iter()
-        .flat_map(|r| {
-            r.methods.iter().map(|m| SummaryRow {
-                encounter: r.index,
-                id: r.id,
-                method: m.method,
-                simulations: m.simulations,
-                failures: m.failures,
-                failure_rate: m.failure_rate,
-                first_failure_index: m.first_failure_index,
-                best_log_likelihood: m.best_log_likelihood,
-                min_miss_distance: m.min_miss_distance,
-            })
-        })
-        .collect();
-    let methods: Vec<Method> = results
-        .first()
-        .map(|r| r.methods.iter().map(|m| m.method).collect())
-        .unwrap_or_default();
-    let totals = methods
-        .iter()
-        .map(|&method| {
-            let of: Vec<&SummaryRow> = rows.iter().filter(|r| r.method == method).collect();
-            MethodTotals {
-                method,
-                encounters: of.len(),
-                encounters_with_failures: of.iter().filter(|r| r.failures > 0).count(),
-                failures: of.iter().map(|r| r.failures).sum(),
-                simulations: of.iter().map(|r| r.simulations).sum(),
-            }
-        })
-        .collect();
-    let summary = Summary {
-        encounters_file: args.encounters.display().to_string(),
-        index: args.index.clone(),
-        own: own_sel.to_string(),
-        intruder: if int_sel.any() {
-            int_sel.to_string()
-        } else {
-            "unequipped".into()
+    let mut trace = casx_study::encounter_trace(
+        &casx_study::FlownEncounter {
+            encounter: most_likely.encounter,
+            index: most_likely.index,
+            set: &set_name,
+            own: (run.own, equipage.own),
+            intruder: (run.intruder, equipage.intruder),
+            config,
+            seed: settings.seed,
         },
-        seed: settings.seed,
-        budget: settings.budget,
-        settings: *settings,
-        totals,
-        results: rows,
-    };
-    let json = serde_json::to_string_pretty(&summary)?;
-    write_atomically(
-        &args.out.join("summary.json"),
-        format!("{json}\n").as_bytes(),
-    )?;
-
-    // The most likely failure: its trace and page (none when nothing failed).
-    if let Some((_, at)) = best {
-        let (encounter, carried) = &exported[at];
-        let index = encounters
-            .iter()
-            .find(|(_, e)| std::ptr::eq(e, *encounter))
-            .map_or(0, |(i, _)| *i);
-        let (run, steps) =
-            casx_sim::simulate_carried_traced(encounter, index, equipage, config, carried)?;
-        write_trace_csv(&args.out.join("most_likely_trace.csv"), index, &steps)?;
-        let set_name = args.encounters.file_name().map_or_else(
-            || args.encounters.display().to_string(),
-            |n| n.to_string_lossy().into_owned(),
-        );
-        let mut trace = casx_study::encounter_trace(
-            &casx_study::FlownEncounter {
-                encounter,
-                index,
-                set: &set_name,
-                own: (own_sel, equipage.own),
-                intruder: (int_sel, equipage.intruder),
-                config,
-                seed: settings.seed,
-            },
-            &steps,
-            &run,
-        );
-        trace.window_s = Some(trace.auto_window());
-        let (svg, html) = encounter_page(&trace).context("drawing the most likely failure")?;
-        write_atomically(&args.out.join("most_likely.svg"), svg.markup.as_bytes())?;
-        write_atomically(&args.out.join("most_likely.html"), html.as_bytes())?;
-    }
-    Ok(())
-}
-
-fn write_trace_csv(path: &Path, index: u64, steps: &[casx_sim::TraceStep]) -> anyhow::Result<()> {
-    let mut text = String::from(
-        "index,t_s,own_x_ft,own_y_ft,own_h_ft,own_speed_fps,own_heading_deg,own_vertical_rate_fps,\
-int_x_ft,int_y_ft,int_h_ft,int_speed_fps,int_heading_deg,int_vertical_rate_fps,hsep_ft,vsep_ft,\
-own_speed_adv,own_horizontal_adv,own_vertical_adv,int_speed_adv,int_horizontal_adv,int_vertical_adv\n",
+        &steps,
+        &flown,
     );
-    let adv = |a: &Option<String>| a.clone().unwrap_or_default();
-    for s in steps {
-        let (o, i) = (&s.own, &s.intruder);
-        writeln!(
-            text,
-            "{index},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            s.t_s,
-            o.x_ft,
-            o.y_ft,
-            o.h_ft,
-            o.ground_speed_fps,
-            o.heading_rad.to_degrees(),
-            o.vertical_rate_fps,
-            i.x_ft,
-            i.y_ft,
-            i.h_ft,
-            i.ground_speed_fps,
-            i.heading_rad.to_degrees(),
-            i.vertical_rate_fps,
-            (i.x_ft - o.x_ft).hypot(i.y_ft - o.y_ft),
-            (i.h_ft - o.h_ft).abs(),
-            adv(&s.own_advisories[0]),
-            adv(&s.own_advisories[1]),
-            adv(&s.own_advisories[2]),
-            adv(&s.intruder_advisories[0]),
-            adv(&s.intruder_advisories[1]),
-            adv(&s.intruder_advisories[2]),
-        )?;
-    }
-    write_atomically(path, text.as_bytes())
+    trace.window_s = Some(trace.auto_window());
+    let (svg, html) = encounter_page(&trace).context("drawing the most likely failure")?;
+    write_atomically(&args.out.join("most_likely.svg"), svg.markup.as_bytes())?;
+    write_atomically(&args.out.join("most_likely.html"), html.as_bytes())?;
+    Ok(())
 }
