@@ -5,7 +5,9 @@
 
 use std::path::Path;
 
-use casx_mdp::sharded::{self, BackupSample, Shard, ShardObserver, ShardPlan, ShardReport};
+use casx_mdp::sharded::{
+    self, BackupSample, RowsCacheUse, Shard, ShardObserver, ShardPlan, ShardReport,
+};
 use casx_mdp::solver::SolveOptions;
 use casx_mdp::table::TableHeader;
 
@@ -113,4 +115,153 @@ pub fn clean(
     let (_, options, header) = setup(config)?;
     sharded::clean(&header, &options, work, assembled)
         .map_err(mdp_err(config, "cleaning the work directory of"))
+}
+
+/// `casx solve --plan`'s report: the measured backups, and the memory, disk and time of a sharded
+/// solve of `config_name` on `shards` workers of `threads` threads each.
+pub fn plan_text(
+    config_name: &str,
+    sample: &BackupSample,
+    plan: &ShardPlan,
+    warm_start_iterations: usize,
+    threads: usize,
+    shards: usize,
+    measured_seconds: f64,
+) -> String {
+    let per_state = sample.streaming_seconds_per_state();
+    let core_seconds = plan.core_hours * 3600.0;
+    let wall = core_seconds / (shards * threads) as f64;
+    let warm = warm_start_iterations;
+    let mut text = String::new();
+    text.push_str(&format!(
+        "plan for {}: {} states x {} actions, {} steps ({} warm-up iterations: --layer 0..{}; {} tau layers: --layer {}..{})\n",
+        config_name,
+        sample.n_states,
+        sample.n_actions,
+        plan.steps,
+        warm,
+        warm.saturating_sub(1),
+        plan.layers,
+        warm,
+        plan.steps - 1
+    ));
+    text.push_str(&format!(
+        "measured: {} chunks ({} states) on one thread in {:.2} s: build {:.3e} s/state, backup with rewards {:.3e} s/state (in-memory backup, rewards cached: {:.3e}) ({:.1} successor-corner updates per state, {:.1} entries per row)\n",
+        sample.chunks,
+        sample.states,
+        measured_seconds,
+        sample.build_seconds_per_state,
+        sample.streaming_backup_seconds_per_state,
+        sample.backup_seconds_per_state,
+        sample.updates_per_state,
+        sample.entries_per_row
+    ));
+    text.push_str(&format!(
+        "memory per worker ({threads} threads): {:.2} GiB (previous layer's values {:.2} GiB memory-mapped, shared by the workers of one node); in-memory solve instead: {:.2} GiB\n",
+        gib(plan.worker_memory_bytes),
+        gib(8 * sample.n_states as u64),
+        gib(plan.in_memory_bytes)
+    ));
+    text.push_str(&format!(
+        "disk: work directory {:.2} GiB (every step's values and the layers' Q rows), table {:.2} GiB\n",
+        gib(plan.work_disk_bytes),
+        gib(plan.table_bytes)
+    ));
+    text.push_str(&format!(
+        "rows cache (--rows-cache, node-local scratch): {:.2} GiB per worker at {shards} shards, {:.2} GiB in all ({:.0} bytes per state, measured); with it {:.3e} core-seconds per state and step over the whole solve, {:.2} core-hours in all (the first step builds and writes, the others read); writing adds {:.2} GiB to a worker's memory\n",
+        gib(plan.rows_cache_bytes_per_worker(shards)),
+        gib(plan.rows_cache_bytes),
+        sample.rows_cache_bytes_per_state,
+        sample.amortised_cached_seconds_per_state,
+        plan.core_hours_with_rows_cache,
+        gib(plan.rows_cache_write_memory_bytes)
+    ));
+    text.push_str(&format!(
+        "compute: {:.3e} core-seconds per state and step, {:.2} core-hours in all; wall time with {shards} workers x {threads} threads: {} (compute only; add the check of each previous layer, one sequential read of {:.2} GiB per worker and step)\n",
+        per_state,
+        plan.core_hours,
+        hms(wall),
+        gib(8 * sample.n_states as u64)
+    ));
+    text
+}
+
+/// One shard worker's report line: what it solved, how fast, its peak memory (`peak`, as the
+/// caller measured it) and its use of the rows cache.
+pub fn shard_report_text(
+    config_name: &str,
+    step: usize,
+    shard: Shard,
+    report: &ShardReport,
+    peak: &str,
+) -> String {
+    let rows = match &report.rows_cache {
+        RowsCacheUse::Off => String::new(),
+        RowsCacheUse::Written {
+            path,
+            bytes,
+            stale_files_removed,
+            stale_bytes_removed,
+        } => {
+            let stale = if *stale_files_removed > 0 {
+                format!(
+                    "; removed {stale_files_removed} temporary file(s) of killed writers of it ({:.3} GiB)",
+                    gib(*stale_bytes_removed)
+                )
+            } else {
+                String::new()
+            };
+            format!(
+                "; rows cache written to {} ({:.3} GiB){stale}",
+                path.display(),
+                gib(*bytes)
+            )
+        }
+        RowsCacheUse::Read { path, bytes } => {
+            format!(
+                "; rows read from the rows cache {} ({:.3} GiB)",
+                path.display(),
+                gib(*bytes)
+            )
+        }
+    };
+    format!(
+        "{} step {step} shard {}/{}: states {}..{}, {} in {:.2} s ({:.3e} successor-corner updates/s; previous step checked in {:.2} s), peak memory {peak}{rows}",
+        config_name,
+        shard.index,
+        shard.count,
+        report.states.start,
+        report.states.end,
+        if report.verified_existing {
+            "already solved: recomputed, the same bytes as its marker and its files"
+        } else {
+            "solved"
+        },
+        report.elapsed.as_secs_f64(),
+        report.updates as f64 / report.elapsed.as_secs_f64().max(1e-9),
+        report.input_elapsed.as_secs_f64(),
+    )
+}
+
+fn gib(bytes: u64) -> f64 {
+    bytes as f64 / (1u64 << 30) as f64
+}
+
+/// Seconds as `H:MM:SS`.
+fn hms(seconds: f64) -> String {
+    let s = seconds.max(0.0).round() as u64;
+    format!("{}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60)
+}
+
+#[cfg(test)]
+mod report_tests {
+    use super::hms;
+
+    #[test]
+    fn hms_rounds_and_clamps() {
+        assert_eq!(hms(0.0), "0:00:00");
+        assert_eq!(hms(-5.0), "0:00:00");
+        assert_eq!(hms(59.6), "0:01:00");
+        assert_eq!(hms(3.0 * 3600.0 + 61.0), "3:01:01");
+    }
 }

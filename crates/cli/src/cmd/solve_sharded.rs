@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use casx_logics::LogicConfig;
-use casx_mdp::sharded::{self, Shard, ShardObserver};
+use casx_mdp::sharded::{Shard, ShardObserver};
 use indicatif::ProgressBar;
 
 use super::solve::{SolveArgs, gib, proc_kb};
@@ -48,11 +48,6 @@ fn pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
         pool = pool.num_threads(n);
     }
     pool.build().context("building the thread pool")
-}
-
-fn hms(seconds: f64) -> String {
-    let s = seconds.max(0.0).round() as u64;
-    format!("{}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60)
 }
 
 /// Run the sharded modes.
@@ -153,53 +148,11 @@ fn worker(
     );
     bar.finish_and_clear();
     let report = report?;
-    let rows = match report.rows_cache {
-        sharded::RowsCacheUse::Off => String::new(),
-        sharded::RowsCacheUse::Written {
-            path,
-            bytes,
-            stale_files_removed,
-            stale_bytes_removed,
-        } => {
-            let stale = if stale_files_removed > 0 {
-                format!(
-                    "; removed {stale_files_removed} temporary file(s) of killed writers of it ({:.3} GiB)",
-                    gib(stale_bytes_removed)
-                )
-            } else {
-                String::new()
-            };
-            format!(
-                "; rows cache written to {} ({:.3} GiB){stale}",
-                path.display(),
-                gib(bytes)
-            )
-        }
-        sharded::RowsCacheUse::Read { path, bytes } => {
-            format!(
-                "; rows read from the rows cache {} ({:.3} GiB)",
-                path.display(),
-                gib(bytes)
-            )
-        }
-    };
     let peak = proc_kb("/proc/self/status", "VmHWM:")
         .map_or("unknown".to_string(), |b| format!("{:.2} GiB", gib(b)));
     crate::outln!(
-        "{} step {step} shard {}/{}: states {}..{}, {} in {:.2} s ({:.3e} successor-corner updates/s; previous step checked in {:.2} s), peak memory {peak}{rows}",
-        config.name(),
-        shard.index,
-        shard.count,
-        report.states.start,
-        report.states.end,
-        if report.verified_existing {
-            "already solved: recomputed, the same bytes as its marker and its files"
-        } else {
-            "solved"
-        },
-        report.elapsed.as_secs_f64(),
-        report.updates as f64 / report.elapsed.as_secs_f64().max(1e-9),
-        report.input_elapsed.as_secs_f64(),
+        "{}",
+        casx_logics::sharded::shard_report_text(config.name(), step, shard, &report, &peak)
     )?;
     Ok(())
 }
@@ -240,61 +193,15 @@ fn plan(args: &SolveArgs, config: &LogicConfig, threads: usize) -> anyhow::Resul
     let started = Instant::now();
     let (sample, plan) = casx_logics::sharded::plan(config, args.sample_chunks, threads)?;
     let (_, options, _) = casx_logics::sharded::setup(config)?;
-    let per_state = sample.streaming_seconds_per_state();
-    let core_seconds = plan.core_hours * 3600.0;
-    let wall = core_seconds / (shards * threads) as f64;
-    let warm = options.warm_start_iterations;
-    let mut text = String::new();
-    text.push_str(&format!(
-        "plan for {}: {} states x {} actions, {} steps ({} warm-up iterations: --layer 0..{}; {} tau layers: --layer {}..{})\n",
+    let text = casx_logics::sharded::plan_text(
         config.name(),
-        sample.n_states,
-        sample.n_actions,
-        plan.steps,
-        warm,
-        warm.saturating_sub(1),
-        plan.layers,
-        warm,
-        plan.steps - 1
-    ));
-    text.push_str(&format!(
-        "measured: {} chunks ({} states) on one thread in {:.2} s: build {:.3e} s/state, backup with rewards {:.3e} s/state (in-memory backup, rewards cached: {:.3e}) ({:.1} successor-corner updates per state, {:.1} entries per row)\n",
-        sample.chunks,
-        sample.states,
+        &sample,
+        &plan,
+        options.warm_start_iterations,
+        threads,
+        shards,
         started.elapsed().as_secs_f64(),
-        sample.build_seconds_per_state,
-        sample.streaming_backup_seconds_per_state,
-        sample.backup_seconds_per_state,
-        sample.updates_per_state,
-        sample.entries_per_row
-    ));
-    text.push_str(&format!(
-        "memory per worker ({threads} threads): {:.2} GiB (previous layer's values {:.2} GiB memory-mapped, shared by the workers of one node); in-memory solve instead: {:.2} GiB\n",
-        gib(plan.worker_memory_bytes),
-        gib(8 * sample.n_states as u64),
-        gib(plan.in_memory_bytes)
-    ));
-    text.push_str(&format!(
-        "disk: work directory {:.2} GiB (every step's values and the layers' Q rows), table {:.2} GiB\n",
-        gib(plan.work_disk_bytes),
-        gib(plan.table_bytes)
-    ));
-    text.push_str(&format!(
-        "rows cache (--rows-cache, node-local scratch): {:.2} GiB per worker at {shards} shards, {:.2} GiB in all ({:.0} bytes per state, measured); with it {:.3e} core-seconds per state and step over the whole solve, {:.2} core-hours in all (the first step builds and writes, the others read); writing adds {:.2} GiB to a worker's memory\n",
-        gib(plan.rows_cache_bytes_per_worker(shards)),
-        gib(plan.rows_cache_bytes),
-        sample.rows_cache_bytes_per_state,
-        sample.amortised_cached_seconds_per_state,
-        plan.core_hours_with_rows_cache,
-        gib(plan.rows_cache_write_memory_bytes)
-    ));
-    text.push_str(&format!(
-        "compute: {:.3e} core-seconds per state and step, {:.2} core-hours in all; wall time with {shards} workers x {threads} threads: {} (compute only; add the check of each previous layer, one sequential read of {:.2} GiB per worker and step)\n",
-        per_state,
-        plan.core_hours,
-        hms(wall),
-        gib(8 * sample.n_states as u64)
-    ));
+    );
     crate::out!("{text}")?;
     if let Some(work) = &args.work {
         std::fs::create_dir_all(work).with_context(|| format!("creating {}", work.display()))?;
