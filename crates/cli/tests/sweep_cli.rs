@@ -116,12 +116,14 @@ fn sweep_args<'a>(out: &'a str, model_dir: &'a str, threads: &'a str) -> Vec<&'a
     ]
 }
 
+/// Flights written whole: a run file counts once its seal (`<file>.crc32`, written after it) is
+/// in place; a kill between the two leaves a run that resume flies again.
 fn runs_done(dir: &Path) -> usize {
     std::fs::read_dir(dir.join("runs"))
         .map(|entries| {
             entries
                 .filter_map(Result::ok)
-                .filter(|e| e.file_name().to_string_lossy().ends_with(".csv"))
+                .filter(|e| e.file_name().to_string_lossy().ends_with(".csv.crc32"))
                 .count()
         })
         .unwrap_or(0)

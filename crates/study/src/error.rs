@@ -59,13 +59,6 @@ pub type Result<T, E = StudyError> = std::result::Result<T, E>;
 pub(crate) trait Context<T> {
     /// Wraps the error in [`StudyError::Step`] (a `None` becomes [`StudyError::Options`]).
     fn with_context<F: FnOnce() -> String>(self, step: F) -> Result<T>;
-    /// [`Context::with_context`] with a fixed text.
-    fn context(self, step: &str) -> Result<T>
-    where
-        Self: Sized,
-    {
-        self.with_context(|| step.to_string())
-    }
 }
 
 impl<T, E: Into<StudyError>> Context<T> for std::result::Result<T, E> {

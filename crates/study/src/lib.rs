@@ -166,7 +166,7 @@ impl StudyPlan {
     /// The spec the options name, with their overrides (counts, seed, operating point).
     pub fn spec(options: &StudyOptions) -> crate::Result<StudySpec> {
         if options.quick && options.tiny {
-            bail!("--quick and --tiny are two variants: choose one");
+            bail!("the quick and tiny variants exclude each other: choose one");
         }
         let mut spec = match &options.spec {
             None => {
@@ -182,7 +182,7 @@ impl StudyPlan {
             Some(choice) => {
                 if options.quick || options.tiny || options.logics != LogicFamily::Paper {
                     bail!(
-                        "--quick, --tiny and --logics choose a built-in spec; with a spec of your own, set its sizes and logics in it"
+                        "the quick and tiny variants and the logic family choose a built-in spec; with a spec of your own, set its sizes and logics in it"
                     );
                 }
                 match choice {
@@ -199,13 +199,15 @@ impl StudyPlan {
             let Some(n) = n else { continue };
             let max = casx_encounters::MAX_SET_ENCOUNTERS;
             if n == 0 || n > max {
-                bail!("--n-{name} must be 1 to {max}, got {n}");
+                bail!("set {name}: the count must be 1 to {max}, got {n}");
             }
             let set = spec
                 .sets
                 .iter_mut()
                 .find(|s| s.name == name)
-                .with_context(|| format!("--n-{name}: the spec has no set {name}"))?;
+                .with_context(|| {
+                    format!("set {name}: a count is given, but the spec has no such set")
+                })?;
             set.count = n;
         }
         if let Some(seed) = options.seed {
@@ -937,51 +939,6 @@ pub enum StudyTask {
     },
 }
 
-impl StudyTask {
-    /// Parses `--task` (with `--shard` for a run, `--shards` for a merge and `--started-at`,
-    /// seconds since the Unix epoch, for the assembly).
-    pub fn parse(
-        text: &str,
-        shard: Option<&str>,
-        shards: Option<u64>,
-        started_at: Option<u64>,
-    ) -> crate::Result<Self> {
-        let (kind, name) = text.split_once(':').unwrap_or((text, ""));
-        let named = |what: &str| -> crate::Result<String> {
-            crate::error::ensure!(
-                !name.is_empty(),
-                "--task {kind}:NAME: the {what} is missing"
-            );
-            Ok(name.to_string())
-        };
-        let task = match kind {
-            "table" => StudyTask::Table(named("preset")?),
-            "set" => StudyTask::Set(named("set")?),
-            "run" => StudyTask::Run {
-                stem: named("run")?,
-                shard: shard
-                    .map(|s| s.parse::<Shard>().context("--shard"))
-                    .transpose()?,
-            },
-            "merge" => StudyTask::Merge {
-                stem: named("run")?,
-                shards: shards.context("--task merge:RUN needs --shards N")?,
-            },
-            "assemble" => StudyTask::Assemble {
-                started_at: started_at
-                    .map(|s| std::time::UNIX_EPOCH + std::time::Duration::from_secs(s)),
-            },
-            _ => bail!(
-                "--task `{text}`: expected table:PRESET, set:NAME, run:RUN [--shard I/N], merge:RUN --shards N or assemble"
-            ),
-        };
-        if shard.is_some() && !matches!(task, StudyTask::Run { .. }) {
-            bail!("--shard goes with --task run:RUN");
-        }
-        Ok(task)
-    }
-}
-
 fn find_run(plan: &StudyPlan, stem: &str) -> crate::Result<RunKey> {
     let runs = plan_runs(plan);
     runs.iter()
@@ -1114,7 +1071,7 @@ fn merge_shards(
     shards: u64,
     observer: &dyn StudyObserver,
 ) -> crate::Result<()> {
-    crate::error::ensure!(shards >= 1, "--shards must be at least 1");
+    crate::error::ensure!(shards >= 1, "a merge needs at least 1 shard");
     let path = prepared.layout.run(key);
     let set_path = prepared.layout.set(&key.set);
     let files: Vec<PathBuf> = (0..shards)
@@ -1247,48 +1204,6 @@ mod tests {
             // Every general preset has online settings, so the full hash is not the table's.
             assert_ne!(config.full_hash(), config.config_hash(), "{preset}");
         }
-    }
-
-    #[test]
-    fn a_task_is_parsed_with_its_shard_or_refused_naming_the_forms() {
-        use super::StudyTask;
-        use casx_sim::Shard;
-        assert_eq!(
-            StudyTask::parse("run:llcem-eu-svh", Some("1/3"), None, None).unwrap(),
-            StudyTask::Run {
-                stem: "llcem-eu-svh".into(),
-                shard: Some(Shard { index: 1, count: 3 })
-            }
-        );
-        assert_eq!(
-            StudyTask::parse("merge:hovering-ee-s", None, Some(4), None).unwrap(),
-            StudyTask::Merge {
-                stem: "hovering-ee-s".into(),
-                shards: 4
-            }
-        );
-        assert_eq!(
-            StudyTask::parse("table:speed", None, None, None).unwrap(),
-            StudyTask::Table("speed".into())
-        );
-        for (text, shard, expected) in [
-            ("simulate:x", None, "expected table:PRESET"),
-            ("table:", None, "the preset is missing"),
-            ("set:llcem", Some("0/2"), "--shard goes with --task run:RUN"),
-            ("run:llcem-eu-s", Some("2/2"), "--shard"),
-        ] {
-            let err = format!(
-                "{:#}",
-                StudyTask::parse(text, shard, None, None).unwrap_err()
-            );
-            assert!(err.contains(expected), "{text}: {err}");
-        }
-        assert!(
-            StudyTask::parse("merge:llcem-eu-s", None, None, None)
-                .unwrap_err()
-                .to_string()
-                .contains("needs --shards N")
-        );
     }
 
     #[test]

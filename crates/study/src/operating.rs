@@ -111,7 +111,7 @@ pub fn choose(
                     };
                     let Some((name, text)) = own.or_else(default) else {
                         bail!(
-                            "--operating-point paper: no sweep of the {kind} logic flown with pilot delay {pilot} is shipped (they are for 5,3 and 0,0); sweep it with `casx sweep --pilot-delay {pilot}` and pass its operating_points.json"
+                            "operating points `paper`: no sweep of the {kind} logic flown with pilot delay {pilot} is shipped (they are for 5,3 and 0,0); sweep it with that pilot delay and give its operating_points.json"
                         );
                     };
                     Ok((format!("built-in paper ({name})"), text.to_string()))
@@ -120,14 +120,16 @@ pub fn choose(
         }
         OperatingPointChoice::Files(files) => {
             if files.is_empty() {
-                bail!("--operating-point: expected default, paper or FILE.json[,FILE.json...]");
+                bail!(
+                    "operating points: expected default, paper or one or more operating_points.json files"
+                );
             }
             files
                 .iter()
                 .map(|f| {
                     let text = std::fs::read_to_string(f).with_context(|| {
                         format!(
-                            "--operating-point: reading {} (expected default, paper or the operating_points.json of a casx sweep)",
+                            "operating points: reading {} (expected default, paper or the operating_points.json of a casx sweep)",
                             f.display()
                         )
                     })?;
@@ -148,14 +150,14 @@ pub fn choose(
         }
         if points.pilot_delay != pilot {
             bail!(
-                "--operating-point: {source} was swept with pilot delay {}, and the study flies {pilot}: sweep with `--pilot-delay {pilot}` or study with `--pilot-delay {}`",
+                "operating points: {source} was swept with pilot delay {}, and the study flies {pilot}: sweep with pilot delay {pilot}, or study with pilot delay {}",
                 points.pilot_delay,
                 points.pilot_delay
             );
         }
         if chosen.iter().any(|c| c.kind == points.kind) {
             bail!(
-                "--operating-point: two files set the {} logic ({source} and an earlier one)",
+                "operating points: two files set the {} logic ({source} and an earlier one)",
                 points.kind
             );
         }

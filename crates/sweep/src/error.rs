@@ -5,8 +5,8 @@ use std::path::PathBuf;
 /// Everything that can go wrong planning, running or writing a sweep.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
-    /// A `--vary` specification is malformed (syntax, empty list, bad range).
-    #[error("--vary {spec}: {reason}")]
+    /// A vary specification (`KEY=VALUES`) is malformed (syntax, empty list, bad range).
+    #[error("vary `{spec}`: {reason}")]
     VarySpec {
         /// The specification as given.
         spec: String,

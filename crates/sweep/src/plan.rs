@@ -37,7 +37,7 @@ impl Sample {
                 .map(Sample::Lhs)
                 .ok_or_else(|| {
                     SweepError::Options(format!(
-                        "--sample {other}: expected grid or lhs:N with N from 1 to {MAX_POINTS}"
+                        "sample `{other}`: expected grid or lhs:N with N from 1 to {MAX_POINTS}"
                     ))
                 }),
         }
@@ -73,7 +73,7 @@ impl EquipageChoice {
             "ee" => Ok(EquipageChoice::Ee),
             "both" => Ok(EquipageChoice::Both),
             other => Err(SweepError::Options(format!(
-                "--equipage {other}: expected eu, ee or both"
+                "equipage `{other}`: expected eu, ee or both"
             ))),
         }
     }
@@ -114,7 +114,7 @@ impl SetSizes {
         for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
             let err = || {
                 SweepError::Options(format!(
-                    "--sets {text}: `{part}` is not llcem:N or opsuit:N with N from 1 to {MAX_SET_ENCOUNTERS}"
+                    "set sizes `{text}`: `{part}` is not llcem:N or opsuit:N with N from 1 to {MAX_SET_ENCOUNTERS}"
                 ))
             };
             let (name, n) = part.split_once(':').ok_or_else(err)?;

@@ -157,6 +157,16 @@ impl StudyArgs {
                 spec = Some(casx_study::SpecChoice::File(path));
             }
         }
+        for (flag, n) in [
+            ("--n-llcem", self.n_llcem),
+            ("--n-opsuit", self.n_opsuit),
+            ("--n-hovering", self.n_hovering),
+        ] {
+            let max = casx_encounters::MAX_SET_ENCOUNTERS;
+            if let Some(n) = n {
+                anyhow::ensure!((1..=max).contains(&n), "{flag} must be 1 to {max}, got {n}");
+            }
+        }
         Ok(StudyOptions {
             out: self.out.clone(),
             quick,
@@ -219,7 +229,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
     let pool = pool.build()?;
     let outcome = match &args.task {
         Some(text) => {
-            let task = StudyTask::parse(
+            let task = parse_task(
                 text,
                 args.shard.as_deref(),
                 Some(args.shards),
@@ -334,11 +344,95 @@ fn slurm(
     Ok(())
 }
 
+/// Parses `--task` (with `--shard` for a run, `--shards` for a merge and `--started-at`,
+/// seconds since the Unix epoch, for the assembly).
+fn parse_task(
+    text: &str,
+    shard: Option<&str>,
+    shards: Option<u64>,
+    started_at: Option<u64>,
+) -> anyhow::Result<StudyTask> {
+    use anyhow::Context as _;
+    let (kind, name) = text.split_once(':').unwrap_or((text, ""));
+    let named = |what: &str| -> anyhow::Result<String> {
+        anyhow::ensure!(
+            !name.is_empty(),
+            "--task {kind}:NAME: the {what} is missing"
+        );
+        Ok(name.to_string())
+    };
+    let task = match kind {
+        "table" => StudyTask::Table(named("preset")?),
+        "set" => StudyTask::Set(named("set")?),
+        "run" => StudyTask::Run {
+            stem: named("run")?,
+            shard: shard
+                .map(|s| s.parse::<casx_sim::Shard>().context("--shard"))
+                .transpose()?,
+        },
+        "merge" => StudyTask::Merge {
+            stem: named("run")?,
+            shards: shards.context("--task merge:RUN needs --shards N")?,
+        },
+        "assemble" => StudyTask::Assemble {
+            started_at: started_at
+                .map(|s| std::time::UNIX_EPOCH + std::time::Duration::from_secs(s)),
+        },
+        _ => anyhow::bail!(
+            "--task `{text}`: expected table:PRESET, set:NAME, run:RUN [--shard I/N], merge:RUN --shards N or assemble"
+        ),
+    };
+    if shard.is_some() && !matches!(task, StudyTask::Run { .. }) {
+        anyhow::bail!("--shard goes with --task run:RUN");
+    }
+    Ok(task)
+}
+
 #[cfg(test)]
 mod tests {
     use super::StudyArgs;
     use casx_study::{StudyOptions, StudyPlan};
     use clap::Parser;
+
+    #[test]
+    fn a_task_is_parsed_with_its_shard_or_refused_naming_the_forms() {
+        use super::parse_task;
+        use casx_sim::Shard;
+        use casx_study::StudyTask;
+        assert_eq!(
+            parse_task("run:llcem-eu-svh", Some("1/3"), None, None).unwrap(),
+            StudyTask::Run {
+                stem: "llcem-eu-svh".into(),
+                shard: Some(Shard { index: 1, count: 3 })
+            }
+        );
+        assert_eq!(
+            parse_task("merge:hovering-ee-s", None, Some(4), None).unwrap(),
+            StudyTask::Merge {
+                stem: "hovering-ee-s".into(),
+                shards: 4
+            }
+        );
+        assert_eq!(
+            parse_task("table:speed", None, None, None).unwrap(),
+            StudyTask::Table("speed".into())
+        );
+        for (text, shard, expected) in [
+            ("simulate:x", None, "expected table:PRESET"),
+            ("table:", None, "the preset is missing"),
+            ("set:llcem", Some("0/2"), "--shard goes with --task run:RUN"),
+            ("run:llcem-eu-s", Some("2/2"), "--shard"),
+        ] {
+            let err = format!("{:#}", parse_task(text, shard, None, None).unwrap_err());
+            assert!(err.contains(expected), "{text}: {err}");
+        }
+        assert!(
+            parse_task("merge:llcem-eu-s", None, None, None)
+                .unwrap_err()
+                .to_string()
+                .contains("needs --shards N")
+        );
+    }
 
     #[derive(Parser)]
     struct Command {

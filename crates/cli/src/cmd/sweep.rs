@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use anyhow::Context as _;
 use clap::Args;
 
 use casx_dynamics::DelayModel;
@@ -101,10 +102,11 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
             .vary
             .iter()
             .map(|v| Vary::parse(v))
-            .collect::<Result<_, _>>()?,
-        sample: Sample::parse(&args.sample)?,
-        sets: SetSizes::parse(&args.sets)?,
-        equipage: EquipageChoice::parse(&args.equipage)?,
+            .collect::<Result<_, _>>()
+            .context("--vary")?,
+        sample: Sample::parse(&args.sample).context("--sample")?,
+        sets: SetSizes::parse(&args.sets).context("--sets")?,
+        equipage: EquipageChoice::parse(&args.equipage).context("--equipage")?,
         seed: args.seed,
         out: args.out,
         model_dir: args.model_dir,
