@@ -11,8 +11,8 @@ use casx_sim::{
 };
 
 /// What was flown: the encounter, its place in its set, both aircraft's logics, the settings and
-/// the seed.
-pub struct FlownEncounter<'a> {
+/// the seed. Generic over the logic (the study flies [`crate::FlownLogic`]s, `casx trace` tables).
+pub struct FlownEncounter<'a, L = TableLogic> {
     /// The encounter.
     pub encounter: &'a Encounter,
     /// Its index in the set.
@@ -20,9 +20,9 @@ pub struct FlownEncounter<'a> {
     /// The set's name (the figure's title).
     pub set: &'a str,
     /// The ownship's logics.
-    pub own: (LogicSelection, &'a LogicSet<&'a TableLogic>),
+    pub own: (LogicSelection, &'a LogicSet<&'a L>),
     /// The intruder's logics (none: unequipped).
-    pub intruder: (LogicSelection, &'a LogicSet<&'a TableLogic>),
+    pub intruder: (LogicSelection, &'a LogicSet<&'a L>),
     /// The simulation settings.
     pub config: &'a SimConfig,
     /// The master seed.
@@ -31,8 +31,8 @@ pub struct FlownEncounter<'a> {
 
 /// The figure's data for a flight traced by `casx_sim::simulate_encounter_traced`; the window is
 /// left to the caller (`None`: the whole flight).
-pub fn encounter_trace(
-    flown: &FlownEncounter<'_>,
+pub fn encounter_trace<L: AdvisoryLogic>(
+    flown: &FlownEncounter<'_, L>,
     steps: &[TraceStep],
     run: &EncounterRun,
 ) -> EncounterTrace {
@@ -108,10 +108,10 @@ fn seconds_of(encounter: &Encounter, steps: &[TraceStep], config: &SimConfig) ->
 }
 
 /// One timeline row per dimension of each equipped aircraft.
-fn timelines(
+fn timelines<L: AdvisoryLogic>(
     steps: &[TraceStep],
-    own: &LogicSet<&TableLogic>,
-    intruder: &LogicSet<&TableLogic>,
+    own: &LogicSet<&L>,
+    intruder: &LogicSet<&L>,
 ) -> Vec<AdvisoryTimeline> {
     let mut rows = Vec::new();
     for (aircraft, set) in [("own", own), ("intruder", intruder)] {

@@ -22,6 +22,7 @@
 
 mod encounter;
 mod error;
+mod highest_risk;
 pub mod logic;
 pub mod operating;
 mod profile;
@@ -887,6 +888,12 @@ fn execute(
         Some(profile)
     };
 
+    observer.step("drawing the highest-risk encounters");
+    let highest = highest_risk::highest_risk_encounters(layout, plan, &runs, &tables, |name| {
+        let i = plan.spec.sets.iter().position(|s| s.name == name)?;
+        Some(set_paths[i].clone())
+    })?;
+
     observer.step("writing the report");
     let wall_s = start.elapsed().as_secs_f64();
     let report = report::write_report(
@@ -896,6 +903,7 @@ fn execute(
         &histograms,
         profile.as_ref(),
         pilot.as_ref(),
+        &highest,
         &warnings,
         wall_s,
     )?;

@@ -5,12 +5,14 @@ use std::path::PathBuf;
 use casx_metrics::reference::{PAPER_EE, PAPER_EU, PAPER_HOVERING, PAPER_TABLE4_PNMAC};
 use casx_metrics::report::{
     AlertingProfile, Block, ChangesSeries, HistogramQuantity, HistogramSeries, PilotResponseCurve,
-    Report, ReportFigure, ReportSection, ReportTable, RiskBar, ScatterFigure, ScatterPoint, Svg,
-    advisory_changes_figure, alerting_profile, heading_histogram_overlay, paper_scatter_points,
-    pilot_response_curve, pilot_response_table, render_html, risk_alert_scatter, risk_ratio_bars,
+    Report, ReportFigure, ReportLink, ReportSection, ReportTable, RiskBar, ScatterFigure,
+    ScatterPoint, Svg, advisory_changes_figure, alerting_profile, heading_histogram_overlay,
+    paper_scatter_points, pilot_response_curve, pilot_response_table, render_html,
+    risk_alert_scatter, risk_ratio_bars,
 };
 use casx_metrics::{HeadingHistogram, ResponseModel};
 
+use super::highest_risk::{Basis, HighestRisk};
 use super::results::{PilotResponse, ResultRow, TABLE4_P_NONE, find};
 use super::{Layout, StudyPlan, write_atomic};
 use crate::spec::{LogicSource, Role, SetEntry};
@@ -220,6 +222,78 @@ fn changes_series(rows: &[ResultRow], set: &str, equipage: &str) -> Vec<ChangesS
         .collect()
 }
 
+/// One link and one table row per logic set to its highest-risk encounter's page (none: no
+/// section).
+fn highest_risk_section(highest: &[HighestRisk]) -> Option<ReportSection> {
+    let first = highest.first()?;
+    let basis = |h: &HighestRisk| match h.basis {
+        Basis::NmacContribution => "largest weight x P(NMAC)",
+        Basis::SmallestMiss => "no NMAC: smallest miss",
+    };
+    let table = ReportTable {
+        caption: format!(
+            "{} (eu): the encounter of each logic set with the largest weighted NMAC contribution, or without an \
+             NMAC the smallest miss (the larger of HMD / 500 ft and VMD / 100 ft)",
+            first.set
+        ),
+        header: [
+            "logics",
+            "picked by",
+            "encounter index",
+            "weight",
+            "P(NMAC)",
+            "HMD (ft)",
+            "VMD (ft)",
+            "alerted",
+            "advisory changes",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows: highest
+            .iter()
+            .map(|h| {
+                let r = &h.record;
+                vec![
+                    h.logics.clone(),
+                    basis(h).to_string(),
+                    r.index.to_string(),
+                    format!("{}", r.weight),
+                    format!("{:.6}", r.p_nmac),
+                    format!("{:.1}", r.hmd_ft),
+                    format!("{:.1}", r.vmd_ft),
+                    if r.alerted { "yes" } else { "no" }.to_string(),
+                    r.advisory_changes.to_string(),
+                ]
+            })
+            .collect(),
+    };
+    let links = highest
+        .iter()
+        .map(|h| ReportLink {
+            href: format!("figures/{}.html", h.stem),
+            text: format!(
+                "{}: encounter {} of set {} against an unequipped intruder ({})",
+                h.logics,
+                h.record.index,
+                h.set,
+                basis(h)
+            ),
+        })
+        .collect();
+    Some(ReportSection {
+        heading: "Highest-risk encounters".into(),
+        blocks: vec![
+            Block::Paragraph(format!(
+                "For each logic set, its riskiest encounter of set {} equipped against unequipped, flown again \
+                 (the run's flight, bit for bit) and drawn: top view, altitudes and advisory timelines.",
+                first.set
+            )),
+            Block::Table(table),
+            Block::Links(links),
+        ],
+    })
+}
+
 /// How the report names the study's pilot (the paper does not state its pilot model;
 /// docs/decisions/study.md).
 fn pilot_sentence(delay: casx_dynamics::DelayModel) -> String {
@@ -255,6 +329,7 @@ pub fn write_report(
     histograms: &[(String, HeadingHistogram)],
     profile: Option<&AlertingProfile>,
     pilot: Option<&PilotResponse>,
+    highest: &[HighestRisk],
     warnings: &[String],
     wall_s: f64,
 ) -> crate::Result<PathBuf> {
@@ -334,6 +409,9 @@ pub fn write_report(
         heading: "Safety and alerting".into(),
         blocks,
     });
+    if let Some(section) = highest_risk_section(highest) {
+        sections.push(section);
+    }
 
     // The heading-histogram set (the paper's hovering set).
     if let Some(set) = spec.set_for(Role::HeadingHistogram) {

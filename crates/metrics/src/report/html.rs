@@ -38,6 +38,17 @@ pub enum Block {
     Figure(ReportFigure),
     /// A table.
     Table(ReportTable),
+    /// A list of links to pages beside the report (`href` relative to it), each with its text.
+    Links(Vec<ReportLink>),
+}
+
+/// A link of the report to a file beside it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReportLink {
+    /// Where it points, relative to the report (`figures/encounter-llcem-eu-s.html`).
+    pub href: String,
+    /// What it says.
+    pub text: String,
 }
 
 /// A titled section.
@@ -177,6 +188,18 @@ pub fn render_html(report: &Report) -> Result<String> {
                     );
                 }
                 Block::Table(table) => render_table(&mut out, table),
+                Block::Links(links) => {
+                    out.push_str("<ul>\n");
+                    for link in links {
+                        let _ = writeln!(
+                            out,
+                            "<li><a href=\"{}\">{}</a></li>",
+                            escape(&link.href),
+                            escape(&link.text)
+                        );
+                    }
+                    out.push_str("</ul>\n");
+                }
             }
         }
         out.push_str("</section>\n");

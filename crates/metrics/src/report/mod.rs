@@ -43,7 +43,7 @@ pub use frontier::{
     EE_COLOR, EU_COLOR, FrontierFigure, FrontierPoint, FrontierSeries, frontier_figure,
     non_dominated,
 };
-pub use html::{Block, Report, ReportFigure, ReportSection, ReportTable, render_html};
+pub use html::{Block, Report, ReportFigure, ReportLink, ReportSection, ReportTable, render_html};
 pub use pilot::{PilotResponseCurve, pilot_response_curve, pilot_response_table};
 pub use scatter::{ScatterFigure, ScatterPoint, paper_scatter_points, risk_alert_scatter};
 pub use svg::{Svg, escape};
