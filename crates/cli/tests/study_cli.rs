@@ -246,6 +246,10 @@ fn quick_study_resumes_and_renders() {
     };
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     casx_testutil::chromium::assert_figures_drawn(&browser, &html, dir.path(), 7);
+    // Each highest-risk encounter's page draws its figure too.
+    for page in check_highest_risk_encounters(&out, "llcem") {
+        casx_testutil::chromium::assert_figures_drawn(&browser, &page, dir.path(), 1);
+    }
 }
 
 /// The advisory-behaviour columns: filled exactly for the dimensions a logic set flies and that
@@ -456,6 +460,78 @@ fn check_hovering_concentration(histograms_csv: &Path) {
     );
 }
 
+/// The report's "Highest-risk encounters": for every logic set flown on `risk_set` equipped
+/// against unequipped, `figures/encounter-<set>-eu-<tag>.svg` and `.html` exist, the SVG is one,
+/// the report links the page, and the page shows the encounter the rule picks from the run file
+/// (largest weight x P(NMAC), lowest index on ties; no NMAC: smallest max(HMD/500, VMD/100)) with
+/// the run record's miss distances. Returns the pages.
+fn check_highest_risk_encounters(out: &Path, risk_set: &str) -> Vec<String> {
+    let results = read_results(&out.join("results.csv"));
+    let report = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(report.contains("<h2>Highest-risk encounters</h2>"));
+    let mut logic_sets: Vec<&String> = results
+        .keys()
+        .filter(|(set, equipage, logics)| set == risk_set && equipage == "eu" && logics != "none")
+        .map(|(_, _, logics)| logics)
+        .collect();
+    logic_sets.sort();
+    assert!(!logic_sets.is_empty(), "no eu runs on {risk_set}");
+    let mut pages = Vec::new();
+    for logics in logic_sets {
+        let tag: String = logics.split('+').map(|p| p.to_ascii_lowercase()).collect();
+        let stem = format!("encounter-{risk_set}-eu-{tag}");
+        let records =
+            casx_sim::read_records(&out.join("runs").join(format!("{risk_set}-eu-{tag}.csv")))
+                .unwrap();
+        let contribution = |r: &casx_sim::EncounterRecord| r.weight * r.p_nmac;
+        let miss = |r: &casx_sim::EncounterRecord| (r.hmd_ft / 500.0).max(r.vmd_ft / 100.0);
+        let mut picked = &records[0];
+        for r in &records[1..] {
+            let better = if contribution(picked) > 0.0 || contribution(r) > 0.0 {
+                contribution(r) > contribution(picked)
+            } else {
+                miss(r) < miss(picked)
+            };
+            if better {
+                picked = r;
+            }
+        }
+        let svg = std::fs::read_to_string(out.join("figures").join(format!("{stem}.svg")))
+            .unwrap_or_else(|e| panic!("{stem}.svg: {e}"));
+        assert!(
+            svg.starts_with("<svg ") && svg.trim_end().ends_with("</svg>"),
+            "{stem}.svg"
+        );
+        assert!(
+            svg.contains(&format!("Encounter {} (id {})", picked.index, picked.id)),
+            "{stem}.svg does not draw encounter {}",
+            picked.index
+        );
+        let page = std::fs::read_to_string(out.join("figures").join(format!("{stem}.html")))
+            .unwrap_or_else(|e| panic!("{stem}.html: {e}"));
+        for (quantity, value) in [
+            ("index in the set", picked.index.to_string()),
+            ("HMD at TCA (ft)", format!("{:.1}", picked.hmd_ft)),
+            ("VMD at TCA (ft)", format!("{:.1}", picked.vmd_ft)),
+            ("P(NMAC)", format!("{:.6}", picked.p_nmac)),
+        ] {
+            assert!(
+                page.contains(&format!("<tr><td>{quantity}</td><td>{value}</td></tr>")),
+                "{stem}.html: {quantity} is not {value}"
+            );
+        }
+        assert!(
+            report.contains(&format!(
+                "<a href=\"figures/{stem}.html\">{logics}: encounter {} of set {risk_set}",
+                picked.index
+            )),
+            "report.html does not link {stem}.html"
+        );
+        pages.push(page);
+    }
+    pages
+}
+
 #[test]
 fn a_run_file_of_the_older_layout_is_flown_again() {
     if casx_testutil::encounter_model_dir().is_none() {
@@ -475,6 +551,7 @@ fn a_run_file_of_the_older_layout_is_flown_again() {
         stderr
     };
     tiny(&out);
+    check_highest_risk_encounters(&out, "llcem");
     let run = out.join("runs").join("llcem-eu-v.csv");
     let flown = std::fs::read_to_string(&run).unwrap();
     let results = std::fs::read(out.join("results.csv")).unwrap();
