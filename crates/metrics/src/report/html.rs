@@ -207,3 +207,35 @@ pub fn render_html(report: &Report) -> Result<String> {
     out.push_str("</body>\n</html>\n");
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn links_are_listed_with_escaped_targets_and_texts() {
+        let report = Report {
+            title: "t".into(),
+            intro: Vec::new(),
+            warnings: Vec::new(),
+            sections: vec![ReportSection {
+                heading: "Highest-risk encounters".into(),
+                blocks: vec![Block::Links(vec![
+                    ReportLink {
+                        href: "figures/encounter-llcem-eu-s.html".into(),
+                        text: "S: encounter 7".into(),
+                    },
+                    ReportLink {
+                        href: "a\"b.html".into(),
+                        text: "<S&V>".into(),
+                    },
+                ])],
+            }],
+        };
+        let html = render_html(&report).unwrap();
+        assert!(html.contains(
+            "<ul>\n<li><a href=\"figures/encounter-llcem-eu-s.html\">S: encounter 7</a></li>\n\
+             <li><a href=\"a&quot;b.html\">&lt;S&amp;V&gt;</a></li>\n</ul>\n"
+        ));
+    }
+}
