@@ -38,6 +38,17 @@ pub enum Block {
     Figure(ReportFigure),
     /// A table.
     Table(ReportTable),
+    /// A list of links to pages beside the report (`href` relative to it), each with its text.
+    Links(Vec<ReportLink>),
+}
+
+/// A link of the report to a file beside it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReportLink {
+    /// Where it points, relative to the report (`figures/encounter-llcem-eu-s.html`).
+    pub href: String,
+    /// What it says.
+    pub text: String,
 }
 
 /// A titled section.
@@ -177,10 +188,54 @@ pub fn render_html(report: &Report) -> Result<String> {
                     );
                 }
                 Block::Table(table) => render_table(&mut out, table),
+                Block::Links(links) => {
+                    out.push_str("<ul>\n");
+                    for link in links {
+                        let _ = writeln!(
+                            out,
+                            "<li><a href=\"{}\">{}</a></li>",
+                            escape(&link.href),
+                            escape(&link.text)
+                        );
+                    }
+                    out.push_str("</ul>\n");
+                }
             }
         }
         out.push_str("</section>\n");
     }
     out.push_str("</body>\n</html>\n");
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn links_are_listed_with_escaped_targets_and_texts() {
+        let report = Report {
+            title: "t".into(),
+            intro: Vec::new(),
+            warnings: Vec::new(),
+            sections: vec![ReportSection {
+                heading: "Highest-risk encounters".into(),
+                blocks: vec![Block::Links(vec![
+                    ReportLink {
+                        href: "figures/encounter-llcem-eu-s.html".into(),
+                        text: "S: encounter 7".into(),
+                    },
+                    ReportLink {
+                        href: "a\"b.html".into(),
+                        text: "<S&V>".into(),
+                    },
+                ])],
+            }],
+        };
+        let html = render_html(&report).unwrap();
+        assert!(html.contains(
+            "<ul>\n<li><a href=\"figures/encounter-llcem-eu-s.html\">S: encounter 7</a></li>\n\
+             <li><a href=\"a&quot;b.html\">&lt;S&amp;V&gt;</a></li>\n</ul>\n"
+        ));
+    }
 }
