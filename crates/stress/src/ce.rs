@@ -4,9 +4,13 @@
 //! flies a population, keeps the elite fraction by reward and refits every mean and sd to the
 //! elites (smoothed, the sd floored). The flights are driven by explicit values, so each
 //! failure's log-likelihood is still measured under the nominal `N(0, 1)` model.
+//!
+//! [`fit`] is the loop itself on a given share of the budget and stream tag, so that MCTS can
+//! spend the first share of its own budget on it ([`crate::MctsSettings::ce_stage_share`]) and
+//! grow its tree around the fitted distribution.
 
 use crate::flight::{FailureLog, Target};
-use crate::{Method, SearchSettings, StressError, stream_seed};
+use crate::{CeSettings, Method, SearchSettings, StressError, stream_seed};
 use casx_sim::{AdvisoryLogic, Disturbance, StepDisturbance};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -17,7 +21,41 @@ pub(crate) fn run<L: AdvisoryLogic>(
     settings: &SearchSettings,
     log: &mut FailureLog,
 ) -> Result<u64, StressError> {
-    let c = settings.ce;
+    let fitted = fit(
+        target,
+        &settings.ce,
+        settings.seed,
+        Method::CrossEntropy,
+        settings.budget,
+        log,
+    )?;
+    Ok(fitted.spent)
+}
+
+/// The distribution the cross-entropy loop ends with: per block of `block_s` seconds of the
+/// searched window, a mean and a standard deviation of each of the 30 values (unused values
+/// keep `N(0, 1)`).
+pub(crate) struct Fitted {
+    /// Seconds a block covers.
+    pub block_s: usize,
+    /// Per block, each value's mean.
+    pub means: Vec<[f64; 30]>,
+    /// Per block, each value's standard deviation.
+    pub sds: Vec<[f64; 30]>,
+    /// Simulations flown.
+    pub spent: u64,
+}
+
+/// Run the cross-entropy loop for `budget` simulations (iteration `i` on the stream of
+/// (`seed`, encounter, `method`, `i`), 1-based), noting every flight in `log`.
+pub(crate) fn fit<L: AdvisoryLogic>(
+    target: &Target<'_, L>,
+    c: &CeSettings,
+    seed: u64,
+    method: Method,
+    budget: u64,
+    log: &mut FailureLog,
+) -> Result<Fitted, StressError> {
     let start = target.window_start;
     let seconds = target.seconds - start;
     let block = c.block_s;
@@ -25,17 +63,12 @@ pub(crate) fn run<L: AdvisoryLogic>(
     let mut means = vec![[0.0f64; 30]; n];
     let mut sds = vec![[1.0f64; 30]; n];
     let mut spent = 0u64;
-    while spent < settings.budget {
-        let population = c.population.min(settings.budget - spent);
+    while spent < budget {
+        let population = c.population.min(budget - spent);
         let mut scored: Vec<(f64, u64, Vec<[f64; 30]>)> = Vec::with_capacity(population as usize);
         for _ in 0..population {
             spent += 1;
-            let mut rng = ChaCha8Rng::seed_from_u64(stream_seed(
-                settings.seed,
-                target.index,
-                Method::CrossEntropy,
-                spent,
-            ));
+            let mut rng = ChaCha8Rng::seed_from_u64(stream_seed(seed, target.index, method, spent));
             let mut held = [0.0; 30];
             let sample: Vec<[f64; 30]> = (0..seconds)
                 .map(|k| {
@@ -91,5 +124,10 @@ pub(crate) fn run<L: AdvisoryLogic>(
             }
         }
     }
-    Ok(spent)
+    Ok(Fitted {
+        block_s: block,
+        means,
+        sds,
+        spent,
+    })
 }

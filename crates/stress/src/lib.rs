@@ -123,6 +123,16 @@ pub struct MctsSettings {
     /// rather than always at the mode.
     #[serde(default)]
     pub prefix_action: bool,
+    /// The share of the budget spent first on the cross-entropy loop (the [`CeSettings`]) over
+    /// the window's block distributions; the tree then draws its seeds' values from the fitted
+    /// distribution (0: no stage, the seeds fly the nominal model). Every stage flight counts.
+    #[serde(default = "default_ce_stage_share")]
+    pub ce_stage_share: f64,
+}
+
+/// The default [`MctsSettings::ce_stage_share`] (for settings files without the key).
+fn default_ce_stage_share() -> f64 {
+    MctsSettings::default().ce_stage_share
 }
 
 impl Default for MctsSettings {
@@ -135,6 +145,7 @@ impl Default for MctsSettings {
             hold: false,
             max_depth: usize::MAX,
             prefix_action: false,
+            ce_stage_share: 0.3,
         }
     }
 }
@@ -239,12 +250,13 @@ impl SearchSettings {
             && m.widening_k > 0.0
             && (0.0..=1.0).contains(&m.widening_alpha)
             && m.max_depth > 0
-            && m.block_s > 0;
+            && m.block_s > 0
+            && (0.0..1.0).contains(&m.ce_stage_share);
         if !mcts_ok {
             return bad(
                 "mcts",
                 format!("{m:?}"),
-                "exploration >= 0, widening k > 0, alpha in [0, 1], depth >= 1",
+                "exploration >= 0, widening k > 0, alpha in [0, 1], depth >= 1, ce stage share in [0, 1)",
             );
         }
         if let Some(lead) = self.window_lead_s

@@ -7,13 +7,22 @@
 //! fresh seeds to the end (or the NMAC), and backs the whole flight's reward up the path. Each
 //! iteration is one simulation from the encounter's start (the stepper is not cloned: the prefix
 //! is replayed), so the budget counts simulations as Monte Carlo's does.
+//!
+//! With [`crate::MctsSettings::ce_stage_share`] above 0 the search is staged: that share of the
+//! budget runs the cross-entropy loop over the window's block distributions first (its own
+//! simulations, counted), and the tree's seeds then draw each second's values from the fitted
+//! `N(mean, sd)` of its block instead of the nominal `N(0, 1)` (the likelihood is still the
+//! nominal one). The stage supplies the sustained, block-wise push a white-noise seed cannot
+//! (docs/decisions/stress.md, "Targets").
 
+use crate::ce::{self, Fitted};
 use crate::flight::{FailureLog, Target};
 use crate::{Method, SearchSettings, StressError, stream_seed};
 use casx_sim::rng::splitmix64;
 use casx_sim::{AdvisoryLogic, Disturbance, StepDisturbance};
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
 
 struct Node {
     visits: u64,
@@ -47,7 +56,20 @@ pub(crate) fn run<L: AdvisoryLogic>(
         .max_depth
         .min((target.seconds - start).div_ceil(s.block_s) + prefix);
     let (block, hold) = (s.block_s, s.hold);
-    for i in 1..=settings.budget {
+    let stage = (s.ce_stage_share * settings.budget as f64).floor() as u64;
+    let fitted = if stage > 0 {
+        Some(ce::fit(
+            target,
+            &settings.ce,
+            settings.seed,
+            Method::Mcts,
+            stage,
+            log,
+        )?)
+    } else {
+        None
+    };
+    for i in stage + 1..=settings.budget {
         let mut rng =
             ChaCha8Rng::seed_from_u64(stream_seed(settings.seed, target.index, Method::Mcts, i));
         let scale = if count > 1 {
@@ -131,11 +153,15 @@ pub(crate) fn run<L: AdvisoryLogic>(
                 }
                 rollout_seed
             };
-            Disturbance::Seed(if hold {
+            let second = if hold {
                 action
             } else {
                 splitmix64(action ^ k as u64)
-            })
+            };
+            match &fitted {
+                Some(f) => Disturbance::Explicit(around(f, target.used, k, second)),
+                None => Disturbance::Seed(second),
+            }
         })?;
         let g = flight.reward;
         // A flight that ended (NMAC) inside the tree's path backs up only the blocks it flew.
@@ -156,4 +182,21 @@ pub(crate) fn run<L: AdvisoryLogic>(
         m2 += delta * (g - mean);
     }
     Ok(settings.budget)
+}
+
+/// Second `k` of the window drawn from the fitted distribution of its block, the standard
+/// normals from `seed` (a value the simulator does not use stays 0).
+fn around(fitted: &Fitted, used: [bool; 30], k: usize, seed: u64) -> StepDisturbance {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let b = (k / fitted.block_s).min(fitted.means.len() - 1);
+    let (means, sds) = (&fitted.means[b], &fitted.sds[b]);
+    let values: [f64; 30] = std::array::from_fn(|v| {
+        if used[v] {
+            let z: f64 = StandardNormal.sample(&mut rng);
+            means[v] + sds[v] * z
+        } else {
+            0.0
+        }
+    });
+    StepDisturbance::from_values(&values)
 }

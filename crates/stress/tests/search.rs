@@ -171,6 +171,13 @@ fn bad_settings_and_unsearchable_encounters_are_refused() {
     };
     let err = search_encounter(&set[0].1, 0, equipage, &config, Method::Mcts, &zero).unwrap_err();
     assert!(err.to_string().contains("budget"), "{err}");
+    for share in [1.0, -0.1, f64::NAN] {
+        let mut bad = settings(5);
+        bad.mcts.ce_stage_share = share;
+        let err =
+            search_encounter(&set[0].1, 0, equipage, &config, Method::Mcts, &bad).unwrap_err();
+        assert!(err.to_string().contains("ce stage share"), "{share}: {err}");
+    }
     assert!("beam".parse::<Method>().is_err());
     assert_eq!("ce".parse::<Method>().unwrap(), Method::CrossEntropy);
     let mut empty = set[0].1.clone();
