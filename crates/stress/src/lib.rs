@@ -145,7 +145,7 @@ impl Default for MctsSettings {
             hold: false,
             max_depth: usize::MAX,
             prefix_action: false,
-            ce_stage_share: 0.3,
+            ce_stage_share: 0.5,
         }
     }
 }
