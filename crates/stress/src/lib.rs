@@ -4,7 +4,9 @@
 //! simulations per encounter:
 //!
 //! - [`Method::Mcts`]: Monte Carlo tree search with double progressive widening over per-second
-//!   disturbance seeds (RLESCAS / POMDPStressTesting's seed-action MCTS);
+//!   disturbance seeds (RLESCAS / POMDPStressTesting's seed-action MCTS), after a cross-entropy
+//!   stage on a share of its budget whose fitted distributions its seeds then draw from
+//!   ([`MctsSettings::ce_stage_share`]);
 //! - [`Method::CrossEntropy`]: the cross-entropy method over a per-second Gaussian of the 30
 //!   standard-normal values (mean and spread fitted to the elite flights), the likelihood still
 //!   measured under the nominal N(0, 1) model;
