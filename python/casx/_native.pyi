@@ -84,7 +84,7 @@ def study(
     n_llcem: Optional[int] = None,
     n_opsuit: Optional[int] = None,
     n_hovering: Optional[int] = None,
-    seed: int = 1,
+    seed: Optional[int] = None,
     threads: Optional[int] = None,
     model_dir: Optional[_Path] = None,
     log: Optional[Callable[[str], Any]] = None,
@@ -92,6 +92,7 @@ def study(
     operating_point: str = "default",
     pilot_delay: str = "5,3",
     tiny: bool = False,
+    spec: Optional[str] = None,
 ) -> Tuple[float, str]: ...
 
 class AgentEnv:

@@ -80,12 +80,12 @@ def load_study(directory: PathLike) -> StudyResults:
 
 def study(
     out: PathLike,
-    quick: bool = True,
+    quick: Optional[bool] = None,
     *,
     n_llcem: Optional[int] = None,
     n_opsuit: Optional[int] = None,
     n_hovering: Optional[int] = None,
-    seed: int = 1,
+    seed: Optional[int] = None,
     threads: Optional[int] = None,
     model_dir: Optional[PathLike] = None,
     log: Optional[Callable[[str], Any]] = None,
@@ -93,23 +93,39 @@ def study(
     operating_point: str = "default",
     pilot_delay: str = "5,3",
     tiny: bool = False,
+    spec: Optional[PathLike] = None,
 ) -> StudyResults:
-    """Run the paper's study into ``out`` (``casx study``; the quick variant by default) and
-    return its results (:func:`load_study`). Rerunning with the same options resumes it.
+    """Run a study into ``out`` (``casx study``) and return its results (:func:`load_study`).
+    Rerunning with the same options resumes it.
+
+    The study is ``spec``: a built-in spec's name (``"paper"``, ``"paper-quick"``, ``"paper-tiny"``,
+    ``"held"``, ``"held-quick"``, ``"held-tiny"``; ``casx study spec show NAME`` prints one) or a
+    spec TOML file (``casx study --spec FILE``). Without ``spec`` it is the paper's study in its
+    quick variant (``quick=True``, the default), the full one (``quick=False``) or the tiny one
+    (``tiny=True``: the tiny presets and a few hundred encounters, a check of the machinery whose
+    numbers mean nothing); ``quick`` and ``tiny`` do not go with ``spec``. ``seed`` is the master
+    seed (default: the spec's, 1 in the built-in ones).
+
     ``log(text)`` hears each step, ``progress(done, total)`` (or a tqdm bar) the progress within
     a step. ``operating_point`` is ``casx study --operating-point``: ``"default"``, ``"paper"`` or
     comma-separated sweep files; ``pilot_delay`` is ``--pilot-delay`` (``"5,3"``, the classic
-    pilot; ``"0,0"``, an automated response; or ``"markov"``); ``tiny=True`` is ``casx study --tiny`` (the tiny presets and a few hundred
-    encounters: a check of the machinery whose numbers mean nothing). Needs the MIT LL encounter-model files (see ``model_dir`` in
-    :func:`casx.encounters.generate`)."""
+    pilot; ``"0,0"``, an automated response; or ``"markov"``). Needs the MIT LL encounter-model
+    files (see ``model_dir`` in :func:`casx.encounters.generate`)."""
     out = fspath(out, "out")
+    if spec is not None and (quick or tiny):
+        raise ValueError(
+            "spec names the whole study: it does not go with quick or tiny "
+            "(the built-in specs paper-quick, paper-tiny, held, ... are their variants)"
+        )
+    if spec is None and quick is None:
+        quick = True
     _native.study(
         out,
         bool(quick),
         n_llcem,
         n_opsuit,
         n_hovering,
-        int(seed),
+        None if seed is None else int(seed),
         threads,
         None if model_dir is None else fspath(model_dir, "model_dir"),
         log,
@@ -117,5 +133,6 @@ def study(
         str(operating_point),
         str(pilot_delay),
         bool(tiny),
+        None if spec is None else fspath(spec, "spec"),
     )
     return load_study(out)

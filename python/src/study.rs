@@ -42,7 +42,7 @@ impl StudyObserver for PyStudyObserver {
 
 /// Run the study into `out` (resuming it when it exists); returns (wall seconds, report path).
 #[pyfunction]
-#[pyo3(signature = (out, quick = true, n_llcem = None, n_opsuit = None, n_hovering = None, seed = 1, threads = None, model_dir = None, log = None, progress = None, operating_point = "default", pilot_delay = "5,3", tiny = false))]
+#[pyo3(signature = (out, quick = true, n_llcem = None, n_opsuit = None, n_hovering = None, seed = None, threads = None, model_dir = None, log = None, progress = None, operating_point = "default", pilot_delay = "5,3", tiny = false, spec = None))]
 fn study(
     py: Python<'_>,
     out: PathBuf,
@@ -50,7 +50,7 @@ fn study(
     n_llcem: Option<u64>,
     n_opsuit: Option<u64>,
     n_hovering: Option<u64>,
-    seed: u64,
+    seed: Option<u64>,
     threads: Option<usize>,
     model_dir: Option<PathBuf>,
     log: Option<Py<PyAny>>,
@@ -58,17 +58,18 @@ fn study(
     operating_point: &str,
     pilot_delay: &str,
     tiny: bool,
+    spec: Option<String>,
 ) -> PyResult<(f64, PathBuf)> {
     let pilot_delay = casx_dynamics::DelayModel::parse(pilot_delay)
         .map_err(|e| crate::errors::value_error(format!("pilot_delay: {e}")))?;
-    let options = StudyOptions {
+    let mut options = StudyOptions {
         out,
         quick: quick && !tiny,
         tiny,
         n_llcem,
         n_opsuit,
         n_hovering,
-        seed: Some(seed),
+        seed,
         threads,
         model_dir,
         operating_point: casx_study::OperatingPointChoice::parse(operating_point),
@@ -76,6 +77,16 @@ fn study(
         logics: casx_study::LogicFamily::Paper,
         spec: None,
     };
+    if let Some(name) = &spec {
+        if quick || tiny {
+            return Err(crate::errors::value_error(
+                "spec names the whole study: it does not go with quick or tiny (the built-in specs paper-quick, paper-tiny, held, ... are their variants)",
+            ));
+        }
+        options
+            .choose_spec(name)
+            .map_err(|e| crate::errors::value_error(format!("spec: {e}")))?;
+    }
     let observer = PyStudyObserver {
         log,
         progress: PyProgress::new(progress),

@@ -86,3 +86,26 @@ def test_tiny_study_is_the_binarys(model_dir, tmp_path):
     run_cli("study", "--tiny", "--seed", "3", "--model-dir", model_dir, "--out", theirs)
     assert (ours / "results.csv").read_bytes() == (theirs / "results.csv").read_bytes()
     assert casx.load_study(ours).options["tiny"] is True
+
+
+def test_a_spec_file_and_a_builtin_name_are_the_binarys_spec(model_dir, tmp_path):
+    """``spec=`` is ``casx study --spec``: the printed ``paper-tiny`` spec (a file, with the seed
+    edited in it) and the binary's ``--spec`` with the same file give the same results, byte for
+    byte; a built-in name is the flag it names (``"paper-tiny"`` is ``tiny=True``)."""
+    pytest.importorskip("pandas")
+    text = run_cli("study", "spec", "show", "paper-tiny").stdout
+    assert "seed = 1" in text
+    spec = tmp_path / "mine.toml"
+    spec.write_text(text.replace("seed = 1", "seed = 4", 1))
+    ours = tmp_path / "python"
+    casx.study(ours, spec=spec, model_dir=model_dir)
+    theirs = tmp_path / "binary"
+    run_cli("study", "--spec", spec, "--model-dir", model_dir, "--out", theirs)
+    assert (ours / "results.csv").read_bytes() == (theirs / "results.csv").read_bytes()
+    by_name = tmp_path / "by-name"
+    casx.study(by_name, spec="paper-tiny", seed=4, model_dir=model_dir)
+    assert (by_name / "results.csv").read_bytes() == (ours / "results.csv").read_bytes()
+    with pytest.raises(ValueError, match="does not go with quick or tiny"):
+        casx.study(tmp_path / "both", spec="paper-tiny", tiny=True, model_dir=model_dir)
+    with pytest.raises(ValueError, match="nope.toml.*no such file"):
+        casx.study(tmp_path / "missing", spec=tmp_path / "nope.toml", model_dir=model_dir)

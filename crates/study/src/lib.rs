@@ -133,6 +133,31 @@ pub struct StudyOptions {
     pub spec: Option<SpecChoice>,
 }
 
+impl StudyOptions {
+    /// Names the spec as a user does (`casx study --spec NAME`, the Python package's `spec=`): a
+    /// built-in spec's name (`paper`, `held-quick`, ...; [`spec::BUILTIN`]) chooses the family and
+    /// the variant, anything else must be a spec file.
+    pub fn choose_spec(&mut self, name: &str) -> crate::Result<()> {
+        if spec::BUILTIN.contains(&name) {
+            let (family, variant) = name.split_once('-').unwrap_or((name, ""));
+            self.logics = LogicFamily::parse(family)?;
+            self.quick = variant == "quick";
+            self.tiny = variant == "tiny";
+            self.spec = None;
+        } else {
+            let path = PathBuf::from(name);
+            if !path.is_file() {
+                bail!(
+                    "spec `{name}`: no such file, and not a built-in spec (expected one of {}, or a spec TOML file)",
+                    spec::BUILTIN.join(", ")
+                );
+            }
+            self.spec = Some(SpecChoice::File(path));
+        }
+        Ok(())
+    }
+}
+
 /// The resolved plan: what the options mean (`study.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StudyPlan {

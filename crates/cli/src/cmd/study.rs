@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use anyhow::Context as _;
 use clap::{Args, Subcommand, ValueEnum};
 
 use crate::worker::{SbatchFlags, StudyWorker};
@@ -134,28 +135,11 @@ pub enum Backend {
 impl StudyArgs {
     /// The study's options (what the plan is made from).
     pub fn options(&self) -> anyhow::Result<StudyOptions> {
-        let mut logics = casx_study::LogicFamily::parse(&self.logics)?;
-        let (mut quick, mut tiny) = (self.quick, self.tiny);
-        let mut spec = None;
-        if let Some(name) = &self.spec {
+        if self.spec.is_some() {
             anyhow::ensure!(
-                !quick && !tiny && self.logics == "paper",
+                !self.quick && !self.tiny && self.logics == "paper",
                 "--spec names the whole study: it does not go with --quick, --tiny or --logics (the built-in specs paper-quick, paper-tiny, held, ... are their variants)"
             );
-            if casx_study::spec::BUILTIN.contains(&name.as_str()) {
-                let (family, variant) = name.split_once('-').unwrap_or((name, ""));
-                logics = casx_study::LogicFamily::parse(family)?;
-                quick = variant == "quick";
-                tiny = variant == "tiny";
-            } else {
-                let path = PathBuf::from(name);
-                anyhow::ensure!(
-                    path.is_file(),
-                    "--spec {name}: no such file, and not a built-in spec (expected one of {}, or a spec TOML file)",
-                    casx_study::spec::BUILTIN.join(", ")
-                );
-                spec = Some(casx_study::SpecChoice::File(path));
-            }
         }
         for (flag, n) in [
             ("--n-llcem", self.n_llcem),
@@ -167,10 +151,10 @@ impl StudyArgs {
                 anyhow::ensure!((1..=max).contains(&n), "{flag} must be 1 to {max}, got {n}");
             }
         }
-        Ok(StudyOptions {
+        let mut options = StudyOptions {
             out: self.out.clone(),
-            quick,
-            tiny,
+            quick: self.quick,
+            tiny: self.tiny,
             n_llcem: self.n_llcem,
             n_opsuit: self.n_opsuit,
             n_hovering: self.n_hovering,
@@ -179,9 +163,13 @@ impl StudyArgs {
             model_dir: self.model_dir.clone(),
             operating_point: casx_study::OperatingPointChoice::parse(&self.operating_point),
             pilot_delay: super::simulate::parse_pilot_delay(&self.pilot_delay)?,
-            logics,
-            spec,
-        })
+            logics: casx_study::LogicFamily::parse(&self.logics)?,
+            spec: None,
+        };
+        if let Some(name) = &self.spec {
+            options.choose_spec(name).context("--spec")?;
+        }
+        Ok(options)
     }
 }
 
@@ -352,7 +340,6 @@ fn parse_task(
     shards: Option<u64>,
     started_at: Option<u64>,
 ) -> anyhow::Result<StudyTask> {
-    use anyhow::Context as _;
     let (kind, name) = text.split_once(':').unwrap_or((text, ""));
     let named = |what: &str| -> anyhow::Result<String> {
         anyhow::ensure!(
