@@ -222,10 +222,120 @@ pub fn submit<W: WorkerCommand<StudyTask>>(
     let prepared = prepare(options, true)?;
     let graph = graph(&prepared, shards, SystemTime::now())?;
     let submission = slurm.submit(&graph, observer)?;
+    // The full list is in jobs.txt: a study is about a hundred jobs.
+    observer.step(&format!(
+        "submitted {} jobs ({} tasks), ids {} .. {} (the assembly), listed in {}",
+        submission.jobs.len(),
+        submission.task_count(),
+        submission.jobs[0].id,
+        submission.last().id,
+        submission.jobs_txt().display()
+    ));
     if slurm.wait {
         crate::slurm::wait(&submission, observer)?;
     }
     Ok(submission)
+}
+
+/// How a study run on Slurm ([`run_on_slurm`]) ended for its caller; its `Display` is the
+/// summary to print.
+#[derive(Debug)]
+pub enum SlurmStudy {
+    /// An earlier submission into the directory was followed to its end (nothing submitted).
+    Followed {
+        /// The earlier submission.
+        submission: Submission,
+        /// Seconds spent following it.
+        elapsed_s: f64,
+    },
+    /// Submitted, not followed (`slurm.wait` false).
+    Submitted(Submission),
+    /// Submitted and followed to the end.
+    Done {
+        /// The submission.
+        submission: Submission,
+        /// Seconds from the submission to the end.
+        elapsed_s: f64,
+    },
+}
+
+impl std::fmt::Display for SlurmStudy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Followed {
+                submission,
+                elapsed_s,
+            } => write!(
+                f,
+                "study done on Slurm (followed the earlier submission for {elapsed_s:.0} s): {}",
+                report(submission).display()
+            ),
+            Self::Submitted(submission) => write!(
+                f,
+                "submitted the study to Slurm: {} jobs, the last ({}, the assembly) writes {}\n\
+                 follow them with: squeue -j $(cut -d' ' -f1 {} | paste -sd, -)\nlogs: {}",
+                submission.jobs.len(),
+                submission.last().id,
+                report(submission).display(),
+                submission.jobs_txt().display(),
+                submission.logs().display()
+            ),
+            Self::Done {
+                submission,
+                elapsed_s,
+            } => write!(
+                f,
+                "study done on Slurm in {elapsed_s:.0} s: {}",
+                report(submission).display()
+            ),
+        }
+    }
+}
+
+/// The report a study submission's assembly writes (`OUT/report.html`, `OUT/slurm` the scripts).
+fn report(submission: &Submission) -> std::path::PathBuf {
+    let out = submission
+        .scripts_dir
+        .parent()
+        .unwrap_or(&submission.scripts_dir);
+    out.join("report.html")
+}
+
+/// `casx study --backend slurm`: with `slurm.wait`, an earlier submission into the directory
+/// that is still queued or running is followed instead of submitting; otherwise the steps not
+/// yet done are submitted ([`submit`]) and followed when `slurm.wait`.
+pub fn run_on_slurm<W: WorkerCommand<StudyTask>>(
+    options: &StudyOptions,
+    slurm: &Slurm<W>,
+    shards: u64,
+    observer: &dyn StudyObserver,
+) -> Result<SlurmStudy> {
+    let started = std::time::Instant::now();
+    if slurm.wait
+        && let Some(earlier) = attach(options)?
+    {
+        observer.step(&format!(
+            "following the earlier submission's {} jobs, ids {} .. {} (listed in {}): nothing is submitted",
+            earlier.jobs.len(),
+            earlier.jobs[0].id,
+            earlier.last().id,
+            earlier.jobs_txt().display()
+        ));
+        crate::slurm::wait(&earlier, observer)?;
+        return Ok(SlurmStudy::Followed {
+            submission: earlier,
+            elapsed_s: started.elapsed().as_secs_f64(),
+        });
+    }
+    let submission = submit(options, slurm, shards, observer)?;
+    Ok(if slurm.wait {
+        SlurmStudy::Done {
+            submission,
+            elapsed_s: started.elapsed().as_secs_f64(),
+        }
+    } else {
+        SlurmStudy::Submitted(submission)
+    })
 }
 
 /// The submission into `options.out` whose jobs are still queued or running, for

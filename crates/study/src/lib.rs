@@ -836,6 +836,29 @@ pub struct StudyOutcome {
     pub report: PathBuf,
 }
 
+impl std::fmt::Display for StudyOutcome {
+    /// The summary a caller prints: the report, then each risk-ratio row (the sets with a
+    /// nominal risk, as the paper's LLCEM and Hovering) of an equipped logic set.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "study done in {:.0} s: {}",
+            self.wall_s,
+            self.report.display()
+        )?;
+        for row in self.rows.iter().filter(|r| r.logics != "none") {
+            if let Some(rr) = row.risk_ratio {
+                write!(
+                    f,
+                    "\n  {:<9} {} {:<6} risk ratio {rr:.4}  alert rate {:.3}",
+                    row.set, row.equipage, row.logics, row.alert_rate
+                )?;
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Runs the whole study.
 pub fn run(options: &StudyOptions, observer: &dyn StudyObserver) -> crate::Result<StudyOutcome> {
     run_with(options, &[], observer)

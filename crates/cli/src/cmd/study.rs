@@ -7,7 +7,7 @@ use anyhow::Context as _;
 use clap::{Args, Subcommand, ValueEnum};
 
 use crate::worker::{SbatchFlags, StudyWorker};
-use casx_study::{StudyObserver, StudyOptions, StudyTask};
+use casx_study::{StudyOptions, StudyTask};
 
 /// Arguments of `casx study`.
 #[derive(Debug, Args)]
@@ -240,25 +240,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         }
     };
     observer.finish_bar();
-    crate::outln!(
-        "study done in {:.0} s: {}",
-        outcome.wall_s,
-        outcome.report.display()
-    )?;
-    for row in outcome.rows.iter().filter(|r| r.logics != "none") {
-        // The sets with a nominal risk (the paper's LLCEM and hovering sets).
-        if row.risk_ratio.is_some() {
-            crate::outln!(
-                "  {:<9} {} {:<6} risk ratio {}  alert rate {:.3}",
-                row.set,
-                row.equipage,
-                row.logics,
-                row.risk_ratio
-                    .map_or("-".to_string(), |v| format!("{v:.4}")),
-                row.alert_rate
-            )?;
-        }
-    }
+    crate::outln!("{outcome}")?;
     Ok(())
 }
 
@@ -270,65 +252,16 @@ fn slurm(
     wait: bool,
     observer: &crate::progress::StepLines,
 ) -> anyhow::Result<()> {
-    // `--wait` on a directory whose submission is still running follows that submission (made
-    // by an earlier `casx study --backend slurm` without `--wait`, or one that was interrupted).
-    if wait && let Some(earlier) = casx_cluster::study::attach(options)? {
-        let ids: Vec<&str> = earlier.jobs.iter().map(|j| j.id.as_str()).collect();
-        observer.step(&format!(
-            "following the earlier submission's {} jobs, ids {} .. {} (listed in {}): nothing is submitted",
-            earlier.jobs.len(),
-            ids.first().expect("a submission has jobs"),
-            earlier.last().id,
-            earlier.jobs_txt().display()
-        ));
-        casx_cluster::slurm::wait(&earlier, observer)?;
-        crate::outln!(
-            "study done on Slurm (followed the earlier submission for {:.0} s): {}",
-            observer.start.elapsed().as_secs_f64(),
-            options.out.join("report.html").display()
-        )?;
-        return Ok(());
-    }
     let options = casx_cluster::study::absolute_options(options)?;
     let backend = casx_cluster::Slurm {
         worker: StudyWorker::new(&options)?,
         sbatch: flags.options()?,
         default_mem: Some(casx_cluster::study::JOB_MEMORY.into()),
         scripts_dir: casx_cluster::study::scripts_dir(&options.out),
-        wait: false,
+        wait,
     };
-    let submission = casx_cluster::study::submit(&options, &backend, shards, observer)?;
-    let ids: Vec<&str> = submission.jobs.iter().map(|j| j.id.as_str()).collect();
-    // The full list is in jobs.txt: a study is about a hundred jobs.
-    observer.step(&format!(
-        "submitted {} jobs ({} tasks), ids {} .. {} (the assembly), listed in {}",
-        submission.jobs.len(),
-        submission.task_count(),
-        ids.first().expect("the assembly job is always submitted"),
-        submission.last().id,
-        submission.jobs_txt().display()
-    ));
-    let report = options.out.join("report.html");
-    if !wait {
-        crate::outln!(
-            "submitted the study to Slurm: {} jobs, the last ({}, the assembly) writes {}",
-            submission.jobs.len(),
-            submission.last().id,
-            report.display(),
-        )?;
-        crate::outln!(
-            "follow them with: squeue -j $(cut -d' ' -f1 {} | paste -sd, -)",
-            submission.jobs_txt().display()
-        )?;
-        crate::outln!("logs: {}", submission.logs().display())?;
-        return Ok(());
-    }
-    casx_cluster::slurm::wait(&submission, observer)?;
-    crate::outln!(
-        "study done on Slurm in {:.0} s: {}",
-        observer.start.elapsed().as_secs_f64(),
-        report.display()
-    )?;
+    let outcome = casx_cluster::study::run_on_slurm(&options, &backend, shards, observer)?;
+    crate::outln!("{outcome}")?;
     Ok(())
 }
 
