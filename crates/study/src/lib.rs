@@ -133,6 +133,31 @@ pub struct StudyOptions {
     pub spec: Option<SpecChoice>,
 }
 
+impl StudyOptions {
+    /// Names the spec as a user does (`casx study --spec NAME`, the Python package's `spec=`): a
+    /// built-in spec's name (`paper`, `held-quick`, ...; [`spec::BUILTIN`]) chooses the family and
+    /// the variant, anything else must be a spec file.
+    pub fn choose_spec(&mut self, name: &str) -> crate::Result<()> {
+        if spec::BUILTIN.contains(&name) {
+            let (family, variant) = name.split_once('-').unwrap_or((name, ""));
+            self.logics = LogicFamily::parse(family)?;
+            self.quick = variant == "quick";
+            self.tiny = variant == "tiny";
+            self.spec = None;
+        } else {
+            let path = PathBuf::from(name);
+            if !path.is_file() {
+                bail!(
+                    "spec `{name}`: no such file, and not a built-in spec (expected one of {}, or a spec TOML file)",
+                    spec::BUILTIN.join(", ")
+                );
+            }
+            self.spec = Some(SpecChoice::File(path));
+        }
+        Ok(())
+    }
+}
+
 /// The resolved plan: what the options mean (`study.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StudyPlan {
@@ -809,6 +834,29 @@ pub struct StudyOutcome {
     pub wall_s: f64,
     /// The report.
     pub report: PathBuf,
+}
+
+impl std::fmt::Display for StudyOutcome {
+    /// The summary a caller prints: the report, then each risk-ratio row (the sets with a
+    /// nominal risk, as the paper's LLCEM and Hovering) of an equipped logic set.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "study done in {:.0} s: {}",
+            self.wall_s,
+            self.report.display()
+        )?;
+        for row in self.rows.iter().filter(|r| r.logics != "none") {
+            if let Some(rr) = row.risk_ratio {
+                write!(
+                    f,
+                    "\n  {:<9} {} {:<6} risk ratio {rr:.4}  alert rate {:.3}",
+                    row.set, row.equipage, row.logics, row.alert_rate
+                )?;
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Runs the whole study.
