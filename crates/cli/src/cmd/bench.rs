@@ -1,10 +1,23 @@
-//! `casx bench`: measure interpolation and solver throughput (`casx_mdp::bench`).
+//! `casx bench`: measure interpolation and solver throughput (`casx_mdp::bench`); `casx bench
+//! step`: fly a set once through the stepping API, `casx simulate`'s flight or the agent's seat
+//! (`casx_sim::bench::fly_set`), a command to time as a whole process against another.
 
-use clap::Args;
+use anyhow::Context;
+use casx_encounters::SetReader;
+use casx_sim::bench::{StepApi, fly_set};
+use casx_sim::{DisturbanceModel, Equipage, LogicSelection, LogicSet, load_tables};
+use clap::{Args, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+use super::simulate::{AltimetryArg, flight_config, parse_intruder};
 
 /// Arguments of `casx bench`.
 #[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct BenchArgs {
+    /// Instead of the throughput figures: one pass over an encounter set.
+    #[command(subcommand)]
+    pub mode: Option<BenchMode>,
     /// Print one JSON object (keys `interp_3d_ns`, `interp_5d_ns`, `interp_6d_ns`,
     /// `backup_updates_per_s_per_core`, `streaming_updates_per_s_per_core`,
     /// `streaming_cached_to_in_memory_ratio`, ...) instead of text.
@@ -27,8 +40,145 @@ pub struct BenchArgs {
     pub logic: String,
 }
 
+/// The modes of `casx bench` other than the throughput figures.
+#[derive(Debug, Subcommand)]
+pub enum BenchMode {
+    /// Fly a set's encounters once, on one thread, through the API `--api` names, and print
+    /// what was flown (time the command as a whole; pair `--api stepper` with `--api simulate`
+    /// or with `casx simulate --threads 1` on the same flags).
+    Step(StepArgs),
+}
+
+/// Arguments of `casx bench step`.
+#[derive(Debug, Args)]
+pub struct StepArgs {
+    /// The encounter-set file (`.casxe`).
+    #[arg(long, value_name = "FILE")]
+    pub encounters: PathBuf,
+    /// Fly only the first N encounters.
+    #[arg(long, value_name = "N")]
+    pub count: Option<u64>,
+    /// The ownship's logics: letters S, H, V joined by `+`.
+    #[arg(long, value_name = "LOGICS")]
+    pub own: String,
+    /// The intruder: `unequipped`, or its logics.
+    #[arg(long, value_name = "unequipped|LOGICS", default_value = "unequipped")]
+    pub intruder: String,
+    /// Directory holding the solved tables (as for `casx simulate`).
+    #[arg(long, value_name = "DIR")]
+    pub tables: PathBuf,
+    /// How each encounter is flown.
+    #[arg(long, value_enum)]
+    pub api: ApiArg,
+    /// `--api stepper`: `perturbed` (the command perturbations of `casx stress`'s default
+    /// disturbance model) or `as-given` (the encounter's commands: only surveillance is
+    /// disturbed, so the flights take `casx simulate`'s integration work).
+    #[arg(long, value_enum, default_value_t = CommandsArg::Perturbed)]
+    pub commands: CommandsArg,
+    /// Master seed (as `casx simulate --seed`; also the stepper's per-second seeds).
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `--api` values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ApiArg {
+    /// `EncounterStepper`: reset, then a step a second with a seeded disturbance.
+    Stepper,
+    /// `simulate_encounter`, what `casx simulate` flies per encounter.
+    Simulate,
+    /// `AgentStepper` (the Gymnasium environment's engine) answering the logic's own choices.
+    Agent,
+}
+
+/// `--commands` values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum CommandsArg {
+    /// `DisturbanceModel::default()`.
+    Perturbed,
+    /// `DisturbanceModel::SURVEILLANCE_ONLY`.
+    AsGiven,
+}
+
+/// Run `casx bench step`.
+fn run_step(args: &StepArgs) -> anyhow::Result<()> {
+    let own_sel: LogicSelection = args.own.parse().context("--own")?;
+    if !own_sel.any() {
+        anyhow::bail!("--own: give the ownship at least one logic (S, H or V)");
+    }
+    let int_sel = parse_intruder(&args.intruder)?;
+    // `casx simulate`'s defaults: 5 belief samples, analytic altimetry, coordination, the
+    // classic pilot.
+    let config = flight_config(
+        5,
+        AltimetryArg::Analytic,
+        true,
+        casx_sim::SimConfig::default().track_initiation_reports,
+        "5,3",
+    )?;
+    let reader = SetReader::open(&args.encounters)
+        .with_context(|| format!("opening encounter set {}", args.encounters.display()))?;
+    if reader.carries_disturbances() {
+        anyhow::bail!(
+            "{}: a `casx stress` failure set (its encounters carry their disturbances); bench the set they came from",
+            args.encounters.display()
+        );
+    }
+    let mut wanted = own_sel;
+    for d in int_sel.dimensions() {
+        wanted.active[d.slot()] = true;
+    }
+    let tables = load_tables(&args.tables, wanted)
+        .context("--tables (solve a missing table with `casx solve`)")?;
+    let pick = |sel: LogicSelection| {
+        LogicSet::new(sel.dimensions().filter_map(|d| tables[d.slot()].as_ref()))
+    };
+    let (own, intruder) = (pick(own_sel)?, pick(int_sel)?);
+    let api = match args.api {
+        ApiArg::Stepper => StepApi::Stepper(match args.commands {
+            CommandsArg::Perturbed => DisturbanceModel::default(),
+            CommandsArg::AsGiven => DisturbanceModel::SURVEILLANCE_ONLY,
+        }),
+        ApiArg::Simulate => StepApi::Simulate,
+        ApiArg::Agent => StepApi::Agent,
+    };
+    let count = args.count.unwrap_or(u64::MAX) as usize;
+    let encounters = reader.take(count).map(|e| e.map_err(anyhow::Error::from));
+    let equipage = Equipage {
+        own: &own,
+        intruder: &intruder,
+    };
+    let bench = fly_set(encounters, equipage, &config, args.seed, api)
+        .with_context(|| format!("flying {}", args.encounters.display()))?;
+    if args.json {
+        crate::outln!("{}", serde_json::to_string_pretty(&bench)?)?;
+        return Ok(());
+    }
+    crate::outln!(
+        "{}: {} encounters, {} s flown, {} NMACs, min hsep sum {:.3} ft, log-likelihood sum {:.3}, {:.3} s wall",
+        match bench.api {
+            StepApi::Stepper(_) => "stepper",
+            StepApi::Simulate => "simulate",
+            StepApi::Agent => "agent",
+        },
+        bench.encounters,
+        bench.seconds,
+        bench.nmacs,
+        bench.min_hsep_sum_ft,
+        bench.log_likelihood_sum,
+        bench.seconds_wall
+    )?;
+    Ok(())
+}
+
 /// Run `casx bench`.
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
+    if let Some(BenchMode::Step(step)) = &args.mode {
+        return run_step(step);
+    }
     if let Some(dir) = &args.export_mdp {
         let config = super::sweep::load_logic(&args.logic)?;
         let started = std::time::Instant::now();
