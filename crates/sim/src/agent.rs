@@ -13,7 +13,8 @@
 //! closed loop's own random draws). To show the agent the state a decision sees before it
 //! answers, it flies each coming second on a copy of the flight first: when the copy's logic was
 //! not asked, the copy is the flight (nothing was chosen); when it was, the query is the pending
-//! [`Decision`] and the second is flown again with the agent's answer.
+//! [`Decision`], the copy is kept, and the answer decides: the logic's own choice is what the
+//! copy flew (the copy becomes the flight), any other answer flies the second again.
 
 use crate::closed_loop::{EncounterRun, Equipage, SimConfig, System};
 use crate::disturbance::Disturbance;
@@ -183,6 +184,24 @@ impl<L> Clone for System<'_, L> {
             belief: self.belief.clone(),
         }
     }
+
+    /// In place (the agent's copy a second): no temporary, the belief buffer kept.
+    fn clone_from(&mut self, source: &Self) {
+        self.logics = source.logics;
+        self.self_nacp = source.self_nacp;
+        self.other_nacp = source.other_nacp;
+        self.self_bias_ft = source.self_bias_ft;
+        self.other_bias_ft = source.other_bias_ft;
+        self.tracks = source.tracks;
+        self.reports = source.reports;
+        self.dims = source.dims;
+        self.pilot.clone_from(&source.pilot);
+        self.surveillance_rng.clone_from(&source.surveillance_rng);
+        self.belief_rng.clone_from(&source.belief_rng);
+        self.pilot_rng.clone_from(&source.pilot_rng);
+        self.stats = source.stats;
+        self.belief.clone_from(&source.belief);
+    }
 }
 
 /// What one answer of the agent flew.
@@ -198,10 +217,16 @@ pub struct AgentStep {
 }
 
 /// One encounter flown with an external agent answering for one of the ownship's logics.
+// The flights are boxed: a copy is made every second, and trading a copy for the flight is then
+// a pointer swap, not a copy of the whole state (its random streams are some kilobytes).
 pub struct AgentStepper<'a, L> {
-    stepper: EncounterStepper<'a, AgentLogic<L>>,
+    stepper: Box<EncounterStepper<'a, AgentLogic<L>>>,
     agent: &'a AgentLogic<L>,
     pending: Option<Decision>,
+    /// The pending decision's second as the copy flew it, with the logic's own choice.
+    ahead: Option<(Box<EncounterStepper<'a, AgentLogic<L>>>, StepOutcome)>,
+    /// A flight's box to copy the next second's flight into (no allocation a second).
+    spare: Option<Box<EncounterStepper<'a, AgentLogic<L>>>>,
     /// The seconds flown before the first decision.
     lead_in: Vec<StepOutcome>,
 }
@@ -245,9 +270,11 @@ impl<'a, L: AdvisoryLogic> AgentStepper<'a, L> {
         }
         let stepper = EncounterStepper::reset(encounter, index, equipage, config, seed)?;
         let mut this = Self {
-            stepper,
+            stepper: Box::new(stepper),
             agent,
             pending: None,
+            ahead: None,
+            spare: None,
             lead_in: Vec::new(),
         };
         this.lead_in = this.advance()?;
@@ -260,15 +287,22 @@ impl<'a, L: AdvisoryLogic> AgentStepper<'a, L> {
         let mut flown = Vec::new();
         while !self.stepper.is_done() {
             let t_s = self.stepper.seconds_flown() as f64;
-            let mut ahead = self.stepper.clone();
+            let mut ahead = match self.spare.take() {
+                Some(mut spare) => {
+                    spare.clone_from(&self.stepper);
+                    spare
+                }
+                None => self.stepper.clone(),
+            };
             self.agent.begin(None);
             let outcome = ahead.step(&Disturbance::Nominal)?;
             if let Some(mut decision) = self.agent.take_query() {
                 decision.t_s = t_s;
                 self.pending = Some(decision);
+                self.ahead = Some((ahead, outcome));
                 break;
             }
-            self.stepper = ahead;
+            self.spare = Some(std::mem::replace(&mut self.stepper, ahead));
             flown.push(outcome);
         }
         Ok(flown)
@@ -315,14 +349,26 @@ impl<'a, L: AdvisoryLogic> AgentStepper<'a, L> {
                 expected: "a pending decision (the encounter has ended)",
             });
         };
-        self.agent.begin(Some(advisory));
-        let outcome = self.stepper.step(&Disturbance::Nominal)?;
-        // The second flown is the one looked at: the same query, asked again.
-        let asked = self.agent.take_query();
-        debug_assert_eq!(
-            asked.as_ref().map(|q| (&q.belief, q.previous)),
-            Some((&decision.belief, decision.previous))
-        );
+        let ahead = self.ahead.take();
+        let outcome = match ahead {
+            // The copy answered the logic's own choice: it flew this very second.
+            Some((flown, outcome)) if advisory == decision.logic_choice => {
+                self.spare = Some(std::mem::replace(&mut self.stepper, flown));
+                outcome
+            }
+            ahead => {
+                self.spare = ahead.map(|(copy, _)| copy);
+                self.agent.begin(Some(advisory));
+                let outcome = self.stepper.step(&Disturbance::Nominal)?;
+                // The second flown is the one looked at: the same query, asked again.
+                let asked = self.agent.take_query();
+                debug_assert_eq!(
+                    asked.as_ref().map(|q| (&q.belief, q.previous)),
+                    Some((&decision.belief, decision.previous))
+                );
+                outcome
+            }
+        };
         let mut outcomes = vec![outcome];
         outcomes.extend(self.advance()?);
         Ok(AgentStep {

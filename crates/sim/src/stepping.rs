@@ -19,6 +19,7 @@ use crate::separation::{SeparationMonitor, SeparationSummary};
 use crate::surveillance::{Nacp, draw_noise};
 use casx_dynamics::{AircraftState, Performance, Pilot};
 use casx_encounters::Encounter;
+use std::sync::Arc;
 
 /// What one second of a stepped encounter did.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,7 +56,9 @@ pub struct EncounterStepper<'a, L> {
     own_perf: Performance,
     int_perf: Performance,
     nominal: SeparationSummary,
-    own_nominal: Vec<AircraftState>,
+    /// The ownship's nominal path, shared by the copies of the flight (a copy a second is made
+    /// by [`crate::agent::AgentStepper`]; copying the path each time cost O(seconds)).
+    own_nominal: Arc<[AircraftState]>,
     intruder_nacp: Nacp,
     own_system: Option<System<'a, L>>,
     int_system: Option<System<'a, L>>,
@@ -83,7 +86,7 @@ impl<L> Clone for EncounterStepper<'_, L> {
             own_perf: self.own_perf,
             int_perf: self.int_perf,
             nominal: self.nominal,
-            own_nominal: self.own_nominal.clone(),
+            own_nominal: Arc::clone(&self.own_nominal),
             intruder_nacp: self.intruder_nacp,
             own_system: self.own_system.clone(),
             int_system: self.int_system.clone(),
@@ -97,6 +100,31 @@ impl<L> Clone for EncounterStepper<'_, L> {
             log_likelihood: self.log_likelihood,
             trace: self.trace.clone(),
         }
+    }
+
+    /// In place ([`crate::agent::AgentStepper`]'s copy a second): no temporary of the whole
+    /// flight, the systems' buffers kept.
+    fn clone_from(&mut self, source: &Self) {
+        self.encounter = source.encounter;
+        self.index = source.index;
+        self.config = source.config;
+        self.model = source.model;
+        self.own_perf = source.own_perf;
+        self.int_perf = source.int_perf;
+        self.nominal = source.nominal;
+        self.own_nominal.clone_from(&source.own_nominal);
+        self.intruder_nacp = source.intruder_nacp;
+        self.own_system.clone_from(&source.own_system);
+        self.int_system.clone_from(&source.int_system);
+        self.own = source.own;
+        self.intruder = source.intruder;
+        self.monitor.clone_from(&source.monitor);
+        self.leaders = source.leaders;
+        self.deviations = source.deviations;
+        self.second = source.second;
+        self.seconds = source.seconds;
+        self.log_likelihood = source.log_likelihood;
+        self.trace.clone_from(&source.trace);
     }
 }
 
@@ -207,7 +235,7 @@ impl<'a, L: AdvisoryLogic> EncounterStepper<'a, L> {
             own_perf,
             int_perf,
             nominal,
-            own_nominal,
+            own_nominal: own_nominal.into(),
             intruder_nacp,
             own_system,
             int_system,
