@@ -33,16 +33,14 @@ pub enum StressError {
     },
     /// An encounter selection is not `I`, `I..J` (I < J) or a comma list of them.
     #[error(
-        "index selection `{text}`: expected I, I..J (I < J) or a comma list of them, with non-negative integers"
+        "`{text}`: expected I, I..J (I < J) or a comma list of them, with non-negative integers"
     )]
     BadSelection {
         /// The selection as given.
         text: String,
     },
     /// An encounter selection names an index past the set's end.
-    #[error(
-        "index selection {text}: {index} is not in the set (it has {count} encounters, indices 0..{count})"
-    )]
+    #[error("{text}: {index} is not in the set (it has {count} encounters, indices 0..{count})")]
     IndexOutOfRange {
         /// The selection as given.
         text: String,
@@ -50,6 +48,35 @@ pub enum StressError {
         index: u64,
         /// The set's encounter count.
         count: u64,
+    },
+    /// The set holds failures (encounters that carry their disturbance sequences): a search
+    /// starts from the set they came from.
+    #[error(
+        "{}: its encounters carry fixed disturbance sequences (a `casx stress` failure set); search the set they came from",
+        file.display()
+    )]
+    FailureSet {
+        /// The set file.
+        file: std::path::PathBuf,
+    },
+    /// An encounter of the set has a track without per-second commands.
+    #[error(
+        "{} encounter {index}: a track has no per-second commands; the likelihood of the command perturbations needs one per second",
+        file.display()
+    )]
+    NoCommands {
+        /// The set file.
+        file: std::path::PathBuf,
+        /// The encounter's index.
+        index: u64,
+    },
+    /// The output directory could not be created.
+    #[error("creating {}: {source}", path.display())]
+    CreateDir {
+        /// The directory.
+        path: std::path::PathBuf,
+        /// Why.
+        source: std::io::Error,
     },
     /// An output file could not be written.
     #[error("writing {}: {source}", path.display())]
@@ -70,6 +97,9 @@ pub enum StressError {
     /// The failure set could not be written.
     #[error(transparent)]
     Set(#[from] casx_encounters::EncounterError),
+    /// The most likely failure's figure could not be drawn.
+    #[error("drawing the most likely failure")]
+    Figure(#[source] Box<casx_study::StudyError>),
     /// The simulator failed.
     #[error(transparent)]
     Sim(#[from] casx_sim::SimError),

@@ -34,6 +34,7 @@ mod mc;
 mod mcts;
 pub mod output;
 pub mod resume;
+pub mod run;
 
 pub use error::StressError;
 pub use flight::{Reward, Target};
@@ -84,6 +85,23 @@ impl Method {
 impl fmt::Display for Method {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
+    }
+}
+
+impl Method {
+    /// The methods of a comma list (`mcts,ce,mc`), in its order without repeats.
+    ///
+    /// # Errors
+    /// [`StressError::InvalidSetting`] naming the first part that is not a method.
+    pub fn parse_list(text: &str) -> Result<Vec<Method>, StressError> {
+        let mut out = Vec::new();
+        for part in text.split(',') {
+            let m: Method = part.parse()?;
+            if !out.contains(&m) {
+                out.push(m);
+            }
+        }
+        Ok(out)
     }
 }
 
@@ -350,6 +368,12 @@ pub trait StressObserver: Sync {
     /// `result` is done; `done` of `total` encounters are.
     fn encounter_done(&self, result: &EncounterResult, done: u64, total: u64) {
         let _ = (result, done, total);
+    }
+
+    /// A run ([`run::run`]) reuses `reused` of its `total` encounters' finished results; the
+    /// others are searched next.
+    fn resumed(&self, reused: u64, total: u64) {
+        let _ = (reused, total);
     }
 }
 

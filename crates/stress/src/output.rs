@@ -68,7 +68,7 @@ struct Summary {
     results: Vec<SummaryRow>,
 }
 
-fn write_file(path: &Path, bytes: &[u8]) -> Result<(), StressError> {
+pub(crate) fn write_file(path: &Path, bytes: &[u8]) -> Result<(), StressError> {
     casx_mdp::atomic::write(path, bytes).map_err(|source| StressError::Write {
         path: path.to_path_buf(),
         source,
@@ -205,6 +205,15 @@ pub fn write_failures<'a>(
     }))
 }
 
+/// The most likely failure's trace as CSV, one row a second: the columns of `casx simulate
+/// --trace` but the ownship's nominal path (a disturbed flight has none to draw against).
+fn trace_csv(index: u64, steps: &[TraceStep]) -> String {
+    use casx_sweep::simulation::{TraceColumns, trace_header, trace_rows};
+    let mut text = String::from(trace_header(TraceColumns::Flown));
+    trace_rows(&mut text, index, steps, TraceColumns::Flown);
+    text
+}
+
 /// Flies the most likely failure again (its carried disturbances) and writes its second-by-second
 /// trace to `out/most_likely_trace.csv`; returns the flight for a caller that draws it.
 pub fn trace_most_likely<L: AdvisoryLogic>(
@@ -225,44 +234,4 @@ pub fn trace_most_likely<L: AdvisoryLogic>(
         trace_csv(most_likely.index, &steps).as_bytes(),
     )?;
     Ok((run, steps))
-}
-
-/// The trace of encounter `index` as CSV, one row a second.
-fn trace_csv(index: u64, steps: &[TraceStep]) -> String {
-    let mut text = String::from(
-        "index,t_s,own_x_ft,own_y_ft,own_h_ft,own_speed_fps,own_heading_deg,own_vertical_rate_fps,\
-int_x_ft,int_y_ft,int_h_ft,int_speed_fps,int_heading_deg,int_vertical_rate_fps,hsep_ft,vsep_ft,\
-own_speed_adv,own_horizontal_adv,own_vertical_adv,int_speed_adv,int_horizontal_adv,int_vertical_adv\n",
-    );
-    let adv = |a: &Option<String>| a.clone().unwrap_or_default();
-    for s in steps {
-        let (o, i) = (&s.own, &s.intruder);
-        writeln!(
-            text,
-            "{index},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-            s.t_s,
-            o.x_ft,
-            o.y_ft,
-            o.h_ft,
-            o.ground_speed_fps,
-            o.heading_rad.to_degrees(),
-            o.vertical_rate_fps,
-            i.x_ft,
-            i.y_ft,
-            i.h_ft,
-            i.ground_speed_fps,
-            i.heading_rad.to_degrees(),
-            i.vertical_rate_fps,
-            (i.x_ft - o.x_ft).hypot(i.y_ft - o.y_ft),
-            (i.h_ft - o.h_ft).abs(),
-            adv(&s.own_advisories[0]),
-            adv(&s.own_advisories[1]),
-            adv(&s.own_advisories[2]),
-            adv(&s.intruder_advisories[0]),
-            adv(&s.intruder_advisories[1]),
-            adv(&s.intruder_advisories[2]),
-        )
-        .expect("writing to a String");
-    }
-    text
 }

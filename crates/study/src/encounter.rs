@@ -4,11 +4,107 @@
 
 use casx_dynamics::{AircraftState, Performance, integrate};
 use casx_encounters::{Encounter, EncounterTrack};
-use casx_metrics::report::{AdvisoryTimeline, EncounterTrace, TracePosition, TraceSecond};
-use casx_sim::{
-    AdvisoryLogic, Dimension, EncounterRecord, EncounterRun, LogicSelection, LogicSet, SimConfig,
-    TableLogic, TraceStep,
+use casx_metrics::report::{
+    AdvisoryTimeline, EncounterTrace, TracePosition, TraceSecond, encounter_page,
 };
+use casx_sim::{
+    AdvisoryLogic, Dimension, EncounterRecord, EncounterRun, Equipage, LogicSelection, LogicSet,
+    SimConfig, TableLogic, TraceStep,
+};
+
+use crate::error::StudyError;
+
+/// The time an encounter figure draws (`auto`, `full` or `T0,T1` in seconds).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TraceWindow {
+    /// Around what happened ([`EncounterTrace::auto_window`]).
+    Auto,
+    /// The whole flight.
+    Full,
+    /// From the first time to the second (s).
+    Between(f64, f64),
+}
+
+impl std::str::FromStr for TraceWindow {
+    type Err = StudyError;
+
+    fn from_str(text: &str) -> Result<Self, StudyError> {
+        match text.trim() {
+            "auto" => Ok(TraceWindow::Auto),
+            "full" => Ok(TraceWindow::Full),
+            other => {
+                let parsed = other.split_once(',').and_then(|(a, b)| {
+                    Some((a.trim().parse::<f64>().ok()?, b.trim().parse::<f64>().ok()?))
+                });
+                match parsed {
+                    Some((a, b)) if a.is_finite() && b.is_finite() && a < b => {
+                        Ok(TraceWindow::Between(a, b))
+                    }
+                    _ => Err(StudyError::Window {
+                        text: text.to_owned(),
+                    }),
+                }
+            }
+        }
+    }
+}
+
+/// One flown encounter drawn: the figure and its HTML page (the figure and the outcome table).
+#[derive(Debug, Clone)]
+pub struct EncounterDrawing {
+    /// The figure's SVG markup.
+    pub svg: String,
+    /// The page.
+    pub html: String,
+}
+
+/// Draws a traced flight ([`encounter_trace`]) over `window`.
+///
+/// # Errors
+/// A figure the metrics crate cannot draw.
+pub fn draw_encounter<L: AdvisoryLogic>(
+    flown: &FlownEncounter<'_, L>,
+    steps: &[TraceStep],
+    run: &EncounterRun,
+    window: TraceWindow,
+) -> Result<EncounterDrawing, StudyError> {
+    let mut trace = encounter_trace(flown, steps, run);
+    trace.window_s = match window {
+        TraceWindow::Auto => Some(trace.auto_window()),
+        TraceWindow::Full => None,
+        TraceWindow::Between(a, b) => Some((a, b)),
+    };
+    let (svg, html) = encounter_page(&trace)?;
+    Ok(EncounterDrawing {
+        svg: svg.markup,
+        html,
+    })
+}
+
+/// Flies `flown` with its trace (the flight `casx simulate --seed` flies, bit for bit) and draws
+/// it over `window`; returns the flight and the drawing (`casx trace`).
+///
+/// # Errors
+/// A simulator error; a figure the metrics crate cannot draw.
+pub fn trace_encounter<L: AdvisoryLogic>(
+    flown: &FlownEncounter<'_, L>,
+    window: TraceWindow,
+) -> Result<(EncounterRun, EncounterDrawing), StudyError> {
+    let mut steps = Vec::new();
+    let run = casx_sim::simulate_encounter_traced(
+        flown.encounter,
+        flown.index,
+        Equipage {
+            own: flown.own.1,
+            intruder: flown.intruder.1,
+        },
+        flown.config,
+        flown.seed,
+        Some(&mut steps),
+    )?;
+    let drawing = draw_encounter(flown, &steps, &run, window)?;
+    Ok((run, drawing))
+}
 
 /// What was flown: the encounter, its place in its set, both aircraft's logics, the settings and
 /// the seed. Generic over the logic (the study flies [`crate::FlownLogic`]s, `casx trace` tables).

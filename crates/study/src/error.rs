@@ -26,6 +26,12 @@ pub enum StudyError {
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
+    /// An encounter figure's time window is not `auto`, `full` or `T0,T1` (T0 < T1).
+    #[error("`{text}`: expected auto, full, or T0,T1 in seconds with T0 < T1")]
+    Window {
+        /// The window as given.
+        text: String,
+    },
     /// An I/O error (wrapped in [`StudyError::Step`] naming the file).
     #[error(transparent)]
     Io(#[from] std::io::Error),

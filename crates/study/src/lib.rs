@@ -44,7 +44,9 @@ use casx_encounters::{ModelLocator, SetReader};
 use casx_sim::{AdvisoryLogic, Dimension, EncounterRecord, Equipage, LogicSet, Shard, SimConfig};
 use serde::{Deserialize, Serialize};
 
-pub use encounter::{FlownEncounter, encounter_trace};
+pub use encounter::{
+    EncounterDrawing, FlownEncounter, TraceWindow, draw_encounter, encounter_trace, trace_encounter,
+};
 pub use logic::{ConfiguredLogic, FlownLogic, StudyLogic};
 pub use operating::OperatingPointChoice;
 pub use results::ResultRow;

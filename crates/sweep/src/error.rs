@@ -64,6 +64,14 @@ pub enum SweepError {
     /// A logic configuration or table error.
     #[error(transparent)]
     Logics(#[from] casx_logics::LogicsError),
+    /// An online setting for one run (`DIM.KEY=VALUE`) is malformed or cannot be set.
+    #[error("`{text}`: {reason}")]
+    OnlineSetting {
+        /// The setting as given.
+        text: String,
+        /// What is wrong and what was expected.
+        reason: String,
+    },
     /// A table file error.
     #[error(transparent)]
     Table(#[from] casx_mdp::error::MdpError),

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use casx_encounters::SetReader;
 use casx_sim::{
     Dimension, Equipage, LogicSelection, LogicSet, RecordWriter, RunObserver, Shard, SimConfig,
-    SummaryAccumulator, TableLogic, simulate_stream,
+    SummaryAccumulator, TableLogic, TraceStep, simulate_stream,
 };
 
 use crate::error::{Result, SweepError};
@@ -41,6 +41,69 @@ pub struct DimensionBehaviourSummary {
     pub per_encounter: Option<casx_metrics::AdvisoryBehaviour>,
     /// Each alerted encounter counted with its importance weight.
     pub by_weight: Option<casx_metrics::AdvisoryBehaviour>,
+}
+
+impl SummaryFile {
+    /// The summary's figures as the lines `casx simulate` and `casx merge` print.
+    pub fn text(&self) -> String {
+        use std::fmt::Write as _;
+        let s = &self.summary;
+        let mut out = String::new();
+        let mut line =
+            |l: std::fmt::Arguments<'_>| writeln!(out, "{l}").expect("writing to a String");
+        line(format_args!("encounters       {}", s.encounters));
+        line(format_args!(
+            "P(NMAC) weighted {:.6e} (no CAS {:.6e})",
+            s.p_nmac_weighted, s.p_nmac_nominal_weighted
+        ));
+        match s.risk_ratio {
+            Some(r) => line(format_args!("risk ratio       {r:.4}")),
+            None => line(format_args!("risk ratio       n/a (no nominal risk)")),
+        }
+        line(format_args!("alert rate       {:.4}", s.alert_rate));
+        match &self.alerts_at_start {
+            Some(a) => {
+                let over = a.exceeds(casx_metrics::ALERTS_AT_START_LIMIT);
+                line(format_args!(
+                    "alerts at start  {:.4} of {} alerted encounters (weighted {:.4}) first alert within {} s of the first report{}",
+                    a.fraction,
+                    a.alerted,
+                    a.weighted_fraction,
+                    casx_metrics::ALERT_AT_START_WINDOW_S,
+                    if over {
+                        " -- over 1%: these encounters begin inside the alerting region; use a longer lead time (--param tca_s=...)"
+                    } else {
+                        ""
+                    }
+                ));
+            }
+            None => line(format_args!("alerts at start  n/a (no alerts)")),
+        }
+        line(format_args!(
+            "NMACs            {} (no CAS {})",
+            s.nmac_count, s.nmac_nominal_count
+        ));
+        for d in &self.advisory_behaviour {
+            let name = format!("{} advisories", d.dimension);
+            match &d.per_encounter {
+                Some(b) => line(format_args!(
+                    "{name:<16} {} alerted encounters: changes median {} mean {:.2}; strengthened {:.1}%, reversed {:.1}%, alerted again after COC {:.1}%, changed within {} s of the first alert {:.1}%; alert {:.1} s with an advisory (first alert to last clear {:.1} s)",
+                    b.alerted,
+                    b.changes_median,
+                    b.changes_mean,
+                    100.0 * b.strengthened,
+                    100.0 * b.reversed,
+                    100.0 * b.realerted,
+                    casx_metrics::EARLY_CHANGE_WINDOW_S,
+                    100.0 * b.changed_early,
+                    b.alert_s_mean,
+                    b.alert_span_s_mean,
+                )),
+                None => line(format_args!("{name:<16} n/a (no alerts)")),
+            }
+        }
+        out
+    }
 }
 
 /// Provenance of a simulation summary.
@@ -147,6 +210,35 @@ pub fn set_online(
     let inner = inner.with_online(config.online().clone())?;
     tables[dimension.slot()] = Some(TableLogic::new(inner));
     Ok(())
+}
+
+/// Sets one online setting given as `DIM.KEY=VALUE` (for example
+/// `horizontal.alert_threshold=0.02`, as `casx simulate --online` takes it) through
+/// [`set_online`].
+///
+/// # Errors
+/// [`SweepError::OnlineSetting`] naming the text: not `DIM.KEY=VALUE`, an unknown dimension, a
+/// dimension not flown, a setting the logic refuses.
+pub fn apply_online_setting(tables: &mut [Option<TableLogic>; 3], text: &str) -> Result<()> {
+    let refused = |reason: String| SweepError::OnlineSetting {
+        text: text.to_owned(),
+        reason,
+    };
+    let parsed = text.split_once('=').and_then(|(path, value)| {
+        let (dim, key) = path.split_once('.')?;
+        Some((dim.trim(), key.trim(), value.trim()))
+    });
+    let Some((dim, key, value)) = parsed else {
+        return Err(refused(
+            "expected DIM.KEY=VALUE, for example horizontal.alert_threshold=0.02".into(),
+        ));
+    };
+    let Some(dimension) = Dimension::ALL.into_iter().find(|d| d.name() == dim) else {
+        return Err(refused(format!(
+            "`{dim}` is not a dimension (speed, horizontal or vertical)"
+        )));
+    };
+    set_online(tables, dimension, key, value).map_err(|e| refused(e.to_string()))
 }
 
 /// The file `<stem>.<suffix>` beside a simulation CSV.
@@ -331,6 +423,77 @@ pub fn simulate_to_files(run: &Simulation<'_>, observer: &dyn RunObserver) -> Re
     Ok(file)
 }
 
+/// The columns of a trace CSV: `casx simulate --trace` also writes the ownship's nominal path
+/// (the flight without advisories); `casx stress`'s most likely failure flies disturbed, so it
+/// has none to draw against.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TraceColumns {
+    /// True states, the ownship's nominal path, separations and advisories.
+    WithNominal,
+    /// True states, separations and advisories.
+    Flown,
+}
+
+/// The header line of a trace CSV with `columns`.
+pub fn trace_header(columns: TraceColumns) -> &'static str {
+    match columns {
+        TraceColumns::WithNominal => {
+            "index,t_s,own_x_ft,own_y_ft,own_h_ft,own_speed_fps,own_heading_deg,own_vertical_rate_fps,\
+int_x_ft,int_y_ft,int_h_ft,int_speed_fps,int_heading_deg,int_vertical_rate_fps,\
+own_nominal_x_ft,own_nominal_y_ft,own_nominal_h_ft,hsep_ft,vsep_ft,\
+own_speed_adv,own_horizontal_adv,own_vertical_adv,int_speed_adv,int_horizontal_adv,int_vertical_adv\n"
+        }
+        TraceColumns::Flown => {
+            "index,t_s,own_x_ft,own_y_ft,own_h_ft,own_speed_fps,own_heading_deg,own_vertical_rate_fps,\
+int_x_ft,int_y_ft,int_h_ft,int_speed_fps,int_heading_deg,int_vertical_rate_fps,hsep_ft,vsep_ft,\
+own_speed_adv,own_horizontal_adv,own_vertical_adv,int_speed_adv,int_horizontal_adv,int_vertical_adv\n"
+        }
+    }
+}
+
+/// Appends the rows of encounter `index`'s trace `steps` (one a second) with `columns` to `text`.
+pub fn trace_rows(text: &mut String, index: u64, steps: &[TraceStep], columns: TraceColumns) {
+    use std::fmt::Write as _;
+    let adv = |a: &Option<String>| a.clone().unwrap_or_default();
+    for s in steps {
+        let (o, i, n) = (&s.own, &s.intruder, &s.own_nominal);
+        write!(
+            text,
+            "{index},{},{},{},{},{},{},{},{},{},{},{},{},{},",
+            s.t_s,
+            o.x_ft,
+            o.y_ft,
+            o.h_ft,
+            o.ground_speed_fps,
+            o.heading_rad.to_degrees(),
+            o.vertical_rate_fps,
+            i.x_ft,
+            i.y_ft,
+            i.h_ft,
+            i.ground_speed_fps,
+            i.heading_rad.to_degrees(),
+            i.vertical_rate_fps,
+        )
+        .expect("writing to a String");
+        if columns == TraceColumns::WithNominal {
+            write!(text, "{},{},{},", n.x_ft, n.y_ft, n.h_ft).expect("writing to a String");
+        }
+        writeln!(
+            text,
+            "{},{},{},{},{},{},{},{}",
+            (i.x_ft - o.x_ft).hypot(i.y_ft - o.y_ft),
+            (i.h_ft - o.h_ft).abs(),
+            adv(&s.own_advisories[0]),
+            adv(&s.own_advisories[1]),
+            adv(&s.own_advisories[2]),
+            adv(&s.intruder_advisories[0]),
+            adv(&s.intruder_advisories[1]),
+            adv(&s.intruder_advisories[2]),
+        )
+        .expect("writing to a String");
+    }
+}
+
 /// The second-by-second flights of the encounters `indices` of the set (the same runs bit for
 /// bit as in the CSV) as CSV text: true states, the ownship's nominal path and the advisories
 /// in force.
@@ -342,12 +505,7 @@ pub fn trace_csv(
     seed: u64,
 ) -> Result<String> {
     let reader = SetReader::open(set)?;
-    let mut text = String::from(
-        "index,t_s,own_x_ft,own_y_ft,own_h_ft,own_speed_fps,own_heading_deg,own_vertical_rate_fps,\
-int_x_ft,int_y_ft,int_h_ft,int_speed_fps,int_heading_deg,int_vertical_rate_fps,\
-own_nominal_x_ft,own_nominal_y_ft,own_nominal_h_ft,hsep_ft,vsep_ft,\
-own_speed_adv,own_horizontal_adv,own_vertical_adv,int_speed_adv,int_horizontal_adv,int_vertical_adv\n",
-    );
+    let mut text = String::from(trace_header(TraceColumns::WithNominal));
     let last = indices.iter().copied().max().unwrap_or(0);
     for (index, encounter) in reader.enumerate().take(last as usize + 1) {
         let index = index as u64;
@@ -364,37 +522,7 @@ own_speed_adv,own_horizontal_adv,own_vertical_adv,int_speed_adv,int_horizontal_a
             seed,
             Some(&mut steps),
         )?;
-        let adv = |a: &Option<String>| a.clone().unwrap_or_default();
-        for s in &steps {
-            let (o, i, n) = (&s.own, &s.intruder, &s.own_nominal);
-            text.push_str(&format!(
-                "{index},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-                s.t_s,
-                o.x_ft,
-                o.y_ft,
-                o.h_ft,
-                o.ground_speed_fps,
-                o.heading_rad.to_degrees(),
-                o.vertical_rate_fps,
-                i.x_ft,
-                i.y_ft,
-                i.h_ft,
-                i.ground_speed_fps,
-                i.heading_rad.to_degrees(),
-                i.vertical_rate_fps,
-                n.x_ft,
-                n.y_ft,
-                n.h_ft,
-                (i.x_ft - o.x_ft).hypot(i.y_ft - o.y_ft),
-                (i.h_ft - o.h_ft).abs(),
-                adv(&s.own_advisories[0]),
-                adv(&s.own_advisories[1]),
-                adv(&s.own_advisories[2]),
-                adv(&s.intruder_advisories[0]),
-                adv(&s.intruder_advisories[1]),
-                adv(&s.intruder_advisories[2]),
-            ));
-        }
+        trace_rows(&mut text, index, &steps, TraceColumns::WithNominal);
     }
     Ok(text)
 }

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod encounters;
+pub mod flight;
 pub mod logic;
 pub mod merge;
 pub mod pilot_response;

@@ -5,20 +5,18 @@
 //! run's fingerprint); a rerun reuses those that parse and match, and redoes the others.
 
 use anyhow::{Context, bail};
-use casx_encounters::{Encounter, SetReader};
-use casx_metrics::report::encounter_page;
-use casx_sim::{Equipage, LogicSelection, LogicSet, SimConfig, TableLogic, load_tables};
-use casx_stress::output::{MostLikely, RunDescription, trace_most_likely, write_failures};
-use casx_stress::resume::{reuse, run_fingerprint, select_indices, write_encounter};
-use casx_stress::{EncounterResult, Method, SearchSettings, StressError, StressObserver};
+use casx_encounters::SetReader;
+use casx_stress::resume::select_indices;
+use casx_stress::run::{StressRun, check_searchable_set};
+use casx_stress::{EncounterResult, Method, SearchSettings, StressObserver};
 use clap::Args;
-use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use super::simulate::{AltimetryArg, flight_config, parse_intruder, write_atomically};
+use super::flight::{FlightArgs, STRESS_HELP, help_from};
 
 /// Arguments of `casx stress`.
 #[derive(Debug, Args)]
+#[command(mut_args(help_from(STRESS_HELP)))]
 pub struct StressArgs {
     /// The encounter-set file (`.casxe`).
     #[arg(long, value_name = "FILE")]
@@ -26,12 +24,9 @@ pub struct StressArgs {
     /// The encounters searched: an index `I`, `I..J` (from I to J - 1), or a comma list of them.
     #[arg(long, value_name = "I[..J][,...]")]
     pub index: String,
-    /// The ownship's logics: letters S, H, V joined by `+`.
-    #[arg(long, value_name = "LOGICS")]
-    pub own: String,
-    /// The intruder: `unequipped`, or its logics.
-    #[arg(long, value_name = "unequipped|LOGICS", default_value = "unequipped")]
-    pub intruder: String,
+    /// The logics flown and the simulation settings.
+    #[command(flatten)]
+    pub flight: FlightArgs,
     /// Directory holding the solved tables (as for `casx simulate`).
     #[arg(long, value_name = "DIR")]
     pub tables: PathBuf,
@@ -59,70 +54,34 @@ pub struct StressArgs {
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
-    /// Belief samples per QMDP query.
-    #[arg(long, value_name = "K", default_value_t = 5)]
-    pub belief_samples: usize,
-    /// Altimetry error: `analytic`, `sampled`, `none` (as for `casx simulate`).
-    #[arg(long, value_enum, default_value_t = AltimetryArg::Analytic)]
-    pub altimetry: AltimetryArg,
-    /// The pilot's response delays: `FIRST,SUBSEQUENT` in seconds, or `markov`.
-    #[arg(long, value_name = "FIRST,SUBSEQUENT|markov", default_value = "5,3")]
-    pub pilot_delay: String,
 }
 
-/// The indices `--index` names ([`casx_stress::resume::select_indices`]), its errors naming the
-/// flag and the set file.
-fn parse_indices(text: &str, count: u64, file: &Path) -> anyhow::Result<Vec<u64>> {
-    select_indices(text, count).map_err(|e| match e {
-        StressError::IndexOutOfRange { index, count, .. } => anyhow::anyhow!(
-            "--index {text}: {index} is not in {} (it has {count} encounters, indices 0..{count})",
-            file.display()
-        ),
-        _ => anyhow::anyhow!(
-            "--index `{text}`: expected I, I..J (I < J) or a comma list of them, with non-negative integers"
-        ),
-    })
-}
+/// The progress bar over the encounters, the reused ones counted as done.
+struct Bar(indicatif::ProgressBar);
 
-fn parse_methods(text: &str) -> anyhow::Result<Vec<Method>> {
-    let mut out = Vec::new();
-    for part in text.split(',') {
-        let m: Method = part.parse().with_context(|| format!("--method `{text}`"))?;
-        if !out.contains(&m) {
-            out.push(m);
-        }
+impl StressObserver for Bar {
+    fn encounter_done(&self, _result: &EncounterResult, _done: u64, _total: u64) {
+        self.0.inc(1);
     }
-    Ok(out)
-}
 
-struct Writer<'a> {
-    dir: &'a Path,
-    fingerprint: &'a str,
-    bar: indicatif::ProgressBar,
-    failed: std::sync::Mutex<Option<anyhow::Error>>,
-}
-
-impl StressObserver for Writer<'_> {
-    fn encounter_done(&self, result: &EncounterResult, _done: u64, _total: u64) {
-        if let Err(e) = write_encounter(self.dir, self.fingerprint, result) {
-            self.failed.lock().expect("lock").get_or_insert(e.into());
-        }
-        self.bar.inc(1);
+    fn resumed(&self, reused: u64, total: u64) {
+        self.0.set_length(total);
+        self.0.set_position(reused);
     }
 }
 
 /// Run `casx stress`.
 pub fn run(args: StressArgs) -> anyhow::Result<()> {
     // Everything is checked before any search.
-    let own_sel: LogicSelection = args.own.parse().context("--own")?;
-    if !own_sel.any() {
+    let (own, intruder) = args.flight.logics()?;
+    if !own.any() {
         bail!(
             "--own {}: a search needs at least one ownship logic",
-            args.own
+            args.flight.own
         );
     }
-    let int_sel = parse_intruder(&args.intruder)?;
-    let methods = parse_methods(&args.method)?;
+    let methods =
+        Method::parse_list(&args.method).with_context(|| format!("--method `{}`", args.method))?;
     if args.threads == Some(0) {
         bail!("--threads must be at least 1");
     }
@@ -149,95 +108,31 @@ pub fn run(args: StressArgs) -> anyhow::Result<()> {
         ..base
     };
     settings.validate().context("--budget")?;
-    let config = flight_config(
-        args.belief_samples,
-        args.altimetry,
-        true,
-        SimConfig::default().track_initiation_reports,
-        &args.pilot_delay,
-    )?;
+    let config = args.flight.config(None)?;
     let reader = SetReader::open(&args.encounters)
         .with_context(|| format!("opening encounter set {}", args.encounters.display()))?;
-    if reader.carries_disturbances() {
-        bail!(
-            "{}: its encounters carry fixed disturbance sequences (a `casx stress` failure set); search the set they came from",
-            args.encounters.display()
-        );
-    }
-    let header = reader.header().clone();
-    let indices = parse_indices(&args.index, header.count, &args.encounters)?;
-    let mut wanted = own_sel;
-    for d in int_sel.dimensions() {
-        wanted.active[d.slot()] = true;
-    }
-    let tables = load_tables(&args.tables, wanted)
-        .context("--tables (solve a missing table with `casx solve`)")?;
-    let pick = |sel: LogicSelection| {
-        LogicSet::new(sel.dimensions().filter_map(|d| tables[d.slot()].as_ref()))
-    };
-    let own_set = pick(own_sel)?;
-    let int_set = pick(int_sel)?;
-    let last = *indices.last().expect("at least one index");
-    let encounters: Vec<(u64, Encounter)> = reader
-        .enumerate()
-        .take(last as usize + 1)
-        .filter(|(i, _)| indices.binary_search(&(*i as u64)).is_ok())
-        .map(|(i, e)| Ok((i as u64, e?)))
-        .collect::<anyhow::Result<_>>()
-        .with_context(|| format!("reading {}", args.encounters.display()))?;
-    for (index, e) in &encounters {
-        if e.own.commands.is_empty() || e.intruder.commands.is_empty() {
-            bail!(
-                "{} encounter {index}: a track has no per-second commands; the likelihood of the command perturbations needs one per second",
-                args.encounters.display()
-            );
-        }
-    }
-    std::fs::create_dir_all(args.out.join("encounters"))
-        .with_context(|| format!("creating {}", args.out.display()))?;
+    check_searchable_set(&reader, &args.encounters)?;
+    let indices = select_indices(&args.index, reader.header().count)
+        .map_err(|e| anyhow::anyhow!("--index {e}"))?;
+    let tables = args
+        .flight
+        .tables((own, intruder), Some(&args.tables), &[])?;
 
-    let table_names: Vec<String> = casx_sim::Dimension::ALL
-        .iter()
-        .filter_map(|d| {
-            tables[d.slot()]
-                .as_ref()
-                .map(|t| format!("{}: {}", d.name(), t.inner().config().name()))
-        })
-        .collect();
-    let fingerprint = run_fingerprint(
-        &header,
-        own_sel,
-        int_sel,
-        &table_names,
-        &config,
-        &settings,
-        &methods,
-    )?;
-
-    let mut results: Vec<Option<EncounterResult>> = encounters
-        .iter()
-        .map(|(i, _)| reuse(&args.out, *i, &fingerprint, &methods))
-        .collect();
-    let todo: Vec<(u64, Encounter)> = encounters
-        .iter()
-        .zip(&results)
-        .filter(|(_, r)| r.is_none())
-        .map(|(e, _)| e.clone())
-        .collect();
-    let equipage = Equipage {
-        own: &own_set,
-        intruder: &int_set,
+    let bar = crate::progress::bar(indices.len() as u64, "stress");
+    let run = StressRun {
+        encounters_file: &args.encounters,
+        index: &args.index,
+        indices: &indices,
+        own,
+        intruder,
+        tables: &tables,
+        config: &config,
+        settings: &settings,
+        methods: &methods,
+        out: &args.out,
     };
-    let bar = crate::progress::bar(encounters.len() as u64, "stress");
-    bar.set_position((encounters.len() - todo.len()) as u64);
-    let writer = Writer {
-        dir: &args.out,
-        fingerprint: &fingerprint,
-        bar: bar.clone(),
-        failed: std::sync::Mutex::new(None),
-    };
-    let work = || casx_stress::search(&todo, equipage, &config, &methods, &settings, &writer);
-    let fresh = match args.threads {
+    let work = || casx_stress::run::run(&run, reader, &Bar(bar.clone()));
+    let outcome = match args.threads {
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()?
@@ -245,33 +140,9 @@ pub fn run(args: StressArgs) -> anyhow::Result<()> {
         None => work()?,
     };
     bar.finish_and_clear();
-    if let Some(e) = writer.failed.lock().expect("lock").take() {
-        return Err(e.context("writing an encounter's results"));
-    }
-    let reused = encounters.len() - todo.len();
-    let mut fresh = fresh.into_iter();
-    for r in results.iter_mut().filter(|r| r.is_none()) {
-        *r = fresh.next();
-    }
-    let results: Vec<EncounterResult> = results
-        .into_iter()
-        .map(|r| r.expect("every encounter"))
-        .collect();
-
-    let run = RunDescription {
-        encounters_file: &args.encounters,
-        index: &args.index,
-        own: own_sel,
-        intruder: int_sel,
-    };
-    let most_likely = write_failures(&args.out, &header, &encounters, &results, &settings, &run)?;
-    // The most likely failure: its trace and page (none when nothing failed).
-    if let Some(most_likely) = most_likely {
-        draw_most_likely(&args, &most_likely, equipage, &config, &settings, run)?;
-    }
-    let mut out = std::io::stdout().lock();
     for m in &methods {
-        let rows = results
+        let rows = outcome
+            .results
             .iter()
             .flat_map(|r| r.methods.iter().filter(|x| x.method == *m));
         let (mut with, mut failures) = (0, 0);
@@ -279,57 +150,21 @@ pub fn run(args: StressArgs) -> anyhow::Result<()> {
             with += usize::from(x.failures > 0);
             failures += x.failures;
         }
-        writeln!(
-            out,
+        crate::outln!(
             "{:<4} {} of {} encounters with a failure, {failures} failures in {} simulations each",
             m.name(),
             with,
-            results.len(),
+            outcome.results.len(),
             settings.budget
         )?;
     }
-    if reused > 0 {
-        writeln!(
-            out,
-            "reused {reused} finished encounters from {}",
+    if outcome.reused > 0 {
+        crate::outln!(
+            "reused {} finished encounters from {}",
+            outcome.reused,
             args.out.display()
         )?;
     }
-    writeln!(out, "wrote {}", args.out.display())?;
-    Ok(())
-}
-
-/// The most likely failure's trace CSV ([`casx_stress::output::trace_most_likely`]) and its
-/// figure and page (`most_likely.svg`, `most_likely.html`, drawn by the study's trace figure).
-fn draw_most_likely(
-    args: &StressArgs,
-    most_likely: &MostLikely<'_>,
-    equipage: Equipage<'_, &TableLogic>,
-    config: &SimConfig,
-    settings: &SearchSettings,
-    run: RunDescription<'_>,
-) -> anyhow::Result<()> {
-    let (flown, steps) = trace_most_likely(&args.out, most_likely, equipage, config)?;
-    let set_name = args.encounters.file_name().map_or_else(
-        || args.encounters.display().to_string(),
-        |n| n.to_string_lossy().into_owned(),
-    );
-    let mut trace = casx_study::encounter_trace(
-        &casx_study::FlownEncounter {
-            encounter: most_likely.encounter,
-            index: most_likely.index,
-            set: &set_name,
-            own: (run.own, equipage.own),
-            intruder: (run.intruder, equipage.intruder),
-            config,
-            seed: settings.seed,
-        },
-        &steps,
-        &flown,
-    );
-    trace.window_s = Some(trace.auto_window());
-    let (svg, html) = encounter_page(&trace).context("drawing the most likely failure")?;
-    write_atomically(&args.out.join("most_likely.svg"), svg.markup.as_bytes())?;
-    write_atomically(&args.out.join("most_likely.html"), html.as_bytes())?;
+    crate::outln!("wrote {}", args.out.display())?;
     Ok(())
 }
