@@ -2,65 +2,22 @@
 //! (byte-identical), thread-count independence, and clear errors before any work starts.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::OnceLock;
 
-fn casx() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_casx"))
-}
-
-fn run_ok(args: &[&str]) -> String {
-    let out = casx().args(args).output().expect("run casx");
-    assert!(
-        out.status.success(),
-        "casx {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-fn run_err(args: &[&str]) -> String {
-    let out = casx().args(args).output().expect("run casx");
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "casx {args:?} should fail with exit code 2"
-    );
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+mod common;
+use common::{casx, run_err, run_ok, tables_and_set};
 
 /// A directory with the tiny H and V tables and a 30-encounter head-on set, made once.
 fn fixture() -> &'static (tempfile::TempDir, PathBuf, PathBuf) {
     static FIXTURE: OnceLock<(tempfile::TempDir, PathBuf, PathBuf)> = OnceLock::new();
     FIXTURE.get_or_init(|| {
-        let dir = tempfile::tempdir().expect("tempdir");
-        let tables = dir.path().join("tables");
-        std::fs::create_dir(&tables).expect("mkdir");
         // File names are deliberately unrelated to the dimensions.
-        for (preset, file) in [("horizontal-tiny", "a.casxq"), ("vertical-tiny", "b.casxq")] {
-            run_ok(&[
-                "solve",
-                "--logic",
-                preset,
-                "--out",
-                tables.join(file).to_str().unwrap(),
-            ]);
-        }
-        std::fs::write(tables.join("notes.txt"), "not a table").unwrap();
-        let set = dir.path().join("headon.casxe");
-        run_ok(&[
-            "encounters",
-            "generate",
-            "--model",
-            "headon",
-            "--n",
-            "30",
-            "--seed",
-            "3",
-            "--out",
-            set.to_str().unwrap(),
-        ]);
-        (dir, tables, set)
+        let fixture = tables_and_set(
+            &[("horizontal-tiny", "a.casxq"), ("vertical-tiny", "b.casxq")],
+            &["--model", "headon", "--n", "30", "--seed", "3"],
+        );
+        std::fs::write(fixture.1.join("notes.txt"), "not a table").unwrap();
+        fixture
     })
 }
 

@@ -5,71 +5,35 @@
 //! work.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::OnceLock;
 
-fn casx() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_casx"))
-}
-
-fn run_ok(args: &[&str]) -> String {
-    let out = casx().args(args).output().expect("run casx");
-    assert!(
-        out.status.success(),
-        "casx {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-fn run_err(args: &[&str]) -> String {
-    let out = casx().args(args).output().expect("run casx");
-    assert!(
-        !out.status.success(),
-        "casx {args:?} should fail: {}",
-        String::from_utf8_lossy(&out.stdout)
-    );
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+mod common;
+use common::{run_err, run_ok, tables_and_set};
 
 /// The tiny vertical table and 6 head-on encounters 15 s from TCA (the logic alerts late, so the
 /// searches find failures within a small budget), made once.
 fn fixture() -> &'static (tempfile::TempDir, PathBuf, PathBuf) {
     static FIXTURE: OnceLock<(tempfile::TempDir, PathBuf, PathBuf)> = OnceLock::new();
     FIXTURE.get_or_init(|| {
-        let dir = tempfile::tempdir().expect("tempdir");
-        let tables = dir.path().join("tables");
-        std::fs::create_dir(&tables).expect("mkdir");
-        let file = tables.join("vertical-tiny.casxq");
-        run_ok(&[
-            "solve",
-            "--logic",
-            "vertical-tiny",
-            "--out",
-            file.to_str().unwrap(),
-        ]);
-        let set = dir.path().join("headon.casxe");
-        run_ok(&[
-            "encounters",
-            "generate",
-            "--model",
-            "headon",
-            "--n",
-            "6",
-            "--seed",
-            "5",
-            "--param",
-            "tca_s=15",
-            "--param",
-            "duration_s=30",
-            "--param",
-            "hmd_ft=0..400",
-            "--param",
-            "vmd_ft=0..150",
-            "--out",
-            set.to_str().unwrap(),
-        ]);
-        (dir, tables, set)
+        tables_and_set(
+            &[("vertical-tiny", "vertical-tiny.casxq")],
+            &[
+                "--model",
+                "headon",
+                "--n",
+                "6",
+                "--seed",
+                "5",
+                "--param",
+                "tca_s=15",
+                "--param",
+                "duration_s=30",
+                "--param",
+                "hmd_ft=0..400",
+                "--param",
+                "vmd_ft=0..150",
+            ],
+        )
     })
 }
 

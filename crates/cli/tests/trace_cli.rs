@@ -4,59 +4,22 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::OnceLock;
 
-fn casx() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_casx"))
-}
-
-fn run_ok(args: &[&str]) -> String {
-    let out = casx().args(args).output().expect("run casx");
-    assert!(
-        out.status.success(),
-        "casx {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
-
-fn run_err(args: &[&str]) -> String {
-    let out = casx().args(args).output().expect("run casx");
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "casx {args:?} should fail with exit code 2: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+mod common;
+use common::{run_err, run_ok, tables_and_set};
 
 /// The tiny H and V tables and a 12-encounter head-on set, made once.
 fn fixture() -> &'static (tempfile::TempDir, PathBuf, PathBuf) {
     static FIXTURE: OnceLock<(tempfile::TempDir, PathBuf, PathBuf)> = OnceLock::new();
     FIXTURE.get_or_init(|| {
-        let dir = tempfile::tempdir().expect("tempdir");
-        let tables = dir.path().join("tables");
-        std::fs::create_dir(&tables).expect("mkdir");
-        for preset in ["horizontal-tiny", "vertical-tiny"] {
-            let file = tables.join(format!("{preset}.casxq"));
-            run_ok(&["solve", "--logic", preset, "--out", file.to_str().unwrap()]);
-        }
-        let set = dir.path().join("headon.casxe");
-        run_ok(&[
-            "encounters",
-            "generate",
-            "--model",
-            "headon",
-            "--n",
-            "12",
-            "--seed",
-            "5",
-            "--out",
-            set.to_str().unwrap(),
-        ]);
-        (dir, tables, set)
+        tables_and_set(
+            &[
+                ("horizontal-tiny", "horizontal-tiny.casxq"),
+                ("vertical-tiny", "vertical-tiny.casxq"),
+            ],
+            &["--model", "headon", "--n", "12", "--seed", "5"],
+        )
     })
 }
 

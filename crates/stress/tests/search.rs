@@ -173,6 +173,12 @@ fn bad_settings_and_unsearchable_encounters_are_refused() {
     assert!(err.to_string().contains("budget"), "{err}");
     assert!("beam".parse::<Method>().is_err());
     assert_eq!("ce".parse::<Method>().unwrap(), Method::CrossEntropy);
+    assert_eq!(
+        Method::parse_list("mc, mcts,mc").unwrap(),
+        vec![Method::MonteCarlo, Method::Mcts]
+    );
+    let err = Method::parse_list("mcts,beam").unwrap_err().to_string();
+    assert!(err.contains("`method` = beam"), "{err}");
     let mut empty = set[0].1.clone();
     empty.own.commands.clear();
     let err = search_encounter(

@@ -288,3 +288,25 @@ fn outcome_rows(record: &EncounterRecord, seed: u64) -> Vec<(String, String)> {
         ("intruder NACp".into(), record.intruder_nacp.to_string()),
     ]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::TraceWindow;
+
+    #[test]
+    fn a_window_is_auto_full_or_an_increasing_pair_of_times() {
+        assert_eq!("auto".parse::<TraceWindow>().unwrap(), TraceWindow::Auto);
+        assert_eq!(" full ".parse::<TraceWindow>().unwrap(), TraceWindow::Full);
+        assert_eq!(
+            "10, 30.5".parse::<TraceWindow>().unwrap(),
+            TraceWindow::Between(10.0, 30.5)
+        );
+        for bad in ["", "5,1", "5,5", "1", "a,b", "0,inf", "1,2,3"] {
+            let err = bad.parse::<TraceWindow>().unwrap_err().to_string();
+            assert!(
+                err.starts_with(&format!("`{bad}`: expected auto")),
+                "{bad}: {err}"
+            );
+        }
+    }
+}

@@ -548,4 +548,45 @@ mod tests {
             .to_string();
         assert_eq!(err, "no horizontal logic is flown in this run");
     }
+
+    #[test]
+    fn an_online_setting_names_its_text_when_refused() {
+        let mut tables: [Option<TableLogic>; 3] = [None, None, None];
+        let refused = |text: &str| {
+            apply_online_setting(&mut [None, None, None], text)
+                .unwrap_err()
+                .to_string()
+        };
+        assert_eq!(
+            refused("vertical"),
+            "`vertical`: expected DIM.KEY=VALUE, for example horizontal.alert_threshold=0.02"
+        );
+        assert_eq!(
+            refused("sideways.x=1"),
+            "`sideways.x=1`: `sideways` is not a dimension (speed, horizontal or vertical)"
+        );
+        let err = apply_online_setting(&mut tables, " speed . x = 1")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(err, "` speed . x = 1`: no speed logic is flown in this run");
+    }
+
+    #[test]
+    fn the_flown_trace_columns_are_those_with_the_nominal_path_less_its_three() {
+        let with: Vec<&str> = trace_header(TraceColumns::WithNominal)
+            .trim_end()
+            .split(',')
+            .collect();
+        let flown: Vec<&str> = trace_header(TraceColumns::Flown)
+            .trim_end()
+            .split(',')
+            .collect();
+        let without_nominal: Vec<&str> = with
+            .iter()
+            .copied()
+            .filter(|c| !c.starts_with("own_nominal_"))
+            .collect();
+        assert_eq!(with.len(), flown.len() + 3);
+        assert_eq!(without_nominal, flown);
+    }
 }
