@@ -6,8 +6,9 @@ use crate::output::{MostLikely, RunDescription, trace_most_likely, write_failure
 use crate::resume::{reuse, run_fingerprint, write_encounter};
 use crate::{EncounterResult, Method, SearchSettings, StressError, StressObserver};
 use casx_encounters::{Encounter, SetReader};
-use casx_sim::{Dimension, Equipage, LogicSelection, LogicSet, SimConfig, TableLogic};
+use casx_sim::{Equipage, LogicSelection, SimConfig, TableLogic};
 use casx_study::{FlownEncounter, TraceWindow, draw_encounter};
+use casx_sweep::simulation::{logic_set, table_names};
 use std::path::Path;
 use std::sync::Mutex;
 
@@ -91,14 +92,8 @@ pub fn run(
     observer: &dyn StressObserver,
 ) -> Result<RunOutcome, StressError> {
     let header = reader.header().clone();
-    let pick = |sel: LogicSelection| {
-        LogicSet::new(
-            sel.dimensions()
-                .filter_map(|d| run.tables[d.slot()].as_ref()),
-        )
-    };
-    let own_set = pick(run.own)?;
-    let int_set = pick(run.intruder)?;
+    let own_set = logic_set(run.tables, run.own)?;
+    let int_set = logic_set(run.tables, run.intruder)?;
     let equipage = Equipage {
         own: &own_set,
         intruder: &int_set,
@@ -125,19 +120,11 @@ pub fn run(
         source,
     })?;
 
-    let table_names: Vec<String> = Dimension::ALL
-        .iter()
-        .filter_map(|d| {
-            run.tables[d.slot()]
-                .as_ref()
-                .map(|t| format!("{}: {}", d.name(), t.inner().config().name()))
-        })
-        .collect();
     let fingerprint = run_fingerprint(
         &header,
         run.own,
         run.intruder,
-        &table_names,
+        &table_names(run.tables),
         run.config,
         run.settings,
         run.methods,

@@ -241,6 +241,34 @@ pub fn apply_online_setting(tables: &mut [Option<TableLogic>; 3], text: &str) ->
     set_online(tables, dimension, key, value).map_err(|e| refused(e.to_string()))
 }
 
+/// The logics of `selection` from the loaded tables (by dimension slot).
+///
+/// # Errors
+/// A table missing for a selected dimension.
+pub fn logic_set(
+    tables: &[Option<TableLogic>; 3],
+    selection: LogicSelection,
+) -> std::result::Result<LogicSet<&TableLogic>, casx_sim::SimError> {
+    LogicSet::new(
+        selection
+            .dimensions()
+            .filter_map(|d| tables[d.slot()].as_ref()),
+    )
+}
+
+/// The loaded tables as `dimension: logic name`, in dimension order (what a summary and a
+/// `casx stress` fingerprint record).
+pub fn table_names(tables: &[Option<TableLogic>; 3]) -> Vec<String> {
+    Dimension::ALL
+        .iter()
+        .filter_map(|d| {
+            tables[d.slot()]
+                .as_ref()
+                .map(|t| format!("{}: {}", d.name(), t.inner().config().name()))
+        })
+        .collect()
+}
+
 /// The file `<stem>.<suffix>` beside a simulation CSV.
 fn beside(csv: &Path, suffix: &str) -> PathBuf {
     let stem = csv
@@ -304,14 +332,8 @@ pub struct Simulation<'a> {
 pub fn simulate_to_files(run: &Simulation<'_>, observer: &dyn RunObserver) -> Result<SummaryFile> {
     let reader = SetReader::open(run.encounters)?;
     let set_count = reader.header().count;
-    let pick = |sel: LogicSelection| {
-        LogicSet::new(
-            sel.dimensions()
-                .filter_map(|d| run.tables[d.slot()].as_ref()),
-        )
-    };
-    let own_set = pick(run.own)?;
-    let int_set = pick(run.intruder)?;
+    let own_set = logic_set(run.tables, run.own)?;
+    let int_set = logic_set(run.tables, run.intruder)?;
     let shard = run.shard.unwrap_or(Shard::WHOLE);
     let range = shard.range(set_count);
     let total = range.end - range.start;
@@ -387,14 +409,6 @@ pub fn simulate_to_files(run: &Simulation<'_>, observer: &dyn RunObserver) -> Re
         let text = trace_csv(run.encounters, run.trace, equipage, run.config, run.seed)?;
         crate::store::write_atomic(&trace_path(run.out), text.as_bytes())?;
     }
-    let tables: Vec<String> = Dimension::ALL
-        .iter()
-        .filter_map(|d| {
-            run.tables[d.slot()]
-                .as_ref()
-                .map(|t| format!("{}: {}", d.name(), t.inner().config().name()))
-        })
-        .collect();
     let file = SummaryFile {
         summary: acc.finish(),
         alerts_at_start: at_start.finish(),
@@ -416,7 +430,7 @@ pub fn simulate_to_files(run: &Simulation<'_>, observer: &dyn RunObserver) -> Re
             track_initiation_reports: run.config.track_initiation_reports,
             pilot_delay: run.pilot_delay.trim().to_owned(),
             online_overrides: run.online_overrides.to_vec(),
-            tables,
+            tables: table_names(run.tables),
         },
     };
     write_summary(run.out, &file)?;

@@ -4,8 +4,8 @@
 
 use anyhow::{Context, bail};
 use casx_encounters::SetReader;
-use casx_sim::{LogicSelection, LogicSet};
 use casx_study::{FlownEncounter, TraceWindow, trace_encounter};
+use casx_sweep::simulation::logic_set;
 use clap::Args;
 use std::path::PathBuf;
 
@@ -80,11 +80,8 @@ pub fn run(args: TraceArgs) -> anyhow::Result<()> {
         args.tables.as_deref(),
         &args.tuning.online,
     )?;
-    let pick = |sel: LogicSelection| {
-        LogicSet::new(sel.dimensions().filter_map(|d| tables[d.slot()].as_ref()))
-    };
-    let own_set = pick(own_sel)?;
-    let int_set = pick(int_sel)?;
+    let own_set = logic_set(&tables, own_sel)?;
+    let int_set = logic_set(&tables, int_sel)?;
     let encounter = reader.nth(args.index as usize).with_context(|| {
         format!(
             "the encounter set {} ended before index {}",
