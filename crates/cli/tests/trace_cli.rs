@@ -291,3 +291,23 @@ fn bad_input_is_refused_by_name_before_any_work() {
         "nothing written"
     );
 }
+
+#[test]
+fn the_shared_flight_flags_keep_each_commands_help() {
+    let simulate = run_ok(&["simulate", "--help"]);
+    let trace = run_ok(&["trace", "--help"]);
+    let stress = run_ok(&["stress", "--help"]);
+    assert!(simulate.contains("DEGAS post mode"), "{simulate}");
+    assert!(simulate.contains("(for example `S+H`)"), "{simulate}");
+    let briefer = "Altimetry error: `analytic`, `sampled`, `none` (as for `casx simulate`)";
+    for help in [&trace, &stress] {
+        assert!(help.contains(briefer), "{help}");
+        assert!(!help.contains("DEGAS post mode"), "{help}");
+    }
+    assert!(stress.contains("The ownship's logics: letters S, H, V joined by `+`"));
+    assert!(trace.contains(
+        "Change one online setting of a dimension's table: `DIM.KEY=VALUE` (as for `casx simulate`)"
+    ));
+    assert!(simulate.contains("Repeat for several"), "{simulate}");
+    assert!(!stress.contains("--online") && !stress.contains("--no-coordination"));
+}
