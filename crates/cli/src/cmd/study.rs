@@ -3,10 +3,11 @@
 
 use std::path::PathBuf;
 
+use anyhow::Context as _;
 use clap::{Args, Subcommand, ValueEnum};
 
 use crate::worker::{SbatchFlags, StudyWorker};
-use casx_study::{StudyObserver, StudyOptions, StudyTask};
+use casx_study::{StudyOptions, StudyTask};
 
 /// Arguments of `casx study`.
 #[derive(Debug, Args)]
@@ -134,28 +135,11 @@ pub enum Backend {
 impl StudyArgs {
     /// The study's options (what the plan is made from).
     pub fn options(&self) -> anyhow::Result<StudyOptions> {
-        let mut logics = casx_study::LogicFamily::parse(&self.logics)?;
-        let (mut quick, mut tiny) = (self.quick, self.tiny);
-        let mut spec = None;
-        if let Some(name) = &self.spec {
+        if self.spec.is_some() {
             anyhow::ensure!(
-                !quick && !tiny && self.logics == "paper",
+                !self.quick && !self.tiny && self.logics == "paper",
                 "--spec names the whole study: it does not go with --quick, --tiny or --logics (the built-in specs paper-quick, paper-tiny, held, ... are their variants)"
             );
-            if casx_study::spec::BUILTIN.contains(&name.as_str()) {
-                let (family, variant) = name.split_once('-').unwrap_or((name, ""));
-                logics = casx_study::LogicFamily::parse(family)?;
-                quick = variant == "quick";
-                tiny = variant == "tiny";
-            } else {
-                let path = PathBuf::from(name);
-                anyhow::ensure!(
-                    path.is_file(),
-                    "--spec {name}: no such file, and not a built-in spec (expected one of {}, or a spec TOML file)",
-                    casx_study::spec::BUILTIN.join(", ")
-                );
-                spec = Some(casx_study::SpecChoice::File(path));
-            }
         }
         for (flag, n) in [
             ("--n-llcem", self.n_llcem),
@@ -167,10 +151,10 @@ impl StudyArgs {
                 anyhow::ensure!((1..=max).contains(&n), "{flag} must be 1 to {max}, got {n}");
             }
         }
-        Ok(StudyOptions {
+        let mut options = StudyOptions {
             out: self.out.clone(),
-            quick,
-            tiny,
+            quick: self.quick,
+            tiny: self.tiny,
             n_llcem: self.n_llcem,
             n_opsuit: self.n_opsuit,
             n_hovering: self.n_hovering,
@@ -179,9 +163,13 @@ impl StudyArgs {
             model_dir: self.model_dir.clone(),
             operating_point: casx_study::OperatingPointChoice::parse(&self.operating_point),
             pilot_delay: super::simulate::parse_pilot_delay(&self.pilot_delay)?,
-            logics,
-            spec,
-        })
+            logics: casx_study::LogicFamily::parse(&self.logics)?,
+            spec: None,
+        };
+        if let Some(name) = &self.spec {
+            options.choose_spec(name).context("--spec")?;
+        }
+        Ok(options)
     }
 }
 
@@ -252,25 +240,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         }
     };
     observer.finish_bar();
-    crate::outln!(
-        "study done in {:.0} s: {}",
-        outcome.wall_s,
-        outcome.report.display()
-    )?;
-    for row in outcome.rows.iter().filter(|r| r.logics != "none") {
-        // The sets with a nominal risk (the paper's LLCEM and hovering sets).
-        if row.risk_ratio.is_some() {
-            crate::outln!(
-                "  {:<9} {} {:<6} risk ratio {}  alert rate {:.3}",
-                row.set,
-                row.equipage,
-                row.logics,
-                row.risk_ratio
-                    .map_or("-".to_string(), |v| format!("{v:.4}")),
-                row.alert_rate
-            )?;
-        }
-    }
+    crate::outln!("{outcome}")?;
     Ok(())
 }
 
@@ -282,65 +252,16 @@ fn slurm(
     wait: bool,
     observer: &crate::progress::StepLines,
 ) -> anyhow::Result<()> {
-    // `--wait` on a directory whose submission is still running follows that submission (made
-    // by an earlier `casx study --backend slurm` without `--wait`, or one that was interrupted).
-    if wait && let Some(earlier) = casx_cluster::study::attach(options)? {
-        let ids: Vec<&str> = earlier.jobs.iter().map(|j| j.id.as_str()).collect();
-        observer.step(&format!(
-            "following the earlier submission's {} jobs, ids {} .. {} (listed in {}): nothing is submitted",
-            earlier.jobs.len(),
-            ids.first().expect("a submission has jobs"),
-            earlier.last().id,
-            earlier.jobs_txt().display()
-        ));
-        casx_cluster::slurm::wait(&earlier, observer)?;
-        crate::outln!(
-            "study done on Slurm (followed the earlier submission for {:.0} s): {}",
-            observer.start.elapsed().as_secs_f64(),
-            options.out.join("report.html").display()
-        )?;
-        return Ok(());
-    }
     let options = casx_cluster::study::absolute_options(options)?;
     let backend = casx_cluster::Slurm {
         worker: StudyWorker::new(&options)?,
         sbatch: flags.options()?,
         default_mem: Some(casx_cluster::study::JOB_MEMORY.into()),
         scripts_dir: casx_cluster::study::scripts_dir(&options.out),
-        wait: false,
+        wait,
     };
-    let submission = casx_cluster::study::submit(&options, &backend, shards, observer)?;
-    let ids: Vec<&str> = submission.jobs.iter().map(|j| j.id.as_str()).collect();
-    // The full list is in jobs.txt: a study is about a hundred jobs.
-    observer.step(&format!(
-        "submitted {} jobs ({} tasks), ids {} .. {} (the assembly), listed in {}",
-        submission.jobs.len(),
-        submission.task_count(),
-        ids.first().expect("the assembly job is always submitted"),
-        submission.last().id,
-        submission.jobs_txt().display()
-    ));
-    let report = options.out.join("report.html");
-    if !wait {
-        crate::outln!(
-            "submitted the study to Slurm: {} jobs, the last ({}, the assembly) writes {}",
-            submission.jobs.len(),
-            submission.last().id,
-            report.display(),
-        )?;
-        crate::outln!(
-            "follow them with: squeue -j $(cut -d' ' -f1 {} | paste -sd, -)",
-            submission.jobs_txt().display()
-        )?;
-        crate::outln!("logs: {}", submission.logs().display())?;
-        return Ok(());
-    }
-    casx_cluster::slurm::wait(&submission, observer)?;
-    crate::outln!(
-        "study done on Slurm in {:.0} s: {}",
-        observer.start.elapsed().as_secs_f64(),
-        report.display()
-    )?;
+    let outcome = casx_cluster::study::run_on_slurm(&options, &backend, shards, observer)?;
+    crate::outln!("{outcome}")?;
     Ok(())
 }
 
@@ -352,7 +273,6 @@ fn parse_task(
     shards: Option<u64>,
     started_at: Option<u64>,
 ) -> anyhow::Result<StudyTask> {
-    use anyhow::Context as _;
     let (kind, name) = text.split_once(':').unwrap_or((text, ""));
     let named = |what: &str| -> anyhow::Result<String> {
         anyhow::ensure!(
