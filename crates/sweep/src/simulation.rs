@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use casx_encounters::SetReader;
 use casx_sim::{
     Dimension, Equipage, LogicSelection, LogicSet, RecordWriter, RunObserver, Shard, SimConfig,
-    SummaryAccumulator, TableLogic, simulate_stream,
+    SummaryAccumulator, TableLogic, TraceStep, simulate_stream,
 };
 
 use crate::error::{Result, SweepError};
@@ -41,6 +41,69 @@ pub struct DimensionBehaviourSummary {
     pub per_encounter: Option<casx_metrics::AdvisoryBehaviour>,
     /// Each alerted encounter counted with its importance weight.
     pub by_weight: Option<casx_metrics::AdvisoryBehaviour>,
+}
+
+impl SummaryFile {
+    /// The summary's figures as the lines `casx simulate` and `casx merge` print.
+    pub fn text(&self) -> String {
+        use std::fmt::Write as _;
+        let s = &self.summary;
+        let mut out = String::new();
+        let mut line =
+            |l: std::fmt::Arguments<'_>| writeln!(out, "{l}").expect("writing to a String");
+        line(format_args!("encounters       {}", s.encounters));
+        line(format_args!(
+            "P(NMAC) weighted {:.6e} (no CAS {:.6e})",
+            s.p_nmac_weighted, s.p_nmac_nominal_weighted
+        ));
+        match s.risk_ratio {
+            Some(r) => line(format_args!("risk ratio       {r:.4}")),
+            None => line(format_args!("risk ratio       n/a (no nominal risk)")),
+        }
+        line(format_args!("alert rate       {:.4}", s.alert_rate));
+        match &self.alerts_at_start {
+            Some(a) => {
+                let over = a.exceeds(casx_metrics::ALERTS_AT_START_LIMIT);
+                line(format_args!(
+                    "alerts at start  {:.4} of {} alerted encounters (weighted {:.4}) first alert within {} s of the first report{}",
+                    a.fraction,
+                    a.alerted,
+                    a.weighted_fraction,
+                    casx_metrics::ALERT_AT_START_WINDOW_S,
+                    if over {
+                        " -- over 1%: these encounters begin inside the alerting region; use a longer lead time (--param tca_s=...)"
+                    } else {
+                        ""
+                    }
+                ));
+            }
+            None => line(format_args!("alerts at start  n/a (no alerts)")),
+        }
+        line(format_args!(
+            "NMACs            {} (no CAS {})",
+            s.nmac_count, s.nmac_nominal_count
+        ));
+        for d in &self.advisory_behaviour {
+            let name = format!("{} advisories", d.dimension);
+            match &d.per_encounter {
+                Some(b) => line(format_args!(
+                    "{name:<16} {} alerted encounters: changes median {} mean {:.2}; strengthened {:.1}%, reversed {:.1}%, alerted again after COC {:.1}%, changed within {} s of the first alert {:.1}%; alert {:.1} s with an advisory (first alert to last clear {:.1} s)",
+                    b.alerted,
+                    b.changes_median,
+                    b.changes_mean,
+                    100.0 * b.strengthened,
+                    100.0 * b.reversed,
+                    100.0 * b.realerted,
+                    casx_metrics::EARLY_CHANGE_WINDOW_S,
+                    100.0 * b.changed_early,
+                    b.alert_s_mean,
+                    b.alert_span_s_mean,
+                )),
+                None => line(format_args!("{name:<16} n/a (no alerts)")),
+            }
+        }
+        out
+    }
 }
 
 /// Provenance of a simulation summary.
@@ -149,6 +212,63 @@ pub fn set_online(
     Ok(())
 }
 
+/// Sets one online setting given as `DIM.KEY=VALUE` (for example
+/// `horizontal.alert_threshold=0.02`, as `casx simulate --online` takes it) through
+/// [`set_online`].
+///
+/// # Errors
+/// [`SweepError::OnlineSetting`] naming the text: not `DIM.KEY=VALUE`, an unknown dimension, a
+/// dimension not flown, a setting the logic refuses.
+pub fn apply_online_setting(tables: &mut [Option<TableLogic>; 3], text: &str) -> Result<()> {
+    let refused = |reason: String| SweepError::OnlineSetting {
+        text: text.to_owned(),
+        reason,
+    };
+    let parsed = text.split_once('=').and_then(|(path, value)| {
+        let (dim, key) = path.split_once('.')?;
+        Some((dim.trim(), key.trim(), value.trim()))
+    });
+    let Some((dim, key, value)) = parsed else {
+        return Err(refused(
+            "expected DIM.KEY=VALUE, for example horizontal.alert_threshold=0.02".into(),
+        ));
+    };
+    let Some(dimension) = Dimension::ALL.into_iter().find(|d| d.name() == dim) else {
+        return Err(refused(format!(
+            "`{dim}` is not a dimension (speed, horizontal or vertical)"
+        )));
+    };
+    set_online(tables, dimension, key, value).map_err(|e| refused(e.to_string()))
+}
+
+/// The logics of `selection` from the loaded tables (by dimension slot).
+///
+/// # Errors
+/// A table missing for a selected dimension.
+pub fn logic_set(
+    tables: &[Option<TableLogic>; 3],
+    selection: LogicSelection,
+) -> std::result::Result<LogicSet<&TableLogic>, casx_sim::SimError> {
+    LogicSet::new(
+        selection
+            .dimensions()
+            .filter_map(|d| tables[d.slot()].as_ref()),
+    )
+}
+
+/// The loaded tables as `dimension: logic name`, in dimension order (what a summary and a
+/// `casx stress` fingerprint record).
+pub fn table_names(tables: &[Option<TableLogic>; 3]) -> Vec<String> {
+    Dimension::ALL
+        .iter()
+        .filter_map(|d| {
+            tables[d.slot()]
+                .as_ref()
+                .map(|t| format!("{}: {}", d.name(), t.inner().config().name()))
+        })
+        .collect()
+}
+
 /// The file `<stem>.<suffix>` beside a simulation CSV.
 fn beside(csv: &Path, suffix: &str) -> PathBuf {
     let stem = csv
@@ -212,14 +332,8 @@ pub struct Simulation<'a> {
 pub fn simulate_to_files(run: &Simulation<'_>, observer: &dyn RunObserver) -> Result<SummaryFile> {
     let reader = SetReader::open(run.encounters)?;
     let set_count = reader.header().count;
-    let pick = |sel: LogicSelection| {
-        LogicSet::new(
-            sel.dimensions()
-                .filter_map(|d| run.tables[d.slot()].as_ref()),
-        )
-    };
-    let own_set = pick(run.own)?;
-    let int_set = pick(run.intruder)?;
+    let own_set = logic_set(run.tables, run.own)?;
+    let int_set = logic_set(run.tables, run.intruder)?;
     let shard = run.shard.unwrap_or(Shard::WHOLE);
     let range = shard.range(set_count);
     let total = range.end - range.start;
@@ -295,14 +409,6 @@ pub fn simulate_to_files(run: &Simulation<'_>, observer: &dyn RunObserver) -> Re
         let text = trace_csv(run.encounters, run.trace, equipage, run.config, run.seed)?;
         crate::store::write_atomic(&trace_path(run.out), text.as_bytes())?;
     }
-    let tables: Vec<String> = Dimension::ALL
-        .iter()
-        .filter_map(|d| {
-            run.tables[d.slot()]
-                .as_ref()
-                .map(|t| format!("{}: {}", d.name(), t.inner().config().name()))
-        })
-        .collect();
     let file = SummaryFile {
         summary: acc.finish(),
         alerts_at_start: at_start.finish(),
@@ -324,11 +430,82 @@ pub fn simulate_to_files(run: &Simulation<'_>, observer: &dyn RunObserver) -> Re
             track_initiation_reports: run.config.track_initiation_reports,
             pilot_delay: run.pilot_delay.trim().to_owned(),
             online_overrides: run.online_overrides.to_vec(),
-            tables,
+            tables: table_names(run.tables),
         },
     };
     write_summary(run.out, &file)?;
     Ok(file)
+}
+
+/// The columns of a trace CSV: `casx simulate --trace` also writes the ownship's nominal path
+/// (the flight without advisories); `casx stress`'s most likely failure flies disturbed, so it
+/// has none to draw against.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TraceColumns {
+    /// True states, the ownship's nominal path, separations and advisories.
+    WithNominal,
+    /// True states, separations and advisories.
+    Flown,
+}
+
+/// The header line of a trace CSV with `columns`.
+pub fn trace_header(columns: TraceColumns) -> &'static str {
+    match columns {
+        TraceColumns::WithNominal => {
+            "index,t_s,own_x_ft,own_y_ft,own_h_ft,own_speed_fps,own_heading_deg,own_vertical_rate_fps,\
+int_x_ft,int_y_ft,int_h_ft,int_speed_fps,int_heading_deg,int_vertical_rate_fps,\
+own_nominal_x_ft,own_nominal_y_ft,own_nominal_h_ft,hsep_ft,vsep_ft,\
+own_speed_adv,own_horizontal_adv,own_vertical_adv,int_speed_adv,int_horizontal_adv,int_vertical_adv\n"
+        }
+        TraceColumns::Flown => {
+            "index,t_s,own_x_ft,own_y_ft,own_h_ft,own_speed_fps,own_heading_deg,own_vertical_rate_fps,\
+int_x_ft,int_y_ft,int_h_ft,int_speed_fps,int_heading_deg,int_vertical_rate_fps,hsep_ft,vsep_ft,\
+own_speed_adv,own_horizontal_adv,own_vertical_adv,int_speed_adv,int_horizontal_adv,int_vertical_adv\n"
+        }
+    }
+}
+
+/// Appends the rows of encounter `index`'s trace `steps` (one a second) with `columns` to `text`.
+pub fn trace_rows(text: &mut String, index: u64, steps: &[TraceStep], columns: TraceColumns) {
+    use std::fmt::Write as _;
+    let adv = |a: &Option<String>| a.clone().unwrap_or_default();
+    for s in steps {
+        let (o, i, n) = (&s.own, &s.intruder, &s.own_nominal);
+        write!(
+            text,
+            "{index},{},{},{},{},{},{},{},{},{},{},{},{},{},",
+            s.t_s,
+            o.x_ft,
+            o.y_ft,
+            o.h_ft,
+            o.ground_speed_fps,
+            o.heading_rad.to_degrees(),
+            o.vertical_rate_fps,
+            i.x_ft,
+            i.y_ft,
+            i.h_ft,
+            i.ground_speed_fps,
+            i.heading_rad.to_degrees(),
+            i.vertical_rate_fps,
+        )
+        .expect("writing to a String");
+        if columns == TraceColumns::WithNominal {
+            write!(text, "{},{},{},", n.x_ft, n.y_ft, n.h_ft).expect("writing to a String");
+        }
+        writeln!(
+            text,
+            "{},{},{},{},{},{},{},{}",
+            (i.x_ft - o.x_ft).hypot(i.y_ft - o.y_ft),
+            (i.h_ft - o.h_ft).abs(),
+            adv(&s.own_advisories[0]),
+            adv(&s.own_advisories[1]),
+            adv(&s.own_advisories[2]),
+            adv(&s.intruder_advisories[0]),
+            adv(&s.intruder_advisories[1]),
+            adv(&s.intruder_advisories[2]),
+        )
+        .expect("writing to a String");
+    }
 }
 
 /// The second-by-second flights of the encounters `indices` of the set (the same runs bit for
@@ -342,12 +519,7 @@ pub fn trace_csv(
     seed: u64,
 ) -> Result<String> {
     let reader = SetReader::open(set)?;
-    let mut text = String::from(
-        "index,t_s,own_x_ft,own_y_ft,own_h_ft,own_speed_fps,own_heading_deg,own_vertical_rate_fps,\
-int_x_ft,int_y_ft,int_h_ft,int_speed_fps,int_heading_deg,int_vertical_rate_fps,\
-own_nominal_x_ft,own_nominal_y_ft,own_nominal_h_ft,hsep_ft,vsep_ft,\
-own_speed_adv,own_horizontal_adv,own_vertical_adv,int_speed_adv,int_horizontal_adv,int_vertical_adv\n",
-    );
+    let mut text = String::from(trace_header(TraceColumns::WithNominal));
     let last = indices.iter().copied().max().unwrap_or(0);
     for (index, encounter) in reader.enumerate().take(last as usize + 1) {
         let index = index as u64;
@@ -364,37 +536,7 @@ own_speed_adv,own_horizontal_adv,own_vertical_adv,int_speed_adv,int_horizontal_a
             seed,
             Some(&mut steps),
         )?;
-        let adv = |a: &Option<String>| a.clone().unwrap_or_default();
-        for s in &steps {
-            let (o, i, n) = (&s.own, &s.intruder, &s.own_nominal);
-            text.push_str(&format!(
-                "{index},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-                s.t_s,
-                o.x_ft,
-                o.y_ft,
-                o.h_ft,
-                o.ground_speed_fps,
-                o.heading_rad.to_degrees(),
-                o.vertical_rate_fps,
-                i.x_ft,
-                i.y_ft,
-                i.h_ft,
-                i.ground_speed_fps,
-                i.heading_rad.to_degrees(),
-                i.vertical_rate_fps,
-                n.x_ft,
-                n.y_ft,
-                n.h_ft,
-                (i.x_ft - o.x_ft).hypot(i.y_ft - o.y_ft),
-                (i.h_ft - o.h_ft).abs(),
-                adv(&s.own_advisories[0]),
-                adv(&s.own_advisories[1]),
-                adv(&s.own_advisories[2]),
-                adv(&s.intruder_advisories[0]),
-                adv(&s.intruder_advisories[1]),
-                adv(&s.intruder_advisories[2]),
-            ));
-        }
+        trace_rows(&mut text, index, &steps, TraceColumns::WithNominal);
     }
     Ok(text)
 }
@@ -419,5 +561,46 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert_eq!(err, "no horizontal logic is flown in this run");
+    }
+
+    #[test]
+    fn an_online_setting_names_its_text_when_refused() {
+        let mut tables: [Option<TableLogic>; 3] = [None, None, None];
+        let refused = |text: &str| {
+            apply_online_setting(&mut [None, None, None], text)
+                .unwrap_err()
+                .to_string()
+        };
+        assert_eq!(
+            refused("vertical"),
+            "`vertical`: expected DIM.KEY=VALUE, for example horizontal.alert_threshold=0.02"
+        );
+        assert_eq!(
+            refused("sideways.x=1"),
+            "`sideways.x=1`: `sideways` is not a dimension (speed, horizontal or vertical)"
+        );
+        let err = apply_online_setting(&mut tables, " speed . x = 1")
+            .unwrap_err()
+            .to_string();
+        assert_eq!(err, "` speed . x = 1`: no speed logic is flown in this run");
+    }
+
+    #[test]
+    fn the_flown_trace_columns_are_those_with_the_nominal_path_less_its_three() {
+        let with: Vec<&str> = trace_header(TraceColumns::WithNominal)
+            .trim_end()
+            .split(',')
+            .collect();
+        let flown: Vec<&str> = trace_header(TraceColumns::Flown)
+            .trim_end()
+            .split(',')
+            .collect();
+        let without_nominal: Vec<&str> = with
+            .iter()
+            .copied()
+            .filter(|c| !c.starts_with("own_nominal_"))
+            .collect();
+        assert_eq!(with.len(), flown.len() + 3);
+        assert_eq!(without_nominal, flown);
     }
 }
