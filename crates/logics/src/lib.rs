@@ -11,6 +11,7 @@
 //! - [`policy`]: one state at a time, as `casx policy` and the Python package query a table.
 #![forbid(unsafe_code)]
 
+pub mod bench;
 pub mod config;
 pub mod cuts;
 pub mod error;
