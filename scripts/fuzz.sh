@@ -24,7 +24,7 @@ targets=(
     "casx-sweep fuzz_sweep_inputs"
     "casx-study fuzz_study_json"
     "casx-study fuzz_study_spec"
-    "casx-cli fuzz_states_csv"
+    "casx-logics fuzz_states_csv"
 )
 for target in "${targets[@]}"; do
     read -r package test <<<"$target"

@@ -1,6 +1,8 @@
 //! The sharded solve's job graph: one job array per step (warm-up iterations, then tau
 //! layers), `shards` tasks each, every step after the one before (`afterok`), then the
-//! assembly into the table.
+//! assembly into the table; and the sharded solve's modes as `casx solve` runs them: the whole
+//! solve in this process ([`run_local`]), its plan ([`plan_report`]), its Slurm backend
+//! ([`slurm_backend`]) and submission ([`submit`]).
 
 use std::path::{Path, PathBuf};
 
@@ -9,7 +11,9 @@ use casx_mdp::sharded::{self, Shard};
 use casx_study::StudyObserver;
 
 use crate::error::{ClusterError, Result, io};
-use crate::{Job, JobGraph, RunTask, Slurm, Submission, WorkerCommand};
+use crate::{
+    Backend, Job, JobGraph, Local, RunTask, SbatchOptions, Slurm, Submission, WorkerCommand,
+};
 
 /// One job of a sharded solve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -99,6 +103,83 @@ impl RunTask<SolveStep> for LocalSolve {
 pub fn worker_memory(config: &LogicConfig, threads: usize) -> Result<String> {
     let (_, plan) = casx_logics::sharded::plan(config, 2, threads)?;
     Ok(format!("{}M", plan.worker_memory_bytes.div_ceil(1 << 20)))
+}
+
+/// Solves `config` sharded in this process: the graph of `shards` shards per step, each task
+/// run here by the [`Local`] backend in the work directory `work` (rows cached in `rows_cache`
+/// when given), assembled into `out`. Returns the number of steps.
+pub fn run_local(
+    config: &LogicConfig,
+    work: &Path,
+    out: &Path,
+    shards: usize,
+    rows_cache: Option<&Path>,
+    observer: &dyn StudyObserver,
+) -> Result<usize> {
+    let graph = graph(config, shards, out)?;
+    let backend = Local {
+        executor: LocalSolve {
+            config: config.clone(),
+            work: work.to_path_buf(),
+            out: out.to_path_buf(),
+            rows_cache: rows_cache.map(Path::to_path_buf),
+        },
+    };
+    backend.execute(&graph, observer)?;
+    Ok(graph.jobs.len() - 1)
+}
+
+/// The plan of a sharded solve of `config` on `shards` workers of `threads` threads (from
+/// `sample_chunks` chunks' real backups), as text; also written to `work/plan.txt` when a work
+/// directory is given (created if needed).
+pub fn plan_report(
+    config: &LogicConfig,
+    sample_chunks: usize,
+    threads: usize,
+    shards: usize,
+    work: Option<&Path>,
+) -> Result<String> {
+    let started = std::time::Instant::now();
+    let (sample, plan) = casx_logics::sharded::plan(config, sample_chunks, threads)?;
+    let (_, options, _) = casx_logics::sharded::setup(config)?;
+    let text = casx_logics::sharded::plan_text(
+        config.name(),
+        &sample,
+        &plan,
+        options.warm_start_iterations,
+        threads,
+        shards,
+        started.elapsed().as_secs_f64(),
+    );
+    if let Some(work) = work {
+        std::fs::create_dir_all(work).map_err(io("creating", work))?;
+        let path = work.join("plan.txt");
+        std::fs::write(&path, &text).map_err(io("writing", &path))?;
+    }
+    Ok(text)
+}
+
+/// The Slurm backend of a sharded solve in `work` (scripts in `work/slurm`): every job with
+/// `sbatch`, whose memory defaults to the plan's worker memory ([`worker_memory`]) for its
+/// `--cpus-per-task`.
+pub fn slurm_backend<W>(
+    config: &LogicConfig,
+    worker: W,
+    work: &Path,
+    mut sbatch: SbatchOptions,
+    wait: bool,
+) -> Result<Slurm<W>> {
+    if sbatch.mem.is_none() {
+        let cpus = sbatch.cpus_per_task.unwrap_or(1);
+        sbatch.mem = Some(worker_memory(config, cpus)?);
+    }
+    Ok(Slurm {
+        scripts_dir: work.join("slurm"),
+        worker,
+        sbatch,
+        default_mem: None,
+        wait,
+    })
 }
 
 /// Prepares the work directory `work` and submits the solve's graph (scripts in `work/slurm`,

@@ -98,6 +98,17 @@ pub enum EncounterError {
         /// What is allowed.
         expected: String,
     },
+    /// The encounters asked of a set cannot be generated (the caller's `key` names the value:
+    /// `first`, `n`).
+    #[error("{key} {value}: {expected}")]
+    SetRange {
+        /// Which value is wrong.
+        key: &'static str,
+        /// The value given.
+        value: u64,
+        /// What is wrong and what is allowed.
+        expected: String,
+    },
     /// A model file is in none of the searched places and could not be downloaded.
     #[error(
         "encounter model file `{file}` not found (searched: {searched}); {reason}. Put the file \

@@ -69,7 +69,7 @@ pub use models::{
     DEFAULT_MODEL_BASE_URL, MODEL_FILES, ModelFileSpec, ModelLocator, ModelSource, file_sha256,
 };
 pub use rng::{splitmix64, stream_rng, tags};
-pub use set_files::{export_set, set_info_text, summarize_set, write_set};
+pub use set_files::{export_set, set_header, set_info_text, summarize_set, write_set};
 pub use sets::{
     HOVERING_VARIABLE_NAMES, HoveringGenerator, IntruderBehaviour, OPSUIT_VARIABLE_NAMES,
     OpSuitGenerator, ROTORCRAFT_SET_POST_TCA_S, UncorrelatedTrackModel,

@@ -13,6 +13,46 @@ use crate::{
 /// Encounters generated to estimate a set file's size before writing it.
 const SIZE_SAMPLES: u64 = 32;
 
+/// The header of the set of `n` encounters of `generator` from global index `first` with master
+/// seed `seed`: fewer than `n` when the generator holds a fixed number of encounters (a
+/// DAIDALUS scenario).
+///
+/// # Errors
+/// [`EncounterError::SetRange`]: none of a fixed number of encounters is at `first` or after it,
+/// or the last index would exceed `u64::MAX`.
+pub fn set_header<G: EncounterGenerator + ?Sized>(
+    generator: &G,
+    seed: u64,
+    first: u64,
+    n: u64,
+) -> Result<SetHeader> {
+    let count = match generator.fixed_count() {
+        Some(fixed) => n.min(fixed.saturating_sub(first)),
+        None => n,
+    };
+    if count == 0 {
+        return Err(EncounterError::SetRange {
+            key: "first",
+            value: first,
+            expected: format!(
+                "the scenario holds {} encounters, none from that index on",
+                generator.fixed_count().unwrap_or(0)
+            ),
+        });
+    }
+    if first.checked_add(count).is_none() {
+        return Err(EncounterError::SetRange {
+            key: "first",
+            value: first,
+            expected: format!(
+                "with {count} encounters the last index would exceed {} (encounter indices are u64)",
+                u64::MAX
+            ),
+        });
+    }
+    Ok(SetHeader::new(generator.describe(), seed, first, count))
+}
+
 /// Generates the encounters `header` describes (its seed, first index and count; on the current
 /// rayon pool) into the set file `out`, after checking that the file fits on its disk. Returns
 /// the path written and the sampling counters.

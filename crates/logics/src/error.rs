@@ -63,6 +63,41 @@ pub enum LogicsError {
         /// What is wrong with the query.
         reason: String,
     },
+    /// A states CSV (`casx policy`'s input) has no readable header, or its answers could not
+    /// be written.
+    #[error("{doing} {file}: {reason}")]
+    StatesCsv {
+        /// What was being done (`reading the header of`, ...).
+        doing: &'static str,
+        /// The file, as named by the caller.
+        file: String,
+        /// What went wrong (the CSV reader's or writer's message).
+        reason: String,
+    },
+    /// A states CSV lacks one of the table's query columns.
+    #[error("{file}: missing column `{column}`; a {dimension:?} table needs the columns {columns}")]
+    MissingStatesColumn {
+        /// The file, as named by the caller.
+        file: String,
+        /// The first missing column.
+        column: &'static str,
+        /// The table's dimension.
+        dimension: crate::online::Dimension,
+        /// Every column the table needs, comma separated.
+        columns: String,
+    },
+    /// Rows of a states CSV are invalid (nothing is returned for any row).
+    #[error(
+        "{file}: {} invalid row(s), nothing written:\n  {}",
+        rows.len(),
+        crate::states_csv::invalid_rows_text(rows)
+    )]
+    InvalidStates {
+        /// The file, as named by the caller.
+        file: String,
+        /// Every invalid row, in file order.
+        rows: Vec<crate::states_csv::InvalidRow>,
+    },
 }
 
 /// Shorthand for results of this crate.

@@ -9,6 +9,7 @@
 //! - [`sharded`]: the memory-bounded sharded solve of a logic (workers, assembly, plan).
 //! - [`online`]: load a solved table as a logic and query advisories over a belief.
 //! - [`policy`]: one state at a time, as `casx policy` and the Python package query a table.
+//! - [`states_csv`]: `casx policy`'s states CSV, read into checked queries and answered.
 #![forbid(unsafe_code)]
 
 pub mod config;
@@ -20,6 +21,7 @@ pub mod policy;
 pub mod presets;
 pub mod sharded;
 pub mod speed;
+pub mod states_csv;
 pub mod vertical;
 mod xu;
 
@@ -29,6 +31,7 @@ pub use horizontal::HorizontalMdp;
 pub use online::{Advisory, AdvisoryCommand, BeliefBounds, Dimension, OnlineLogic, RelativeState};
 pub use policy::{PolicyQuery, policy_columns};
 pub use speed::SpeedMdp;
+pub use states_csv::{InvalidRow, StatesFile};
 pub use vertical::VerticalMdp;
 pub use xu::straight_line_cpa;
 
@@ -161,6 +164,31 @@ pub fn solve<O: casx_mdp::solver::SolveObserver>(
         .table
         .set_logic(config.config_hash(), config.table_metadata());
     Ok(solution)
+}
+
+/// `casx solve`'s report of the in-memory solve `solution` of `config` written to `out`: its
+/// sizes, wall time `wall_s` (as the caller measured it), speed, threads and this process's
+/// peak memory.
+pub fn solved_text(
+    config: &LogicConfig,
+    solution: &casx_mdp::solver::Solution,
+    wall_s: f64,
+    out: &std::path::Path,
+) -> String {
+    let solve = config.solve();
+    format!(
+        "solved {}: {} states x {} actions x {} layers (+{} warm-up), {:.2} s wall, {:.3e} successor-corner updates/s, {} threads, peak memory {} -> {}",
+        config.name(),
+        solution.table.n_states(),
+        solution.table.n_actions(),
+        solve.tau_layers,
+        solve.warm_start_iterations,
+        wall_s,
+        solution.stats.updates_per_second,
+        solution.stats.threads,
+        casx_mdp::memory::peak_resident_text(),
+        out.display()
+    )
 }
 
 /// The memory estimate of solving `config` (without solving).

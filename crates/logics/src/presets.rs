@@ -145,12 +145,13 @@ pub fn preset_config(name: &str) -> Result<LogicConfig> {
     LogicConfig::from_toml_str(p.toml, &format!("preset {}", p.name))
 }
 
-/// A configuration from a preset name or a TOML file path (anything ending in `.toml` or
-/// containing a path separator is a file).
+/// A configuration from a preset name or a TOML file path (anything ending in `.toml`,
+/// containing a path separator or naming an existing file is a file).
 pub fn load(name_or_path: &str) -> Result<LogicConfig> {
     if name_or_path.ends_with(".toml")
         || name_or_path.contains(std::path::MAIN_SEPARATOR)
         || name_or_path.contains('/')
+        || std::path::Path::new(name_or_path).is_file()
     {
         LogicConfig::from_file(std::path::Path::new(name_or_path))
     } else {

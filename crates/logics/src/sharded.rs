@@ -5,6 +5,7 @@
 
 use std::path::Path;
 
+use casx_mdp::memory::gib;
 use casx_mdp::sharded::{
     self, BackupSample, RowsCacheUse, Shard, ShardObserver, ShardPlan, ShardReport,
 };
@@ -115,6 +116,22 @@ pub fn clean(
     let (_, options, header) = setup(config)?;
     sharded::clean(&header, &options, work, assembled)
         .map_err(mdp_err(config, "cleaning the work directory of"))
+}
+
+/// What [`clean`] did, as one line: the directories (`assembled`) or values files removed from
+/// `work` and the space freed.
+pub fn clean_text(work: &Path, report: &casx_mdp::sharded::CleanReport, assembled: bool) -> String {
+    format!(
+        "cleaned {}: removed {} {} ({:.2} GiB)",
+        work.display(),
+        report.removed.len(),
+        if assembled {
+            "step directories"
+        } else {
+            "values files of steps the next step has read"
+        },
+        gib(report.freed_bytes)
+    )
 }
 
 /// `casx solve --plan`'s report: the measured backups, and the memory, disk and time of a sharded
@@ -241,10 +258,6 @@ pub fn shard_report_text(
         report.updates as f64 / report.elapsed.as_secs_f64().max(1e-9),
         report.input_elapsed.as_secs_f64(),
     )
-}
-
-fn gib(bytes: u64) -> f64 {
-    bytes as f64 / (1u64 << 30) as f64
 }
 
 /// Seconds as `H:MM:SS`.

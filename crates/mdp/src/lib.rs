@@ -10,6 +10,7 @@
 //! - [`table`]: the Q-table file format (memory-mapped), `.npy` export.
 //! - [`policy`]: QMDP over a table, with action masks.
 //! - [`export`]: the successor structure and rewards as `.npy` CSR arrays (outside comparisons).
+//! - [`memory`]: the memory available and this process's peak, from `/proc`.
 //! - [`mod@bench`]: the throughput measurements behind `casx bench`.
 //!
 //! `unsafe` is denied crate-wide; the one exception is the memory map in `table::mapped`, which
@@ -21,6 +22,7 @@ pub mod bench;
 pub mod error;
 pub mod export;
 pub mod grid;
+pub mod memory;
 pub mod model;
 pub mod policy;
 pub(crate) mod rows_cache;

@@ -1,9 +1,11 @@
 //! Joining the simulation CSV files of a run flown in shards (Slurm array tasks) into the bytes
-//! of the run flown whole: `casx merge` and the study's merge step share it.
+//! of the run flown whole: `casx merge` and the study's merge step share it; and the merged
+//! run's summary from the shards' summaries (`casx merge`).
 
 use std::path::PathBuf;
 
-use casx_sim::CSV_HEADER;
+use casx_sim::{CSV_HEADER, Dimension, EncounterRecord, LogicSelection, Summary};
+use casx_sweep::simulation::{BehaviourCollector, RunInfo, SummaryFile, summary_path};
 
 use crate::error::{Context, Result, bail};
 
@@ -99,4 +101,87 @@ pub fn join(files: &[ShardFile]) -> Result<(String, u64)> {
         merged.push_str(&f.body);
     }
     Ok((merged, next))
+}
+
+/// What the run joined from `files` (`rows` encounters) was. The shards' summaries beside
+/// their CSVs, when present, say how large the set is and how it was flown: they must describe
+/// one run (all but the shard) and their set must have `rows` encounters. Without them the run
+/// is only its size.
+///
+/// # Errors
+/// An unreadable summary, summaries of different runs, or a shard missing.
+pub fn shards_run(files: &[ShardFile], rows: u64) -> Result<RunInfo> {
+    let mut run: Option<RunInfo> = None;
+    for f in files {
+        let path = summary_path(&f.path);
+        let Ok(text) = std::fs::read_to_string(&path) else {
+            continue;
+        };
+        let file: SummaryFile =
+            serde_json::from_str(&text).with_context(|| format!("reading {}", path.display()))?;
+        let info = RunInfo {
+            shard: None,
+            ..file.run
+        };
+        match &run {
+            None => run = Some(info),
+            Some(r) if *r != info => bail!(
+                "{} describes a different run than the other shards",
+                path.display()
+            ),
+            Some(_) => {}
+        }
+    }
+    if let Some(r) = &run
+        && r.set_encounters != rows
+    {
+        bail!(
+            "the shards hold {rows} encounters but the set has {}: a shard is missing",
+            r.set_encounters
+        );
+    }
+    Ok(run.unwrap_or_else(|| RunInfo {
+        encounters_file: String::new(),
+        set_encounters: rows,
+        shard: None,
+        own: String::new(),
+        intruder: String::new(),
+        seed: 0,
+        belief_samples: 0,
+        altimetry: String::new(),
+        coordination: false,
+        track_initiation_reports: 0,
+        pilot_delay: String::new(),
+        online_overrides: vec![],
+        tables: vec![],
+    }))
+}
+
+/// The summary of the joined run `run` ([`shards_run`]) over its records: the dimensions
+/// flown are the run's, or (without the shards' summaries) those that alerted.
+///
+/// # Errors
+/// Records the metrics refuse.
+pub fn merged_summary(run: RunInfo, records: &[EncounterRecord]) -> Result<SummaryFile> {
+    // The dimensions flown, from the shards' summaries, else those that alerted.
+    let flown = run.own.parse::<LogicSelection>().unwrap_or_else(|_| {
+        let alerted: Vec<String> = Dimension::ALL
+            .into_iter()
+            .filter(|&d| records.iter().any(|r| r.behaviour(d).alerted()))
+            .map(|d| d.letter().to_string())
+            .collect();
+        alerted.join("+").parse().unwrap_or(LogicSelection::NONE)
+    });
+    let mut at_start = casx_metrics::AlertsAtStartCounter::default();
+    let mut behaviour = BehaviourCollector::new(flown);
+    for r in records {
+        at_start.add(r.first_alert_s, r.weight);
+        behaviour.add(r);
+    }
+    Ok(SummaryFile {
+        summary: Summary::of(records),
+        alerts_at_start: at_start.finish(),
+        advisory_behaviour: behaviour.finish()?,
+        run,
+    })
 }

@@ -121,6 +121,25 @@ pub struct PointResult {
     pub non_dominated: bool,
 }
 
+/// One line of the sweep's results as `casx sweep` prints them: the point, its equipage, its
+/// settings, the risk ratio and the alert rate, `*` on the frontier.
+impl std::fmt::Display for PointResult {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} {} {:<40} risk ratio {}  alert rate {:.4}{}",
+            self.point.id,
+            self.equipage,
+            settings::describe(&self.point.settings),
+            self.llcem
+                .risk_ratio
+                .map_or("-".to_string(), |v| format!("{v:.4}")),
+            self.opsuit.alert_rate,
+            if self.non_dominated { "  *" } else { "" }
+        )
+    }
+}
+
 /// What a sweep produced.
 #[derive(Debug, Clone)]
 pub struct SweepOutcome {

@@ -30,7 +30,7 @@ pub struct BenchArgs {
 /// Run `casx bench`.
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     if let Some(dir) = &args.export_mdp {
-        let config = super::sweep::load_logic(&args.logic)?;
+        let config = casx_logics::presets::load(&args.logic)?;
         let started = std::time::Instant::now();
         let summary = casx_logics::sharded::export_structure(&config, dir)?;
         crate::outln!(

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use casx_encounters::{
-    EncounterGenerator, GenerationObserver, MAX_SET_ENCOUNTERS, ModelLocator, ModelSource,
-    SetHeader, export_set, generator_for, set_info_text, summarize_set, write_set,
+    EncounterError, GenerationObserver, MAX_SET_ENCOUNTERS, ModelLocator, ModelSource, export_set,
+    generator_for, set_header, set_info_text, summarize_set, write_set,
 };
 use clap::{Args, Subcommand};
 
@@ -121,14 +121,6 @@ fn parse_params(params: &[String]) -> anyhow::Result<Vec<(String, String)>> {
         .collect()
 }
 
-fn build_generator(args: &GenerateArgs) -> anyhow::Result<Box<dyn EncounterGenerator>> {
-    let params = parse_params(&args.params)?;
-    let locator = ModelLocator::standard(args.model_dir.as_deref());
-    let (generator, sources) = generator_for(&args.model, &params, &locator)?;
-    sources.iter().for_each(report_source);
-    Ok(generator)
-}
-
 /// Refuses an output path that exists and is not a regular file (a directory, a device, a
 /// FIFO: the rename that completes the write would replace it), and one whose directory does
 /// not exist.
@@ -144,37 +136,21 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
             args.n
         );
     }
-    if args.threads == Some(0) {
-        bail!("--threads must be at least 1");
-    }
+    let pool = super::solve::pool(args.threads)?;
     check_output_path(&args.out, "--out")?;
-    let generator = build_generator(&args)?;
-    let count = match generator.fixed_count() {
-        Some(fixed) => args.n.min(fixed.saturating_sub(args.first)),
-        None => args.n,
-    };
-    if count == 0 {
-        bail!(
-            "--first {}: the scenario holds {} encounters, none from that index on",
-            args.first,
-            generator.fixed_count().unwrap_or(0)
-        );
-    }
-    if args.first.checked_add(count).is_none() {
-        bail!(
-            "--first {} --n {count}: the last index would exceed {} (encounter indices are u64)",
-            args.first,
-            u64::MAX
-        );
-    }
-    let header = SetHeader::new(generator.describe(), args.seed, args.first, count);
+    let params = parse_params(&args.params)?;
+    let locator = ModelLocator::standard(args.model_dir.as_deref());
+    let (generator, sources) = generator_for(&args.model, &params, &locator)?;
+    sources.iter().for_each(report_source);
+    // The library names the value (`first 7: ...`), the flag is `--first`.
+    let header =
+        set_header(generator.as_ref(), args.seed, args.first, args.n).map_err(|e| match e {
+            EncounterError::SetRange { .. } => anyhow::anyhow!("--{e}"),
+            e => e.into(),
+        })?;
+    let count = header.count;
     let bar = progress::bar(count, "encounters");
     let observer = BarObserver(bar.clone());
-    let mut pool = rayon::ThreadPoolBuilder::new();
-    if let Some(threads) = args.threads {
-        pool = pool.num_threads(threads);
-    }
-    let pool = pool.build().context("starting the worker threads")?;
     let (path, stats) =
         pool.install(|| write_set(generator.as_ref(), &header, &args.out, &observer))?;
     bar.finish_and_clear();

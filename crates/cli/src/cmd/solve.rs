@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
+use casx_mdp::memory::gib;
 use casx_mdp::solver::{LayerProgress, MemoryEstimate, SolveObserver, StructureInfo};
 use clap::Args;
 use indicatif::ProgressBar;
@@ -119,21 +120,14 @@ fn rate(p: &LayerProgress) -> f64 {
     p.states as f64 / p.elapsed.as_secs_f64().max(1e-9)
 }
 
-pub(crate) fn gib(bytes: u64) -> f64 {
-    bytes as f64 / (1u64 << 30) as f64
-}
-
-/// A `/proc` field in kB, as bytes.
-pub(crate) fn proc_kb(file: &str, key: &str) -> Option<u64> {
-    let text = std::fs::read_to_string(file).ok()?;
-    let line = text.lines().find(|l| l.starts_with(key))?;
-    let kb: u64 = line[key.len()..]
-        .trim()
-        .trim_end_matches("kB")
-        .trim()
-        .parse()
-        .ok()?;
-    Some(kb * 1024)
+/// The worker threads of `--threads` (default: all cores).
+pub(crate) fn pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        anyhow::ensure!(n >= 1, "--threads must be at least 1");
+        pool = pool.num_threads(n);
+    }
+    pool.build().context("building the thread pool")
 }
 
 /// Run `casx solve`.
@@ -156,20 +150,10 @@ pub fn run(args: SolveArgs) -> anyhow::Result<()> {
     let max_memory_bytes = match args.max_memory {
         Some(g) if g.is_finite() && g > 0.0 => (g * (1u64 << 30) as f64) as u64,
         Some(g) => anyhow::bail!("--max-memory must be a positive number of GiB, got {g}"),
-        None => proc_kb("/proc/meminfo", "MemAvailable:")
+        None => casx_mdp::memory::available_bytes()
             .unwrap_or(casx_mdp::solver::SolveOptions::DEFAULT_MAX_MEMORY_BYTES),
     };
-    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty())
-        && !dir.is_dir()
-    {
-        anyhow::bail!("output directory {} does not exist", dir.display());
-    }
-    let mut pool = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = args.threads {
-        anyhow::ensure!(n >= 1, "--threads must be at least 1");
-        pool = pool.num_threads(n);
-    }
-    let pool = pool.build().context("building the thread pool")?;
+    let pool = pool(args.threads)?;
     let solve = config.solve();
     let (warm, layers) = (solve.warm_start_iterations, solve.tau_layers);
     let estimate = pool.install(|| casx_logics::estimate_memory(&config))?;
@@ -202,20 +186,9 @@ pub fn run(args: SolveArgs) -> anyhow::Result<()> {
         .write(&out)
         .with_context(|| format!("writing {}", out.display()))?;
     let wall = start.elapsed().as_secs_f64();
-    let peak = proc_kb("/proc/self/status", "VmHWM:")
-        .map_or("unknown".to_string(), |b| format!("{:.2} GiB", gib(b)));
     crate::outln!(
-        "solved {}: {} states x {} actions x {} layers (+{} warm-up), {:.2} s wall, {:.3e} successor-corner updates/s, {} threads, peak memory {} -> {}",
-        config.name(),
-        solution.table.n_states(),
-        solution.table.n_actions(),
-        layers,
-        warm,
-        wall,
-        solution.stats.updates_per_second,
-        solution.stats.threads,
-        peak,
-        out.display()
+        "{}",
+        casx_logics::solved_text(&config, &solution, wall, &out)
     )?;
     Ok(())
 }

@@ -7,12 +7,13 @@ use std::time::Instant;
 
 use anyhow::Context;
 use casx_logics::LogicConfig;
+use casx_logics::sharded::{clean_text, shard_report_text};
+use casx_mdp::memory::peak_resident_text;
 use casx_mdp::sharded::{Shard, ShardObserver};
 use indicatif::ProgressBar;
 
-use super::solve::{SolveArgs, gib, proc_kb};
+use super::solve::{SolveArgs, pool};
 use crate::worker::SolveWorker;
-use casx_cluster::{Backend, Local};
 
 struct BarShard<'a>(&'a ProgressBar);
 
@@ -23,38 +24,16 @@ impl ShardObserver for BarShard<'_> {
     }
 }
 
-fn parse_shard(text: &str) -> anyhow::Result<Shard> {
-    let parse = || -> Option<Shard> {
-        let (i, n) = text.split_once('/')?;
-        Some(Shard {
-            index: i.trim().parse().ok()?,
-            count: n.trim().parse().ok()?,
-        })
-    };
-    let shard = parse().with_context(|| format!("--shard `{text}`: expected I/N, e.g. 0/4"))?;
-    anyhow::ensure!(
-        shard.count >= 1 && shard.index < shard.count,
-        "--shard {text}: shard index {} out of range (expected 0 <= I < N = {})",
-        shard.index,
-        shard.count
-    );
-    Ok(shard)
-}
-
-fn pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
-    let mut pool = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = threads {
-        anyhow::ensure!(n >= 1, "--threads must be at least 1");
-        pool = pool.num_threads(n);
-    }
-    pool.build().context("building the thread pool")
-}
-
 /// Run the sharded modes.
 pub fn run(args: &SolveArgs, config: &LogicConfig) -> anyhow::Result<()> {
     let pool = pool(args.threads)?;
     if let Some(text) = &args.shard {
-        let shard = parse_shard(text)?;
+        // The grammar and checks of a simulation shard: I/N with 0 <= I < N.
+        let shard: casx_sim::Shard = text.parse().context("--shard")?;
+        let shard = Shard {
+            index: usize::try_from(shard.index).context("--shard")?,
+            count: usize::try_from(shard.count).context("--shard")?,
+        };
         let work = args.work.as_deref().expect("clap requires --work");
         let step = args.layer.expect("clap requires --layer");
         let rows_cache = args.rows_cache.as_deref();
@@ -82,7 +61,19 @@ pub fn run(args: &SolveArgs, config: &LogicConfig) -> anyhow::Result<()> {
         return clean(config, work, false);
     }
     if args.plan {
-        return pool.install(|| plan(args, config, pool.current_num_threads()));
+        let shards = args.shards.unwrap_or(1).max(1);
+        let threads = pool.current_num_threads();
+        let text = pool.install(|| {
+            casx_cluster::solve::plan_report(
+                config,
+                args.sample_chunks,
+                threads,
+                shards,
+                args.work.as_deref(),
+            )
+        })?;
+        crate::out!("{text}")?;
+        return Ok(());
     }
     let work = args.work.as_deref().expect("checked by the caller");
     let out = args
@@ -102,7 +93,19 @@ pub fn run(args: &SolveArgs, config: &LogicConfig) -> anyhow::Result<()> {
             submit(args, config, work, out, shards)
         }
         _ => {
-            pool.install(|| local(config, work, out, shards, args.rows_cache.as_deref()))?;
+            let observer = crate::progress::StepLines::default();
+            let rows_cache = args.rows_cache.as_deref();
+            let steps = pool.install(|| {
+                casx_cluster::solve::run_local(config, work, out, shards, rows_cache, &observer)
+            })?;
+            observer.finish_bar();
+            crate::outln!(
+                "solved {} sharded: {steps} steps x {shards} shards in {:.2} s, {} threads -> {}",
+                config.name(),
+                observer.start.elapsed().as_secs_f64(),
+                pool.current_num_threads(),
+                out.display()
+            )?;
             if args.clean {
                 clean(config, work, true)?;
             }
@@ -113,17 +116,7 @@ pub fn run(args: &SolveArgs, config: &LogicConfig) -> anyhow::Result<()> {
 
 fn clean(config: &LogicConfig, work: &Path, assembled: bool) -> anyhow::Result<()> {
     let report = casx_logics::sharded::clean(config, work, assembled)?;
-    crate::outln!(
-        "cleaned {}: removed {} {} ({:.2} GiB)",
-        work.display(),
-        report.removed.len(),
-        if assembled {
-            "step directories"
-        } else {
-            "values files of steps the next step has read"
-        },
-        gib(report.freed_bytes)
-    )?;
+    crate::outln!("{}", clean_text(work, &report, assembled))?;
     Ok(())
 }
 
@@ -147,67 +140,8 @@ fn worker(
         &mut BarShard(&bar),
     );
     bar.finish_and_clear();
-    let report = report?;
-    let peak = proc_kb("/proc/self/status", "VmHWM:")
-        .map_or("unknown".to_string(), |b| format!("{:.2} GiB", gib(b)));
-    crate::outln!(
-        "{}",
-        casx_logics::sharded::shard_report_text(config.name(), step, shard, &report, &peak)
-    )?;
-    Ok(())
-}
-
-fn local(
-    config: &LogicConfig,
-    work: &Path,
-    out: &Path,
-    shards: usize,
-    rows_cache: Option<&Path>,
-) -> anyhow::Result<()> {
-    let graph = casx_cluster::solve::graph(config, shards, out)?;
-    let backend = Local {
-        executor: casx_cluster::solve::LocalSolve {
-            config: config.clone(),
-            work: work.to_path_buf(),
-            out: out.to_path_buf(),
-            rows_cache: rows_cache.map(Path::to_path_buf),
-        },
-    };
-    let observer = crate::progress::StepLines::default();
-    let started = Instant::now();
-    backend.execute(&graph, &observer)?;
-    observer.finish_bar();
-    crate::outln!(
-        "solved {} sharded: {} steps x {shards} shards in {:.2} s, {} threads -> {}",
-        config.name(),
-        graph.jobs.len() - 1,
-        started.elapsed().as_secs_f64(),
-        rayon::current_num_threads(),
-        out.display()
-    )?;
-    Ok(())
-}
-
-fn plan(args: &SolveArgs, config: &LogicConfig, threads: usize) -> anyhow::Result<()> {
-    let shards = args.shards.unwrap_or(1).max(1);
-    let started = Instant::now();
-    let (sample, plan) = casx_logics::sharded::plan(config, args.sample_chunks, threads)?;
-    let (_, options, _) = casx_logics::sharded::setup(config)?;
-    let text = casx_logics::sharded::plan_text(
-        config.name(),
-        &sample,
-        &plan,
-        options.warm_start_iterations,
-        threads,
-        shards,
-        started.elapsed().as_secs_f64(),
-    );
-    crate::out!("{text}")?;
-    if let Some(work) = &args.work {
-        std::fs::create_dir_all(work).with_context(|| format!("creating {}", work.display()))?;
-        let path = work.join("plan.txt");
-        std::fs::write(&path, &text).with_context(|| format!("writing {}", path.display()))?;
-    }
+    let text = shard_report_text(config.name(), step, shard, &report?, &peak_resident_text());
+    crate::outln!("{text}")?;
     Ok(())
 }
 
@@ -218,19 +152,11 @@ fn submit(
     out: &Path,
     shards: usize,
 ) -> anyhow::Result<()> {
-    let mut sbatch = args.sbatch.options()?;
-    if sbatch.mem.is_none() {
-        let cpus = sbatch.cpus_per_task.unwrap_or(1);
-        sbatch.mem = Some(casx_cluster::solve::worker_memory(config, cpus)?);
-    }
     let worker = SolveWorker::new(&args.logic, work, out, args.rows_cache.as_deref())?;
-    let backend = casx_cluster::Slurm {
-        scripts_dir: worker.work.join("slurm"),
-        worker,
-        sbatch,
-        default_mem: None,
-        wait: args.wait,
-    };
+    let scripts_work = worker.work.clone();
+    let sbatch = args.sbatch.options()?;
+    let backend =
+        casx_cluster::solve::slurm_backend(config, worker, &scripts_work, sbatch, args.wait)?;
     let observer = crate::progress::StepLines::default();
     let submission = casx_cluster::solve::submit(config, work, shards, out, &backend, &observer)?;
     let steps = submission.jobs.len() - 1;

@@ -1,7 +1,7 @@
 //! `casx sweep`: a logic's safety-versus-alerting trade-off over a grid or Latin hypercube of
 //! its settings (the library function is `casx_sweep::run_sweep`; this is its command line).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::Context as _;
 use clap::Args;
@@ -51,16 +51,6 @@ pub struct SweepArgs {
     pub pilot_delay: String,
 }
 
-/// A preset name, or a TOML file (a name ending in `.toml` or an existing file).
-pub(crate) fn load_logic(logic: &str) -> anyhow::Result<casx_logics::LogicConfig> {
-    let path = Path::new(logic);
-    if logic.ends_with(".toml") || path.is_file() {
-        Ok(casx_logics::LogicConfig::from_file(path)?)
-    } else {
-        Ok(casx_logics::presets::preset_config(logic)?)
-    }
-}
-
 /// The `casx sweep` command line that makes this plan (with `--out DIR`), recorded in the
 /// sweep's report and `operating_points.json`.
 fn command_line(plan: &SweepPlan) -> String {
@@ -97,7 +87,7 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
     // Everything is parsed and checked before any work starts.
     let mut options = SweepOptions {
         logic_label: args.logic.clone(),
-        base: load_logic(&args.logic)?,
+        base: casx_logics::presets::load(&args.logic)?,
         vary: args
             .vary
             .iter()
@@ -140,17 +130,7 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         outcome.files.html.display()
     )?;
     for r in &outcome.results {
-        crate::outln!(
-            "  {} {} {:<40} risk ratio {}  alert rate {:.4}{}",
-            r.point.id,
-            r.equipage,
-            casx_sweep::settings::describe(&r.point.settings),
-            r.llcem
-                .risk_ratio
-                .map_or("-".to_string(), |v| format!("{v:.4}")),
-            r.opsuit.alert_rate,
-            if r.non_dominated { "  *" } else { "" }
-        )?;
+        crate::outln!("  {r}")?;
     }
     Ok(())
 }

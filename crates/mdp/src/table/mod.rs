@@ -35,6 +35,7 @@
 //! without copying.
 
 pub mod f16;
+mod info;
 pub(crate) mod mapped;
 pub(crate) mod npy;
 
@@ -45,6 +46,7 @@ use std::path::{Path, PathBuf};
 use crate::error::MdpError;
 use crate::grid::{Axis, RectilinearGrid};
 use crate::model::MAX_AXES;
+pub use info::{AxisInfo, TableInfo, ValuesInfo};
 use mapped::MappedValues;
 
 /// The file magic.

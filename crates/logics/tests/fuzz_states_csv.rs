@@ -1,12 +1,11 @@
-//! Fuzz target that stays (issue 23): the states CSV of `casx policy` (`read_states`) on
+//! Fuzz target that stays (issue 23): the states CSV of `casx policy` (`StatesFile::read`) on
 //! mutated valid files and on rows of hostile numbers, against a solved tiny horizontal table.
 //! Each case ends in checked queries the policy answers, or an error naming the input, never a
 //! panic.
 //!
 //! 2,000 cases per target in the normal test run; `scripts/fuzz.sh CASES` runs more.
 
-use casx_cli::cmd::policy::read_states;
-use casx_logics::OnlineLogic;
+use casx_logics::{OnlineLogic, StatesFile};
 use casx_testutil::fuzz::{apply, config, mutations};
 use proptest::prelude::*;
 
@@ -32,15 +31,15 @@ fn logic() -> &'static OnlineLogic {
 
 fn check(bytes: &[u8]) {
     let logic = logic();
-    match read_states(logic, bytes, "states.csv") {
-        Ok((_, rows)) => {
+    match StatesFile::read(logic, bytes, "states.csv") {
+        Ok(states) => {
             let mut q = vec![0.0; logic.n_actions()];
-            for (_, query) in &rows {
+            for (_, query) in &states.rows {
                 let advisory = logic.policy(query, false, &mut q);
                 assert!(advisory < logic.n_actions());
             }
         }
-        Err(e) => assert!(format!("{e:#}").contains("states.csv"), "{e:#}"),
+        Err(e) => assert!(e.to_string().contains("states.csv"), "{e}"),
     }
 }
 
@@ -75,4 +74,20 @@ proptest! {
         );
         check(text.as_bytes());
     }
+}
+
+#[test]
+fn an_invalid_row_is_named_by_file_line_and_column() {
+    let text = format!("{VALID}1,2,x,4,5,6,COC\n");
+    let err = StatesFile::read(logic(), text.as_bytes(), "states.csv").unwrap_err();
+    let casx_logics::LogicsError::InvalidStates { file, rows } = &err else {
+        panic!("{err}");
+    };
+    assert_eq!(file, "states.csv");
+    assert_eq!((rows[0].line, rows[0].column), (5, Some("psi_rad")));
+    assert!(
+        err.to_string()
+            .contains("states.csv: 1 invalid row(s), nothing written:\n  line 5: column `psi_rad`: `x` is not a number"),
+        "{err}"
+    );
 }
