@@ -92,6 +92,17 @@ pub struct SampleStats {
     pub rejections: u64,
 }
 
+/// The counters as `casx encounters generate` reports them.
+impl std::fmt::Display for SampleStats {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "all-zero count columns met: {}, speeds held at the envelope: {}, candidates rejected: {}",
+            self.all_zero_columns, self.speed_clamps, self.rejections
+        )
+    }
+}
+
 impl SampleStats {
     /// Adds another set of counters to this one.
     pub fn add(&mut self, other: &SampleStats) {

@@ -153,6 +153,13 @@ pub struct LayerProgress {
     pub elapsed: Duration,
 }
 
+impl LayerProgress {
+    /// States swept per second of this sweep's wall time.
+    pub fn states_per_second(&self) -> f64 {
+        self.states as f64 / self.elapsed.as_secs_f64().max(1e-9)
+    }
+}
+
 /// The successor structure, once built.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StructureInfo {
@@ -216,6 +223,17 @@ impl MemoryEstimate {
             .saturating_add(self.value_bytes)
             .saturating_add(self.table_bytes)
             .saturating_add(self.scratch_bytes)
+    }
+
+    /// The estimate, its breakdown and the limit `limit_bytes` in one line:
+    /// `memory estimate 1.23 GiB (...); limit 4.00 GiB`.
+    pub fn against_limit(&self, limit_bytes: u64) -> String {
+        format!(
+            "memory estimate {:.2} GiB ({}); limit {:.2} GiB",
+            crate::memory::gib(self.total_bytes()),
+            self.breakdown(),
+            crate::memory::gib(limit_bytes)
+        )
     }
 
     /// One-line breakdown for messages.

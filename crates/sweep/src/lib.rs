@@ -278,9 +278,10 @@ fn check_manifest(path: &Path, plan: &SweepPlan) -> Result<()> {
 }
 
 /// Runs a sweep (see the crate documentation). Call it inside a rayon pool to bound its threads;
-/// the results do not depend on their number.
+/// the results do not depend on their number. Its first step is the plan's summary.
 pub fn run_sweep(options: &SweepOptions, observer: &dyn StepObserver) -> Result<SweepOutcome> {
     let (plan, configs) = SweepPlan::new(options)?;
+    observer.step(&plan.summary());
     let root = &options.out;
     let dirs: Vec<PathBuf> = ["", "tables", "sets", "runs"]
         .iter()

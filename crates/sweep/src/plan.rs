@@ -486,6 +486,18 @@ impl SweepPlan {
         hashes.dedup();
         hashes.len()
     }
+
+    /// The plan in one line: the logic, its points and distinct tables, the equipage cases
+    /// ([`crate::run_sweep`]'s first step).
+    pub fn summary(&self) -> String {
+        format!(
+            "sweep of {}: {} points, {} distinct tables, equipage {}",
+            self.logic,
+            self.points.len(),
+            self.distinct_tables(),
+            self.equipages.join("+")
+        )
+    }
 }
 
 #[cfg(test)]

@@ -155,12 +155,9 @@ fn generate(args: GenerateArgs) -> anyhow::Result<()> {
         pool.install(|| write_set(generator.as_ref(), &header, &args.out, &observer))?;
     bar.finish_and_clear();
     crate::note!(
-        "wrote {count} {} encounters to {} (all-zero count columns met: {}, speeds held at the envelope: {}, candidates rejected: {})",
+        "wrote {count} {} encounters to {} ({stats})",
         header.model,
-        path.display(),
-        stats.all_zero_columns,
-        stats.speed_clamps,
-        stats.rejections
+        path.display()
     );
     Ok(())
 }

@@ -81,43 +81,29 @@ pub struct SolveArgs {
 }
 
 /// Progress bar over warm-up iterations and layers; a layer message with states per second.
-struct BarObserver {
-    bar: ProgressBar,
-    warm: usize,
-    layers: usize,
-}
+struct BarObserver(ProgressBar);
 
 impl SolveObserver for BarObserver {
     fn memory_estimated(&mut self, estimate: &MemoryEstimate) {
-        self.bar
+        self.0
             .set_message(format!("{:.2} GiB est.", gib(estimate.total_bytes())));
     }
     fn structure_built(&mut self, info: &StructureInfo) {
-        self.bar
+        self.0
             .set_message(format!("structure {:.1}s", info.elapsed.as_secs_f64()));
     }
     fn warm_start_done(&mut self, p: &LayerProgress) {
-        self.bar.inc(1);
-        self.bar.set_message(format!(
-            "warm {}/{} {:.2e} st/s",
-            p.index + 1,
-            self.warm,
-            rate(p)
-        ));
+        self.0.inc(1);
+        let rate = p.states_per_second();
+        self.0
+            .set_message(format!("warm {}/{} {rate:.2e} st/s", p.index + 1, p.total));
     }
     fn layer_done(&mut self, p: &LayerProgress) {
-        self.bar.inc(1);
-        self.bar.set_message(format!(
-            "layer {}/{} {:.2e} st/s",
-            p.index + 1,
-            self.layers,
-            rate(p)
-        ));
+        self.0.inc(1);
+        let rate = p.states_per_second();
+        self.0
+            .set_message(format!("layer {}/{} {rate:.2e} st/s", p.index + 1, p.total));
     }
-}
-
-fn rate(p: &LayerProgress) -> f64 {
-    p.states as f64 / p.elapsed.as_secs_f64().max(1e-9)
 }
 
 /// The worker threads of `--threads` (default: all cores).
@@ -155,23 +141,14 @@ pub fn run(args: SolveArgs) -> anyhow::Result<()> {
     };
     let pool = pool(args.threads)?;
     let solve = config.solve();
-    let (warm, layers) = (solve.warm_start_iterations, solve.tau_layers);
+    let steps = (solve.warm_start_iterations + solve.tau_layers) as u64;
     let estimate = pool.install(|| casx_logics::estimate_memory(&config))?;
-    crate::note!(
-        "{}: memory estimate {:.2} GiB ({}); limit {:.2} GiB",
-        config.name(),
-        gib(estimate.total_bytes()),
-        estimate.breakdown(),
-        gib(max_memory_bytes)
-    );
-    let mut observer = BarObserver {
-        bar: crate::progress::bar((warm + layers) as u64, "solving"),
-        warm,
-        layers,
-    };
+    let limit = estimate.against_limit(max_memory_bytes);
+    crate::note!("{}: {limit}", config.name());
+    let mut observer = BarObserver(crate::progress::bar(steps, "solving"));
     let start = Instant::now();
     let result = pool.install(|| casx_logics::solve(&config, max_memory_bytes, &mut observer));
-    observer.bar.finish_and_clear();
+    observer.0.finish_and_clear();
     let solution = result.with_context(|| {
         format!(
             "logic `{}` needs about {:.2} GiB in memory; run it on a machine with that much memory (or pass --max-memory), or solve it sharded with bounded memory: `casx solve --logic {} --plan` for what it needs, then `casx solve --logic {} --work DIR --shards N --out FILE` (add `--backend slurm` for a cluster)",

@@ -7,7 +7,7 @@ use anyhow::Context as _;
 use clap::Args;
 
 use casx_dynamics::DelayModel;
-use casx_sweep::{EquipageChoice, Sample, SetSizes, StepObserver, SweepOptions, SweepPlan, Vary};
+use casx_sweep::{EquipageChoice, Sample, SetSizes, SweepOptions, SweepPlan, Vary};
 
 /// Arguments of `casx sweep`.
 #[derive(Debug, Args)]
@@ -113,13 +113,6 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
     }
     let pool = pool.build()?;
     let observer = crate::progress::StepLines::default();
-    observer.step(&format!(
-        "sweep of {}: {} points, {} distinct tables, equipage {}",
-        plan.logic,
-        plan.points.len(),
-        plan.distinct_tables(),
-        plan.equipages.join("+")
-    ));
     let outcome = pool.install(|| casx_sweep::run_sweep(&options, &observer))?;
     observer.finish_bar();
     crate::outln!(
