@@ -163,7 +163,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
         return run_step(step);
     }
     if let Some(dir) = &args.export_mdp {
-        let config = super::sweep::load_logic(&args.logic)?;
+        let config = casx_logics::presets::load(&args.logic)?;
         let started = std::time::Instant::now();
         let summary = casx_logics::sharded::export_structure(&config, dir)?;
         crate::outln!(

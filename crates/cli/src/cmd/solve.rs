@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
+use casx_mdp::memory::gib;
 use casx_mdp::solver::{LayerProgress, MemoryEstimate, SolveObserver, StructureInfo};
 use clap::Args;
 use indicatif::ProgressBar;
@@ -80,60 +81,39 @@ pub struct SolveArgs {
 }
 
 /// Progress bar over warm-up iterations and layers; a layer message with states per second.
-struct BarObserver {
-    bar: ProgressBar,
-    warm: usize,
-    layers: usize,
-}
+struct BarObserver(ProgressBar);
 
 impl SolveObserver for BarObserver {
     fn memory_estimated(&mut self, estimate: &MemoryEstimate) {
-        self.bar
+        self.0
             .set_message(format!("{:.2} GiB est.", gib(estimate.total_bytes())));
     }
     fn structure_built(&mut self, info: &StructureInfo) {
-        self.bar
+        self.0
             .set_message(format!("structure {:.1}s", info.elapsed.as_secs_f64()));
     }
     fn warm_start_done(&mut self, p: &LayerProgress) {
-        self.bar.inc(1);
-        self.bar.set_message(format!(
-            "warm {}/{} {:.2e} st/s",
-            p.index + 1,
-            self.warm,
-            rate(p)
-        ));
+        self.0.inc(1);
+        let rate = p.states_per_second();
+        self.0
+            .set_message(format!("warm {}/{} {rate:.2e} st/s", p.index + 1, p.total));
     }
     fn layer_done(&mut self, p: &LayerProgress) {
-        self.bar.inc(1);
-        self.bar.set_message(format!(
-            "layer {}/{} {:.2e} st/s",
-            p.index + 1,
-            self.layers,
-            rate(p)
-        ));
+        self.0.inc(1);
+        let rate = p.states_per_second();
+        self.0
+            .set_message(format!("layer {}/{} {rate:.2e} st/s", p.index + 1, p.total));
     }
 }
 
-fn rate(p: &LayerProgress) -> f64 {
-    p.states as f64 / p.elapsed.as_secs_f64().max(1e-9)
-}
-
-pub(crate) fn gib(bytes: u64) -> f64 {
-    bytes as f64 / (1u64 << 30) as f64
-}
-
-/// A `/proc` field in kB, as bytes.
-pub(crate) fn proc_kb(file: &str, key: &str) -> Option<u64> {
-    let text = std::fs::read_to_string(file).ok()?;
-    let line = text.lines().find(|l| l.starts_with(key))?;
-    let kb: u64 = line[key.len()..]
-        .trim()
-        .trim_end_matches("kB")
-        .trim()
-        .parse()
-        .ok()?;
-    Some(kb * 1024)
+/// The worker threads of `--threads` (default: all cores).
+pub(crate) fn pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
+    let mut pool = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        anyhow::ensure!(n >= 1, "--threads must be at least 1");
+        pool = pool.num_threads(n);
+    }
+    pool.build().context("building the thread pool")
 }
 
 /// Run `casx solve`.
@@ -156,38 +136,19 @@ pub fn run(args: SolveArgs) -> anyhow::Result<()> {
     let max_memory_bytes = match args.max_memory {
         Some(g) if g.is_finite() && g > 0.0 => (g * (1u64 << 30) as f64) as u64,
         Some(g) => anyhow::bail!("--max-memory must be a positive number of GiB, got {g}"),
-        None => proc_kb("/proc/meminfo", "MemAvailable:")
+        None => casx_mdp::memory::available_bytes()
             .unwrap_or(casx_mdp::solver::SolveOptions::DEFAULT_MAX_MEMORY_BYTES),
     };
-    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty())
-        && !dir.is_dir()
-    {
-        anyhow::bail!("output directory {} does not exist", dir.display());
-    }
-    let mut pool = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = args.threads {
-        anyhow::ensure!(n >= 1, "--threads must be at least 1");
-        pool = pool.num_threads(n);
-    }
-    let pool = pool.build().context("building the thread pool")?;
+    let pool = pool(args.threads)?;
     let solve = config.solve();
-    let (warm, layers) = (solve.warm_start_iterations, solve.tau_layers);
+    let steps = (solve.warm_start_iterations + solve.tau_layers) as u64;
     let estimate = pool.install(|| casx_logics::estimate_memory(&config))?;
-    crate::note!(
-        "{}: memory estimate {:.2} GiB ({}); limit {:.2} GiB",
-        config.name(),
-        gib(estimate.total_bytes()),
-        estimate.breakdown(),
-        gib(max_memory_bytes)
-    );
-    let mut observer = BarObserver {
-        bar: crate::progress::bar((warm + layers) as u64, "solving"),
-        warm,
-        layers,
-    };
+    let limit = estimate.against_limit(max_memory_bytes);
+    crate::note!("{}: {limit}", config.name());
+    let mut observer = BarObserver(crate::progress::bar(steps, "solving"));
     let start = Instant::now();
     let result = pool.install(|| casx_logics::solve(&config, max_memory_bytes, &mut observer));
-    observer.bar.finish_and_clear();
+    observer.0.finish_and_clear();
     let solution = result.with_context(|| {
         format!(
             "logic `{}` needs about {:.2} GiB in memory; run it on a machine with that much memory (or pass --max-memory), or solve it sharded with bounded memory: `casx solve --logic {} --plan` for what it needs, then `casx solve --logic {} --work DIR --shards N --out FILE` (add `--backend slurm` for a cluster)",
@@ -202,20 +163,9 @@ pub fn run(args: SolveArgs) -> anyhow::Result<()> {
         .write(&out)
         .with_context(|| format!("writing {}", out.display()))?;
     let wall = start.elapsed().as_secs_f64();
-    let peak = proc_kb("/proc/self/status", "VmHWM:")
-        .map_or("unknown".to_string(), |b| format!("{:.2} GiB", gib(b)));
     crate::outln!(
-        "solved {}: {} states x {} actions x {} layers (+{} warm-up), {:.2} s wall, {:.3e} successor-corner updates/s, {} threads, peak memory {} -> {}",
-        config.name(),
-        solution.table.n_states(),
-        solution.table.n_actions(),
-        layers,
-        warm,
-        wall,
-        solution.stats.updates_per_second,
-        solution.stats.threads,
-        peak,
-        out.display()
+        "{}",
+        casx_logics::solved_text(&config, &solution, wall, &out)
     )?;
     Ok(())
 }
