@@ -53,7 +53,7 @@ pub struct SweepArgs {
 
 /// The `casx sweep` command line that makes this plan (with `--out DIR`), recorded in the
 /// sweep's report and `operating_points.json`.
-fn command_line(plan: &SweepPlan) -> String {
+pub fn command_line(plan: &SweepPlan) -> String {
     let mut parts = vec![format!("casx sweep --logic {}", plan.logic)];
     for vary in &plan.vary {
         parts.push(format!("--vary {}", vary.spec));
@@ -126,45 +126,4 @@ pub fn run(args: SweepArgs) -> anyhow::Result<()> {
         crate::outln!("  {r}")?;
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_command_line_names_the_varied_keys_and_a_pilot_other_than_the_classic() {
-        let mut options = SweepOptions {
-            logic_label: "horizontal-tiny".into(),
-            base: casx_logics::presets::preset_config("horizontal-tiny").unwrap(),
-            vary: vec![Vary::parse("reward.alert_cost=1e-4..1e-2:3:log").unwrap()],
-            sample: Sample::Grid,
-            sets: SetSizes::default(),
-            equipage: EquipageChoice::Eu,
-            seed: 1,
-            out: "unused".into(),
-            model_dir: None,
-            bootstrap_resamples: 100,
-            pilot_delay: DelayModel::CLASSIC,
-            made_by: String::new(),
-        };
-        let (plan, _) = SweepPlan::new(&options).unwrap();
-        let line = command_line(&plan);
-        assert!(
-            line.starts_with(
-                "casx sweep --logic horizontal-tiny --vary reward.alert_cost=1e-4..1e-2:3:log "
-            ),
-            "{line}"
-        );
-        assert!(
-            !line.contains("--pilot-delay"),
-            "the classic pilot is the default"
-        );
-        options.pilot_delay = DelayModel::Fixed {
-            first_s: 0.0,
-            subsequent_s: 0.0,
-        };
-        let (plan, _) = SweepPlan::new(&options).unwrap();
-        assert!(command_line(&plan).contains("--pilot-delay 0,0 "));
-    }
 }
