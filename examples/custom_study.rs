@@ -151,19 +151,8 @@ pub fn run(
     observer: &dyn StudyObserver,
 ) -> Result<StudyOutcome, Box<dyn std::error::Error>> {
     let options = StudyOptions {
-        out: out.to_path_buf(),
-        quick: false,
-        tiny: false,
-        n_llcem: None,
-        n_opsuit: None,
-        n_hovering: None,
-        seed: None,
-        threads: None,
-        model_dir: None,
-        operating_point: casx::study::OperatingPointChoice::Default,
-        pilot_delay: casx::dynamics::DelayModel::CLASSIC,
-        logics: casx::study::LogicFamily::Paper,
         spec: Some(SpecChoice::Given(Box::new(spec()?))),
+        ..StudyOptions::new(out)
     };
     let sxu: Arc<dyn StudyLogic> = Arc::new(SuasStudyLogic::new()?);
     Ok(casx::study::run_with(&options, &[sxu], observer)?)

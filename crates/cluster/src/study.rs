@@ -358,7 +358,7 @@ pub fn attach(options: &StudyOptions) -> Result<Option<Submission>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use casx_study::{OperatingPointChoice, RunKey};
+    use casx_study::RunKey;
 
     fn names(jobs: &[Job<StudyTask>], indices: &[usize]) -> Vec<String> {
         indices.iter().map(|&i| jobs[i].name.clone()).collect()
@@ -366,19 +366,9 @@ mod tests {
 
     fn tiny(out: &Path) -> StudyOptions {
         StudyOptions {
-            out: out.to_path_buf(),
-            quick: false,
             tiny: true,
-            n_llcem: None,
-            n_opsuit: None,
-            n_hovering: None,
             seed: Some(1),
-            threads: None,
-            model_dir: None,
-            operating_point: OperatingPointChoice::Default,
-            pilot_delay: casx_dynamics::DelayModel::CLASSIC,
-            logics: casx_study::LogicFamily::Paper,
-            spec: None,
+            ..StudyOptions::new(out)
         }
     }
 

@@ -6,26 +6,17 @@ use std::time::SystemTime;
 
 use casx_cluster::study::{LocalStudy, graph};
 use casx_cluster::{Backend, Executed, Local};
-use casx_study::{OperatingPointChoice, StudyObserver, StudyOptions, prepare};
+use casx_study::{StudyObserver, StudyOptions, prepare};
 
 struct Quiet;
 impl StudyObserver for Quiet {}
 
 fn tiny(out: std::path::PathBuf, model_dir: std::path::PathBuf) -> StudyOptions {
     StudyOptions {
-        out,
-        quick: false,
         tiny: true,
-        n_llcem: None,
-        n_opsuit: None,
-        n_hovering: None,
         seed: Some(1),
-        threads: None,
         model_dir: Some(model_dir),
-        operating_point: OperatingPointChoice::Default,
-        pilot_delay: casx_dynamics::DelayModel::CLASSIC,
-        logics: casx_study::LogicFamily::Paper,
-        spec: None,
+        ..StudyOptions::new(out)
     }
 }
 

@@ -136,6 +136,27 @@ pub struct StudyOptions {
 }
 
 impl StudyOptions {
+    /// The paper's study (the built-in `paper` spec) into `out`, at every default: the spec's
+    /// counts and seed, all cores, the standard model search, the presets' own settings, the
+    /// classic pilot. Set the fields that differ (`StudyOptions { tiny: true, ..StudyOptions::new(out) }`).
+    pub fn new(out: impl Into<PathBuf>) -> Self {
+        Self {
+            out: out.into(),
+            quick: false,
+            tiny: false,
+            n_llcem: None,
+            n_opsuit: None,
+            n_hovering: None,
+            seed: None,
+            threads: None,
+            model_dir: None,
+            operating_point: OperatingPointChoice::Default,
+            pilot_delay: DelayModel::CLASSIC,
+            logics: LogicFamily::Paper,
+            spec: None,
+        }
+    }
+
     /// Names the spec as a user does (`casx study --spec NAME`, the Python package's `spec=`): a
     /// built-in spec's name (`paper`, `held-quick`, ...; [`spec::BUILTIN`]) chooses the family and
     /// the variant, anything else must be a spec file.
@@ -1024,18 +1045,13 @@ fn directory_options(options: &StudyOptions) -> crate::Result<StudyOptions> {
             path.display()
         )
     })?;
+    // Only where and how it runs comes from the options; what it is, from the plan.
     Ok(StudyOptions {
-        quick: false,
-        tiny: false,
-        n_llcem: None,
-        n_opsuit: None,
-        n_hovering: None,
-        seed: None,
-        operating_point: OperatingPointChoice::Default,
+        threads: options.threads,
+        model_dir: options.model_dir.clone(),
         pilot_delay: plan.pilot_delay,
-        logics: LogicFamily::Paper,
         spec: Some(SpecChoice::Given(Box::new(plan.spec))),
-        ..options.clone()
+        ..StudyOptions::new(options.out.clone())
     })
 }
 
@@ -1237,19 +1253,9 @@ mod tests {
     #[test]
     fn the_plan_records_each_presets_full_hash() {
         let options = StudyOptions {
-            out: "unused".into(),
             quick: true,
-            tiny: false,
-            n_llcem: None,
-            n_opsuit: None,
-            n_hovering: None,
             seed: Some(1),
-            threads: None,
-            model_dir: None,
-            operating_point: super::OperatingPointChoice::Default,
-            pilot_delay: casx_dynamics::DelayModel::CLASSIC,
-            logics: crate::LogicFamily::Paper,
-            spec: None,
+            ..StudyOptions::new("unused")
         };
         let plan = StudyPlan::new(&options).unwrap();
         for (preset, recorded) in plan.tables.iter().zip(&plan.logic_hashes) {

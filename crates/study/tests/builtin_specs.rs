@@ -7,21 +7,7 @@
 use casx_study::{StudyOptions, StudyPlan, spec::BUILTIN};
 
 fn options(out: &std::path::Path) -> StudyOptions {
-    StudyOptions {
-        out: out.to_path_buf(),
-        quick: false,
-        tiny: false,
-        n_llcem: None,
-        n_opsuit: None,
-        n_hovering: None,
-        seed: None,
-        threads: None,
-        model_dir: None,
-        operating_point: casx_study::OperatingPointChoice::Default,
-        pilot_delay: casx_dynamics::DelayModel::CLASSIC,
-        logics: casx_study::LogicFamily::Paper,
-        spec: None,
-    }
+    StudyOptions::new(out)
 }
 
 #[test]
