@@ -26,5 +26,7 @@ pub fn run(args: MergeArgs) -> anyhow::Result<()> {
     let run = shards_run(&files, rows)?;
     write_atomically(&args.out, merged.as_bytes())?;
     let records = casx_sim::read_records(&args.out)?;
-    report_summary(&args.out, &merged_summary(run, &records)?)
+    let summary = merged_summary(run, &records)?;
+    casx_sweep::simulation::write_summary(&args.out, &summary)?;
+    report_summary(&args.out, &summary)
 }

@@ -7,7 +7,7 @@ use casx_sim::{RunObserver, Shard};
 pub use casx_sweep::simulation::{
     BehaviourCollector, RunInfo, SummaryFile, summary_path, trace_path,
 };
-use casx_sweep::simulation::{Simulation, simulate_to_files, write_summary};
+use casx_sweep::simulation::{Simulation, simulate_to_files};
 use clap::Args;
 use std::path::{Path, PathBuf};
 
@@ -63,9 +63,9 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     casx_mdp::atomic::write(path, bytes).with_context(|| format!("writing {}", path.display()))
 }
 
-/// Write the summary JSON beside `csv` and print its figures.
+/// Print the figures of the summary written beside `csv` (by the library's run or merge).
 pub fn report_summary(csv: &Path, file: &SummaryFile) -> anyhow::Result<()> {
-    let path = write_summary(csv, file)?;
+    let path = summary_path(csv);
     crate::out!("{}", file.text())?;
     crate::outln!("wrote {} and {}", csv.display(), path.display())?;
     Ok(())
