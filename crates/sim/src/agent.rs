@@ -187,20 +187,37 @@ impl<L> Clone for System<'_, L> {
 
     /// In place (the agent's copy a second): no temporary, the belief buffer kept.
     fn clone_from(&mut self, source: &Self) {
-        self.logics = source.logics;
-        self.self_nacp = source.self_nacp;
-        self.other_nacp = source.other_nacp;
-        self.self_bias_ft = source.self_bias_ft;
-        self.other_bias_ft = source.other_bias_ft;
-        self.tracks = source.tracks;
-        self.reports = source.reports;
-        self.dims = source.dims;
-        self.pilot.clone_from(&source.pilot);
-        self.surveillance_rng.clone_from(&source.surveillance_rng);
-        self.belief_rng.clone_from(&source.belief_rng);
-        self.pilot_rng.clone_from(&source.pilot_rng);
-        self.stats = source.stats;
-        self.belief.clone_from(&source.belief);
+        // Every field by name: a field added to the struct and not copied here fails to compile.
+        let Self {
+            logics,
+            self_nacp,
+            other_nacp,
+            self_bias_ft,
+            other_bias_ft,
+            tracks,
+            reports,
+            dims,
+            pilot,
+            surveillance_rng,
+            belief_rng,
+            pilot_rng,
+            stats,
+            belief,
+        } = source;
+        self.logics = *logics;
+        self.self_nacp = *self_nacp;
+        self.other_nacp = *other_nacp;
+        self.self_bias_ft = *self_bias_ft;
+        self.other_bias_ft = *other_bias_ft;
+        self.tracks = *tracks;
+        self.reports = *reports;
+        self.dims = *dims;
+        self.pilot.clone_from(pilot);
+        self.surveillance_rng.clone_from(surveillance_rng);
+        self.belief_rng.clone_from(belief_rng);
+        self.pilot_rng.clone_from(pilot_rng);
+        self.stats = *stats;
+        self.belief.clone_from(belief);
     }
 }
 

@@ -105,26 +105,49 @@ impl<L> Clone for EncounterStepper<'_, L> {
     /// In place ([`crate::agent::AgentStepper`]'s copy a second): no temporary of the whole
     /// flight, the systems' buffers kept.
     fn clone_from(&mut self, source: &Self) {
-        self.encounter = source.encounter;
-        self.index = source.index;
-        self.config = source.config;
-        self.model = source.model;
-        self.own_perf = source.own_perf;
-        self.int_perf = source.int_perf;
-        self.nominal = source.nominal;
-        self.own_nominal.clone_from(&source.own_nominal);
-        self.intruder_nacp = source.intruder_nacp;
-        self.own_system.clone_from(&source.own_system);
-        self.int_system.clone_from(&source.int_system);
-        self.own = source.own;
-        self.intruder = source.intruder;
-        self.monitor.clone_from(&source.monitor);
-        self.leaders = source.leaders;
-        self.deviations = source.deviations;
-        self.second = source.second;
-        self.seconds = source.seconds;
-        self.log_likelihood = source.log_likelihood;
-        self.trace.clone_from(&source.trace);
+        // Every field by name: a field added to the struct and not copied here fails to compile.
+        let Self {
+            encounter,
+            index,
+            config,
+            model,
+            own_perf,
+            int_perf,
+            nominal,
+            own_nominal,
+            intruder_nacp,
+            own_system,
+            int_system,
+            own,
+            intruder,
+            monitor,
+            leaders,
+            deviations,
+            second,
+            seconds,
+            log_likelihood,
+            trace,
+        } = source;
+        self.encounter = *encounter;
+        self.index = *index;
+        self.config = *config;
+        self.model = *model;
+        self.own_perf = *own_perf;
+        self.int_perf = *int_perf;
+        self.nominal = *nominal;
+        self.own_nominal.clone_from(own_nominal);
+        self.intruder_nacp = *intruder_nacp;
+        self.own_system.clone_from(own_system);
+        self.int_system.clone_from(int_system);
+        self.own = *own;
+        self.intruder = *intruder;
+        self.monitor.clone_from(monitor);
+        self.leaders = *leaders;
+        self.deviations = *deviations;
+        self.second = *second;
+        self.seconds = *seconds;
+        self.log_likelihood = *log_likelihood;
+        self.trace.clone_from(trace);
     }
 }
 
